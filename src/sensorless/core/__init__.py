@@ -1,0 +1,43 @@
+"""Pure core: robot models, momentum observer, detection, identification, control.
+
+Nothing in this package imports :mod:`sensorless.sim`, :mod:`sensorless.report` or any
+simulator; every object takes measured ``q`` [rad], ``qd`` [rad/s] and applied ``tau`` [N·m]
+one sample at a time.
+"""
+
+from sensorless.core.control import ComputedTorqueController, HybridForceMotionController
+from sensorless.core.detection import Detection, ThresholdDetector, isolate_link
+from sensorless.core.identification import (
+    Link1Contact,
+    Link2Contact,
+    identify_link1,
+    identify_link2_end_effector,
+    identify_link2_tangential,
+)
+from sensorless.core.model import RobotModel
+from sensorless.core.observer import MomentumObserver, ObserverState, observer_step, run_observer
+from sensorless.core.planar2r import Planar2R, Planar2RParams
+from sensorless.core.supervisor import Phase, Supervisor, SupervisorConfig
+
+__all__ = [
+    "ComputedTorqueController",
+    "Detection",
+    "HybridForceMotionController",
+    "Link1Contact",
+    "Link2Contact",
+    "MomentumObserver",
+    "ObserverState",
+    "Phase",
+    "Planar2R",
+    "Planar2RParams",
+    "RobotModel",
+    "Supervisor",
+    "SupervisorConfig",
+    "ThresholdDetector",
+    "identify_link1",
+    "identify_link2_end_effector",
+    "identify_link2_tangential",
+    "isolate_link",
+    "observer_step",
+    "run_observer",
+]

@@ -1,0 +1,195 @@
+"""Joint-space controllers: computed-torque regulation and the hybrid force/motion law.
+
+The hybrid law (eqs. 11–17) is written for any ``n``: the residual direction ``r̂`` stands
+for the joint-space contact normal, the ``n − 1`` columns of ``T`` span its orthogonal
+complement (admissible motions, eq. 12) and
+
+    τ = [M T, −r̂] u + c + g,   u = (u_s, u_f)                               eq. (15)
+    u_s = ṡ_d + K_Ps (s_d − s) + K_Is ∫(s_d − s) dt                          eq. (17)
+    u_f = f_d + (K_Pf − 1)(f_d − f) + K_If ∫(f_d − f) dt                     eq. (17)
+
+with ``f = ‖r‖`` and ``s = T^# q̇ = Tᵀ q̇`` (``T`` orthonormal).
+
+Small residual. ``r̂ = r/‖r‖`` is undefined as ``‖r‖ → 0`` (contact lost, or noise). Below
+``r_min`` the controller keeps the last direction it trusted (``r̂`` and ``T``) and goes on
+using ``f = ‖r‖``: there is no division by a small number, ``τ`` stays bounded by the same
+expression as in contact, and the force loop, seeing ``f < f_d``, pushes back along the last
+known normal — the natural way to regain a lost contact. The law refuses to start from a
+residual below ``r_min`` (no direction has ever been trusted).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sensorless.core.model import FloatArray, RobotModel, check_positive_vector, check_vector
+
+
+class ComputedTorqueController:
+    """Computed torque (feedback linearization) regulation to ``q_d``.
+
+    ``τ = M(q) [K_p (q_d − q) − K_d q̇] + C(q, q̇) q̇ + g(q)`` gives ``ë = −K_d ė − K_p e``
+    in free motion.
+
+    Parameters
+    ----------
+    model : RobotModel
+    Kp : float or (n,) array_like — proportional gains [1/s²], ``> 0``
+    Kd : float or (n,) array_like — derivative gains [1/s], ``> 0``
+    q_d : (n,) array_like — set point [rad]
+    """
+
+    def __init__(
+        self, model: RobotModel, Kp: float | FloatArray, Kd: float | FloatArray, q_d: FloatArray
+    ) -> None:
+        self.model = model
+        self.Kp = check_positive_vector("Kp", Kp, model.n)
+        self.Kd = check_positive_vector("Kd", Kd, model.n)
+        self.q_d = check_vector("q_d", q_d, model.n)
+
+    def update(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Torque ``(n,)`` [N·m] from measured ``q`` (n,) [rad] and ``qd`` (n,) [rad/s]."""
+        m = self.model
+        v = self.Kp * (self.q_d - q) - self.Kd * qd
+        return m.M(q) @ v + m.C(q, qd) @ qd + m.g(q)
+
+
+def tangent_basis(r_hat: FloatArray, T_prev: FloatArray | None = None) -> FloatArray:
+    """Orthonormal basis ``T`` ``(n, n−1)`` of the null space of ``r̂ᵀ`` (eq. 12).
+
+    Without ``T_prev`` the basis is the deterministic one of the Householder reflection
+    taking ``e_n`` to ``±r̂`` (for ``n = 2``: ``T = (−r̂2, r̂1)``, ``r̂`` turned by +90°).
+    With ``T_prev`` it is the orthonormal basis closest to ``T_prev`` (polar factor of its
+    projection), so ``T`` — and hence the sign and meaning of ``s`` — varies continuously
+    as ``r̂`` turns.
+    """
+    n = r_hat.size
+    if T_prev is None:
+        if n == 2:
+            return np.array([[-r_hat[1]], [r_hat[0]]])
+        sign = 1.0 if r_hat[-1] >= 0 else -1.0
+        v = sign * r_hat.copy()
+        v[-1] += 1.0
+        H = np.eye(n) - 2.0 * np.outer(v, v) / (v @ v)
+        return H[:, : n - 1]
+    P = T_prev - np.outer(r_hat, r_hat @ T_prev)
+    U, _, Vt = np.linalg.svd(P, full_matrices=False)
+    return U @ Vt
+
+
+@dataclass(frozen=True)
+class HybridCommand:
+    """One sample of the hybrid law.
+
+    Attributes
+    ----------
+    tau : (n,) ndarray — joint torque [N·m]
+    f : float — measured ``‖r‖`` [N·m]
+    s : (n−1,) ndarray — measured tangential velocity ``Tᵀ q̇`` [rad/s]
+    r_hat : (n,) ndarray — contact direction used this sample
+    direction_held : bool — ``‖r‖ < r_min``: the last trusted ``r̂`` was kept
+    """
+
+    tau: FloatArray
+    f: float
+    s: FloatArray
+    r_hat: FloatArray
+    direction_held: bool
+
+
+@dataclass(frozen=True)
+class HybridGains:
+    """Gains of eq. (17), all ``> 0``; ``r_min`` [N·m] is the direction-trust floor."""
+
+    K_Ps: float
+    K_Is: float
+    K_Pf: float
+    K_If: float
+    r_min: float
+
+    def __post_init__(self) -> None:
+        for name in ("K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"HybridGains.{name} must be a finite number > 0, got {value!r}")
+
+
+class HybridForceMotionController:
+    """Joint-space hybrid force/motion control from the residual direction (eqs. 11–17).
+
+    Use ``reset(r)`` at the switch, then ``update(dt, q, qd, r, s_d, sd_dot, f_d)`` per sample.
+    """
+
+    def __init__(self, model: RobotModel, gains: HybridGains) -> None:
+        if model.n < 2:
+            raise ValueError(f"hybrid force/motion control needs n >= 2 joints, got {model.n}")
+        self.model = model
+        self.gains = gains
+        self._r_hat: FloatArray | None = None
+        self._T: FloatArray | None = None
+        self._int_s = np.zeros(model.n - 1)
+        self._int_f = 0.0
+
+    @property
+    def T(self) -> FloatArray:
+        """Current tangent basis ``(n, n−1)``."""
+        if self._T is None:
+            raise RuntimeError("HybridForceMotionController used before reset(r)")
+        return self._T
+
+    def reset(self, r: FloatArray) -> None:
+        """Start from residual ``r`` (n,) [N·m]; zero the integrators. Needs ``‖r‖ ≥ r_min``."""
+        r = check_vector("r", r, self.model.n)
+        norm = float(np.linalg.norm(r))
+        if norm < self.gains.r_min:
+            raise ValueError(
+                f"hybrid control needs a contact direction: ‖r‖ = {norm:.3g} N·m"
+                f" < r_min = {self.gains.r_min} N·m"
+            )
+        self._r_hat = r / norm
+        self._T = tangent_basis(self._r_hat)
+        self._int_s = np.zeros(self.model.n - 1)
+        self._int_f = 0.0
+
+    def update(
+        self,
+        dt: float,
+        q: FloatArray,
+        qd: FloatArray,
+        r: FloatArray,
+        s_d: FloatArray,
+        sd_dot: FloatArray,
+        f_d: float,
+    ) -> HybridCommand:
+        """Torque of eq. (15).
+
+        Parameters
+        ----------
+        dt : float — time since the previous update [s] (integrator step), ``>= 0``
+        q, qd : (n,) ndarray — measured joint position [rad] and velocity [rad/s]
+        r : (n,) ndarray — residual [N·m]
+        s_d, sd_dot : (n−1,) ndarray — desired ``s`` [rad/s] and its derivative [rad/s²]
+        f_d : float — desired ``‖τ_c‖`` [N·m]
+        """
+        if self._r_hat is None or self._T is None:
+            raise RuntimeError("HybridForceMotionController.update called before reset(r)")
+        g = self.gains
+        f = float(np.linalg.norm(r))
+        held = f < g.r_min
+        if not held:
+            self._r_hat = r / f  # eq. (11)
+            self._T = tangent_basis(self._r_hat, self._T)
+        r_hat, T = self._r_hat, self._T
+        s = T.T @ qd  # s = T^# q̇, T orthonormal
+        e_s = s_d - s
+        e_f = f_d - f
+        self._int_s = self._int_s + dt * e_s
+        self._int_f = self._int_f + dt * e_f
+        u_s = sd_dot + g.K_Ps * e_s + g.K_Is * self._int_s  # eq. (17)
+        u_f = f_d + (g.K_Pf - 1.0) * e_f + g.K_If * self._int_f  # eq. (17)
+        m = self.model
+        tau = m.M(q) @ (T @ u_s) - r_hat * u_f + m.C(q, qd) @ qd + m.g(q)  # eq. (15)
+        return HybridCommand(tau=tau, f=f, s=s, r_hat=r_hat.copy(), direction_held=held)

@@ -1,0 +1,103 @@
+"""Contact identification for the planar 2R arm from the residual (eqs. 9–10).
+
+With ``r ≈ τ_c`` (steady contact, eq. 7 at DC) and ``ᵏF = (F_x, F_y)`` the contact force in
+link-``k`` frame (``x_k`` along the link):
+
+* link 1, eq. (9): ``τ_c = (d1 F_y, 0)`` — only the product ``d1 F_y`` is identifiable;
+* link 2, eq. (10): ``τ_c = (l1 s2 F_x + (l1 c2 + d2) F_y, d2 F_y)`` — two equations, three
+  unknowns; one more assumption closes it:
+
+  - end-effector contact, ``d2 = l2``: ``F_y = r2 / l2``,
+    ``F_x = (r1 − (l1 c2 + l2) F_y) / (l1 s2)`` (needs ``s2 ≠ 0``);
+  - tangential contact on a smooth obstacle, ``F_x ≈ 0``: ``F_y = (r1 − r2) / (l1 c2)``,
+    ``d2 = r2 / F_y`` (needs ``c2 ≠ 0`` and ``F_y ≠ 0``).
+
+Units: residual [N·m], distances [m], forces [N].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sensorless.core.model import FloatArray, check_vector
+from sensorless.core.planar2r import Planar2R
+
+
+class NotIdentifiable(ValueError):
+    """The residual does not determine the requested quantity (a singular configuration)."""
+
+
+@dataclass(frozen=True)
+class Link1Contact:
+    """eq. (9): ``d1_Fy`` — contact distance times normal force [N·m]."""
+
+    d1_Fy: float
+
+
+@dataclass(frozen=True)
+class Link2Contact:
+    """Identified link-2 contact.
+
+    Attributes
+    ----------
+    d2 : float — distance of the contact point from joint 2 along link 2 [m]
+    Fx, Fy : float — contact force in link-2 frame, along / normal to the link [N]
+    """
+
+    d2: float
+    Fx: float
+    Fy: float
+
+
+def identify_link1(r: FloatArray) -> Link1Contact:
+    """eq. (9) from residual ``r`` (2,) [N·m]: only ``d1 ¹F_y = r1`` is recoverable."""
+    r = check_vector("r", r, 2)
+    return Link1Contact(d1_Fy=float(r[0]))
+
+
+def identify_link2_end_effector(
+    model: Planar2R, q: FloatArray, r: FloatArray, min_sin_q2: float = 1e-3
+) -> Link2Contact:
+    """eq. (10) with ``d2 = l2``: both force components from ``r`` (2,) [N·m] at ``q`` (2,) [rad].
+
+    Raises :class:`NotIdentifiable` when ``|sin q2| < min_sin_q2`` (the arm is stretched
+    or folded and the force along the link does no work).
+    """
+    q, r = check_vector("q", q, 2), check_vector("r", r, 2)
+    l1, l2 = model.link_lengths
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    if abs(s2) < min_sin_q2:
+        raise NotIdentifiable(
+            f"end-effector force along link 2 is not identifiable: |sin q2| = {abs(s2):.2e}"
+            f" < {min_sin_q2}"
+        )
+    Fy = r[1] / l2
+    Fx = (r[0] - (l1 * c2 + l2) * Fy) / (l1 * s2)
+    return Link2Contact(d2=l2, Fx=float(Fx), Fy=float(Fy))
+
+
+def identify_link2_tangential(
+    model: Planar2R, q: FloatArray, r: FloatArray, min_force: float = 1e-6
+) -> Link2Contact:
+    """eq. (10) with ``²F_x ≈ 0``: contact distance ``d2`` and normal force ``F_y``.
+
+    Parameters
+    ----------
+    q : (2,) ndarray — joint position [rad]
+    r : (2,) ndarray — residual in steady contact [N·m]
+    min_force : float — below this ``|F_y|`` [N] the distance is not identifiable
+
+    Raises :class:`NotIdentifiable` when ``cos q2 ≈ 0`` or the force is below ``min_force``.
+    The returned ``d2`` is not clipped to ``(0, l2)``; a value outside it means the
+    tangential assumption does not hold.
+    """
+    q, r = check_vector("q", q, 2), check_vector("r", r, 2)
+    l1, _ = model.link_lengths
+    c2 = math.cos(q[1])
+    if abs(c2) < 1e-6:
+        raise NotIdentifiable(f"tangential identification needs cos q2 != 0, got {c2:.2e}")
+    Fy = (r[0] - r[1]) / (l1 * c2)
+    if abs(Fy) < min_force:
+        raise NotIdentifiable(f"normal force |F_y| = {abs(Fy):.2e} N below {min_force} N")
+    return Link2Contact(d2=float(r[1] / Fy), Fx=0.0, Fy=float(Fy))

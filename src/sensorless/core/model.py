@@ -1,0 +1,64 @@
+"""The robot-model protocol every part of the core is written against.
+
+Units: SI throughout — joint angles [rad], velocities [rad/s], torques [N·m], lengths [m].
+Names follow Pinocchio: ``M`` (crba), ``C`` (Coriolis matrix), ``g`` (generalized gravity).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@runtime_checkable
+class RobotModel(Protocol):
+    """Rigid serial manipulator ``M(q) q̈ + C(q, q̇) q̇ + g(q) = τ + τ_c`` (eq. 1)."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        ...
+
+    def M(self, q: FloatArray) -> FloatArray:
+        """Joint-space inertia matrix, ``(n, n)`` [kg·m²], symmetric positive definite."""
+        ...
+
+    def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Coriolis/centrifugal matrix ``(n, n)`` [kg·m²/s] (Christoffel form, Ṁ − 2C skew)."""
+        ...
+
+    def g(self, q: FloatArray) -> FloatArray:
+        """Generalized gravity ``(n,)`` [N·m]."""
+        ...
+
+    def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``α = g − Cᵀ q̇`` ``(n,)`` [N·m], eq. (4): ``ṗ = τ + τ_c − α``."""
+        ...
+
+
+def check_vector(name: str, value: object, n: int) -> FloatArray:
+    """Return ``value`` as a finite float array of shape ``(n,)`` or raise ``ValueError``.
+
+    The message names the argument, the expected shape and what was received.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def check_positive_vector(name: str, value: object, n: int) -> FloatArray:
+    """Like :func:`check_vector`, additionally requiring every entry to be ``> 0``."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    arr = check_vector(name, arr, n)
+    if np.any(arr <= 0.0):
+        raise ValueError(f"{name} must be > 0 in every entry, got {arr.tolist()}")
+    return arr

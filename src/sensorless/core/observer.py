@@ -1,0 +1,175 @@
+"""Generalized-momentum residual (eq. 5) in discrete time.
+
+Continuous time (eqs. 3, 5, 6)::
+
+    ṗ = τ + τ_c − α(q, q̇),   r = K [p − p(0) − ∫(τ − α + r) dt],   ṙ = K (τ_c − r)
+
+Discretization
+--------------
+Over one sample ``[t_{k−1}, t_k]`` of length ``Δt_k`` the momentum balance gives the mean
+contact torque without acceleration or ``M⁻¹``::
+
+    τ̄_c,k = (p_k − p_{k−1}) / Δt_k − τ_{k−1} + (α_{k−1} + α_k) / 2
+
+* ``τ_{k−1}`` is the torque *applied* over the interval (zero-order hold), so its integral is
+  exact; ``α`` is integrated by the trapezoidal rule (error ``O(Δt³ α̈)`` per step).
+* The residual filter ``ṙ = K(τ_c − r)`` is then integrated **exactly** for a contact torque
+  constant over the sample (ZOH-equivalent of eq. 7)::
+
+      r_k = Φ_k r_{k−1} + (I − Φ_k) τ̄_c,k,   Φ_k = exp(−K Δt_k)
+
+Why: (i) the step response is exactly ``1 − exp(−K t_k)`` at the samples, with unit DC gain,
+for any ``K Δt`` (forward Euler of eq. 5 is unstable for ``K Δt > 2``); (ii) ``Δt_k`` may vary
+from sample to sample, as in real logs; (iii) it is algebraically the integral form of eq. (5)
+with a quadrature for the ``∫r`` term, so the residual does not drift: errors in ``p`` are
+forgotten with time constant ``1/K``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sensorless.core.model import FloatArray, RobotModel, check_positive_vector, check_vector
+
+
+@dataclass(frozen=True)
+class ObserverState:
+    """State carried between samples.
+
+    Attributes
+    ----------
+    t : float — time of the last sample [s]
+    p : (n,) ndarray — generalized momentum at the last sample [N·m·s]
+    alpha : (n,) ndarray — ``α`` at the last sample [N·m]
+    r : (n,) ndarray — residual at the last sample [N·m]
+    """
+
+    t: float
+    p: FloatArray
+    alpha: FloatArray
+    r: FloatArray
+
+
+def observer_init(model: RobotModel, t: float, q: FloatArray, qd: FloatArray) -> ObserverState:
+    """Initial state at time ``t`` [s] from ``q`` (n,) [rad], ``qd`` (n,) [rad/s]; ``r(0) = 0``."""
+    p = model.M(q) @ qd
+    return ObserverState(t=float(t), p=p, alpha=model.alpha(q, qd), r=np.zeros(model.n))
+
+
+def observer_step(
+    model: RobotModel,
+    K: FloatArray,
+    state: ObserverState,
+    t: float,
+    q: FloatArray,
+    qd: FloatArray,
+    tau_prev: FloatArray,
+) -> ObserverState:
+    """One sample of the discrete residual (see module docstring). Pure function.
+
+    Parameters
+    ----------
+    K : (n,) ndarray — diagonal observer gains [1/s]
+    state : state at the previous sample
+    t : float — time of this sample [s], ``> state.t``
+    q, qd : (n,) ndarray — measured joint position [rad] and velocity [rad/s] at ``t``
+    tau_prev : (n,) ndarray — torque applied over ``[state.t, t]`` [N·m]
+    """
+    dt = t - state.t
+    if not dt > 0.0:
+        raise ValueError(f"sample time must increase: t={t!r} after t={state.t!r}")
+    p = model.M(q) @ qd
+    alpha = model.alpha(q, qd)
+    tau_c_mean = (p - state.p) / dt - tau_prev + 0.5 * (state.alpha + alpha)
+    phi = np.exp(-K * dt)
+    r = phi * state.r + (1.0 - phi) * tau_c_mean
+    return ObserverState(t=float(t), p=p, alpha=alpha, r=r)
+
+
+class MomentumObserver:
+    """Per-sample momentum observer (eq. 5): ``reset(t, q, qd)``, then ``update(...) -> r``.
+
+    Parameters
+    ----------
+    model : RobotModel — supplies ``M(q)`` and ``α(q, q̇)``
+    K : float or (n,) array_like — diagonal gains ``K_i > 0`` [1/s]; eq. (7) bandwidths
+    """
+
+    def __init__(self, model: RobotModel, K: float | FloatArray) -> None:
+        self.model = model
+        self.K = check_positive_vector("K", K, model.n)
+        self.state: ObserverState | None = None
+
+    def reset(self, t: float, q: FloatArray, qd: FloatArray) -> None:
+        """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
+        n = self.model.n
+        self.state = observer_init(
+            self.model, t, check_vector("q", q, n), check_vector("qd", qd, n)
+        )
+
+    def update(self, t: float, q: FloatArray, qd: FloatArray, tau_prev: FloatArray) -> FloatArray:
+        """Residual ``r`` (n,) [N·m] at time ``t`` [s].
+
+        ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
+        """
+        if self.state is None:
+            raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
+        n = self.model.n
+        self.state = observer_step(
+            self.model,
+            self.K,
+            self.state,
+            t,
+            check_vector("q", q, n),
+            check_vector("qd", qd, n),
+            check_vector("tau_prev", tau_prev, n),
+        )
+        return self.state.r
+
+
+def run_observer(
+    model: RobotModel,
+    K: float | FloatArray,
+    t: FloatArray,
+    q: FloatArray,
+    qd: FloatArray,
+    tau: FloatArray,
+) -> FloatArray:
+    """Residual over a recorded log, with the same arithmetic as :class:`MomentumObserver`.
+
+    Parameters
+    ----------
+    t : (N,) ndarray — strictly increasing sample times [s]
+    q, qd : (N, n) ndarray — measured joint positions [rad] and velocities [rad/s]
+    tau : (N, n) ndarray — torque applied from sample ``k`` to ``k+1`` [N·m]
+        (the last row is unused)
+
+    Returns
+    -------
+    r : (N, n) ndarray — residual [N·m], ``r[0] = 0``
+    """
+    n = model.n
+    Kv = check_positive_vector("K", K, n)
+    t = np.asarray(t, dtype=float)
+    arrays = {"q": np.asarray(q, float), "qd": np.asarray(qd, float), "tau": np.asarray(tau, float)}
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"t must have shape (N,) with N >= 1, got {t.shape}")
+    for name, arr in arrays.items():
+        if arr.shape != (t.size, n):
+            raise ValueError(f"{name} must have shape ({t.size}, {n}), got {arr.shape}")
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(f"{name} is not finite at row {bad[0][0]}, column {bad[0][1]}")
+    steps = np.diff(t)
+    if np.any(~(steps > 0)):
+        k = int(np.argmax(~(steps > 0))) + 1
+        raise ValueError(f"t must be strictly increasing: t[{k}]={t[k]!r} after {t[k - 1]!r}")
+    q, qd, tau = arrays["q"], arrays["qd"], arrays["tau"]
+    r = np.zeros((t.size, n))
+    state = observer_init(model, t[0], q[0], qd[0])
+    for k in range(1, t.size):
+        state = observer_step(model, Kv, state, t[k], q[k], qd[k], tau[k - 1])
+        r[k] = state.r
+    return r
