@@ -1,0 +1,28 @@
+"""The core must import with the simulator, reports and plotting unavailable."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+CODE = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {'matplotlib', 'mujoco'} or name.startswith(
+            ('sensorless.sim', 'sensorless.report', 'sensorless.cli')):
+            raise ImportError('blocked: ' + name)
+        return None
+sys.meta_path.insert(0, Block())
+import sensorless.core as core
+m = core.Planar2R()
+obs = core.MomentumObserver(m, 50.0)
+obs.reset(0.0, [0.1, 0.2], [0.0, 0.0])
+print(obs.update(1e-3, [0.1, 0.2], [0.0, 0.0], m.g([0.1, 0.2])))
+"""
+
+
+def test_core_imports_without_simulator() -> None:
+    proc = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert "[0. 0.]" in proc.stdout.replace("-0.", "0.")

@@ -1,0 +1,59 @@
+"""Identification by eqs. (9)–(10): algebraic round trips and the simulated plant's truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
+
+from sensorless.core.identification import (
+    NotIdentifiable,
+    identify_link1,
+    identify_link2_end_effector,
+    identify_link2_tangential,
+)
+from sensorless.core.observer import run_observer
+from sensorless.core.planar2r import Planar2R
+
+Q = np.array([1.2, -0.8])
+
+
+def _tau(model: Planar2R, link: int, d: float, F_link: np.ndarray) -> np.ndarray:
+    return model.jacobian(Q, link, d).T @ model.R(Q, link) @ F_link  # eq. (2)
+
+
+def test_link1_gives_only_d1_times_normal_force(model: Planar2R) -> None:
+    tau = _tau(model, 1, 0.1, np.array([0.4, -0.3]))
+    assert tau[1] == 0.0
+    assert identify_link1(tau).d1_Fy == pytest.approx(0.1 * -0.3, abs=1e-15)
+
+
+def test_link2_end_effector_recovers_both_components(model: Planar2R) -> None:
+    F = np.array([0.25, -0.6])
+    got = identify_link2_end_effector(model, Q, _tau(model, 2, model.params.l2, F))
+    assert (got.Fx, got.Fy, got.d2) == pytest.approx((F[0], F[1], model.params.l2), abs=1e-12)
+
+
+def test_link2_tangential_recovers_distance_and_force(model: Planar2R) -> None:
+    got = identify_link2_tangential(model, Q, _tau(model, 2, 0.21, np.array([0.0, 0.8])))
+    assert (got.d2, got.Fy) == pytest.approx((0.21, 0.8), abs=1e-12)
+
+
+def test_singular_configurations_are_reported(model: Planar2R) -> None:
+    with pytest.raises(NotIdentifiable, match="sin q2"):
+        identify_link2_end_effector(model, np.array([1.0, 0.0]), np.array([0.1, 0.05]))
+    with pytest.raises(NotIdentifiable, match="normal force"):
+        identify_link2_tangential(model, Q, np.zeros(2))
+    with pytest.raises(NotIdentifiable, match="cos q2"):
+        identify_link2_tangential(model, np.array([0.0, np.pi / 2]), np.array([0.1, 0.05]))
+
+
+def test_tangential_identification_in_simulated_steady_contact(model: Planar2R) -> None:
+    # interior contact with a frictionless disc: the force is normal to link 2 (F_x = 0)
+    tr = simulate(model, (DISC_ON_LINK2,), STRETCHED, pd_gravity(model, STRETCHED, kp=5.0), 2.0)
+    r = run_observer(model, 50.0, tr.t, tr.q, tr.qd, tr.tau)
+    k = -1
+    got = identify_link2_tangential(model, tr.q[k], r[k])
+    assert tr.link[k] == 2
+    assert got.d2 == pytest.approx(tr.d[k], abs=1e-6)
+    assert abs(got.Fy) == pytest.approx(tr.normal_force[k], rel=1e-5)
