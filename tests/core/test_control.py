@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import pd_gravity, simulate
 
+from helpers import pd_gravity, simulate
 from sensorless.core.control import (
     ComputedTorqueController,
     HybridForceMotionController,
@@ -113,7 +113,7 @@ def test_small_residual_holds_direction_without_spike(model: Planar2R) -> None:
 
 
 def test_bad_gains_named() -> None:
-    with pytest.raises(ValueError, match="HybridGains.K_If"):
+    with pytest.raises(ValueError, match=r"HybridGains\.K_If"):
         HybridGains(K_Ps=2.0, K_Is=1.0, K_Pf=0.01, K_If=0.0, r_min=0.005)
     with pytest.raises(ValueError, match="Kd must be > 0"):
         ComputedTorqueController(Planar2R(), 9.0, [1.0, -1.0], [0.0, 0.0])

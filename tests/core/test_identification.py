@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 
+from helpers import DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 from sensorless.core.identification import (
     NotIdentifiable,
     identify_link1,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 
+from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 from sensorless.core.observer import MomentumObserver, run_observer
 from sensorless.core.planar2r import Planar2R
 
