@@ -1,0 +1,61 @@
+"""`sensorless run`: outputs on success, clear errors and no complete-looking output on failure."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from conftest import PAPER_SCENARIO
+
+REQUIRED = [
+    "contact_onset_s", "detection_s", "false_alarms", "isolated_link", "switch_s", "f_mean",
+    "f_peak_to_peak", "s_rms_error", "normal_force_mean", "normal_force_peak_to_peak",
+    "contact_angle_excursion_deg", "contact_lost", "max_abs_tau",
+    "identified_contact_distance_m", "true_contact_distance_m", "identified_normal_force_n",
+    "true_normal_force_n", "hybrid_window_s",
+]  # fmt: skip
+FIGURES = [
+    "fig2_stroboscopic.png", "fig3_residuals.png", "fig4_joint_velocities.png",
+    "fig5_force_norm.png", "fig6_s.png", "fig7_normal_force.png", "fig8_contact_angle.png",
+    "fig9_torques.png",
+]  # fmt: skip
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "sensorless.cli", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_run_writes_log_figures_and_summary(tmp_path: Path) -> None:
+    # a 6 s version of the paper run: long enough to detect and switch
+    text = PAPER_SCENARIO.read_text().replace("duration = 20.0", "duration = 6.0")
+    text = text.replace("settle_after_switch = 6.0", "settle_after_switch = 1.0")
+    scen = tmp_path / "short.toml"
+    scen.write_text(text)
+    out = tmp_path / "out"
+    proc = _cli("run", str(scen), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(REQUIRED) <= set(summary)
+    assert summary["isolated_link"] == 2
+    for name in FIGURES:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    header = (out / "log.csv").read_text().splitlines()[0].split(",")
+    assert {"t", "q_1", "q_meas_2", "tau_c_1", "r_2", "phase", "normal_force"} <= set(header)
+    data = np.loadtxt(out / "log.csv", delimiter=",", skiprows=1)
+    assert data.shape == (6001, len(header))
+    assert not list(out.glob("*.partial*"))
+
+
+def test_bad_scenario_is_a_named_error_and_writes_nothing(tmp_path: Path) -> None:
+    scen = tmp_path / "bad.toml"
+    scen.write_text(PAPER_SCENARIO.read_text().replace("K = [50.0, 50.0]", "K = [50.0, -5.0]"))
+    out = tmp_path / "out"
+    proc = _cli("run", str(scen), "--out", str(out))
+    assert proc.returncode == 2
+    assert "observer.K must be > 0" in proc.stderr
+    assert not (out / "summary.json").exists()

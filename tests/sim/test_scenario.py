@@ -1,0 +1,86 @@
+"""Scenario validation: every bad key or value is named."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import pytest
+from conftest import PAPER_SCENARIO
+
+from sensorless.sim.scenario import ConfigError, load_scenario, scenario_from_dict
+
+BASE = tomllib.loads(PAPER_SCENARIO.read_text())
+
+
+def _with(path: str, value) -> dict:
+    data = copy.deepcopy(BASE)
+    *parents, key = path.split(".")
+    node = data
+    for p in parents:
+        node = node[p]
+    if value is _DELETE:
+        del node[key]
+    else:
+        node[key] = value
+    return data
+
+
+_DELETE = object()
+
+
+def test_paper_scenario_loads_with_paper_values() -> None:
+    sc = load_scenario(PAPER_SCENARIO)
+    assert sc.observer.K == (50.0, 50.0)
+    assert sc.detection.thresholds == (0.02, 0.02)
+    assert sc.sensors.resolution == pytest.approx((3.14159265 / 4096, 3.14159265 / 2048))
+    assert sc.simulation.substeps == 2
+    assert sc.obstacles[0].center == (0.4, 0.0) and sc.obstacles[0].stiffness == 50.0
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        ("observer.gain", 3.0, "unknown key observer.gain"),
+        ("bogus", 1, "unknown key bogus"),
+        ("observer.K", [50.0, -1.0], "observer.K must be > 0"),
+        ("observer.K", [50.0], "observer.K must have 2 entries"),
+        ("observer.K", "fifty", "observer.K must be an array"),
+        ("hybrid.K_Pf", 0.0, "hybrid.K_Pf must be > 0"),
+        ("hybrid.f_d", True, "hybrid.f_d must be a number"),
+        ("simulation.plant_step", 0.0003, "integer multiple"),
+        ("simulation.plant_step", 0.002, "must not exceed"),
+        ("simulation.duration", _DELETE, "missing key simulation.duration"),
+        ("supervisor.test", "psychic", r"SupervisorConfig\.test"),
+        ("sensors.seed", 1.5, "sensors.seed must be an integer"),
+        ("robot.m2", -0.1, r"Planar2RParams\.m2"),
+        ("detection.arming_delay", float("nan"), "detection.arming_delay must be finite"),
+    ],
+)
+def test_bad_values_are_named(path: str, value, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        scenario_from_dict(_with(path, value))
+
+
+def test_bad_obstacle_and_missing_table() -> None:
+    data = copy.deepcopy(BASE)
+    data["obstacles"][0]["type"] = "box"
+    with pytest.raises(ConfigError, match=r"obstacles\[0\]\.type must be 'circle'"):
+        scenario_from_dict(data)
+    data = copy.deepcopy(BASE)
+    data["obstacles"][0]["radius"] = 0.0
+    with pytest.raises(ConfigError, match=r"obstacles\[0\].*radius must be > 0"):
+        scenario_from_dict(data)
+    data = copy.deepcopy(BASE)
+    del data["hybrid"]
+    with pytest.raises(ConfigError, match=r"missing table \[hybrid\]"):
+        scenario_from_dict(data)
+
+
+def test_unreadable_and_malformed_files(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="cannot read scenario file"):
+        load_scenario(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = 'x'\n[observer\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_scenario(bad)
