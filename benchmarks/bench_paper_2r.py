@@ -53,7 +53,8 @@ def main() -> None:
     plant_rtf = _plant_rtf(5.0, sc.simulation.plant_step, sc)
     baseline_rtf = _plant_rtf(2.0, 1e-4, sc)
     print(f"closed loop, 20 s paper run     : {wall:6.2f} s wall, {loop_rtf:7.1f}x real time")
-    print(f"plant only, RK4 h={sc.simulation.plant_step * 1e3:.2f} ms       : {plant_rtf:7.1f}x real time")
+    h_ms = sc.simulation.plant_step * 1e3
+    print(f"plant only, RK4 h={h_ms:.2f} ms       : {plant_rtf:7.1f}x real time")
     print(f"baseline plant, RK4 h=0.10 ms   : {baseline_rtf:7.1f}x real time")
     print(f"ratio closed loop / baseline    : {loop_rtf / baseline_rtf:7.2f}")
 
@@ -73,7 +74,8 @@ def main() -> None:
     print(f"  raw model calls M q̇ + α       : {raw:6.2f}")
     print(f"  MomentumObserver.update       : {_per_call_us(observer_update):6.2f}")
     print(f"  ComputedTorqueController      : {_per_call_us(lambda: ct.update(q, qd)):6.2f}")
-    print(f"  one control period of plant   : {1e6 / plant_rtf * sc.simulation.control_period:6.2f}")
+    plant_us = 1e6 / plant_rtf * sc.simulation.control_period
+    print(f"  one control period of plant   : {plant_us:6.2f}")
 
 
 if __name__ == "__main__":

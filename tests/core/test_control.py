@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import pd_gravity, simulate
 from sensorless.core.control import (
     ComputedTorqueController,
     HybridForceMotionController,
@@ -15,6 +14,8 @@ from sensorless.core.control import (
 from sensorless.core.planar2r import Planar2R
 from sensorless.sim.contact import CircleObstacle
 from sensorless.sim.plant import Planar2RPlant
+
+from helpers import pd_gravity, simulate
 
 PAPER_GAINS = HybridGains(K_Ps=2.0, K_Is=1.0, K_Pf=0.01, K_If=0.1, r_min=0.005)
 PAPER_DISC = CircleObstacle(center=(0.4, 0.0), radius=0.2, stiffness=50.0)

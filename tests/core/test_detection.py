@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 from sensorless.core.detection import ThresholdDetector, isolate_link
 from sensorless.core.observer import run_observer
 from sensorless.core.planar2r import Planar2R
+
+from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 
 THR = np.array([0.02, 0.02])
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 from sensorless.core.identification import (
     NotIdentifiable,
     identify_link1,
@@ -14,6 +13,8 @@ from sensorless.core.identification import (
 )
 from sensorless.core.observer import run_observer
 from sensorless.core.planar2r import Planar2R
+
+from helpers import DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 
 Q = np.array([1.2, -0.8])
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 from sensorless.core.observer import MomentumObserver, run_observer
 from sensorless.core.planar2r import Planar2R
+
+from helpers import DISC_ON_LINK1, DISC_ON_LINK2, STRETCHED, pd_gravity, simulate
 
 
 @pytest.mark.parametrize("K", [5.0, 50.0, 2000.0])

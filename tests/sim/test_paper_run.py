@@ -11,11 +11,12 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
-from conftest import PAPER_SCENARIO
 
 from sensorless.report.summary import summarize
 from sensorless.sim.runner import run
 from sensorless.sim.scenario import Scenario, load_scenario
+
+from conftest import PAPER_SCENARIO
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,10 @@ import copy
 import tomllib
 
 import pytest
-from conftest import PAPER_SCENARIO
 
 from sensorless.sim.scenario import ConfigError, load_scenario, scenario_from_dict
+
+from conftest import PAPER_SCENARIO
 
 BASE = tomllib.loads(PAPER_SCENARIO.read_text())
 
