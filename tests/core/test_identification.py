@@ -58,3 +58,21 @@ def test_tangential_identification_in_simulated_steady_contact(model: Planar2R) 
     assert tr.link[k] == 2
     assert got.d2 == pytest.approx(tr.d[k], abs=1e-6)
     assert abs(got.Fy) == pytest.approx(tr.normal_force[k], rel=1e-5)
+
+
+def test_point_force_least_squares_round_trip_on_urdf_arm() -> None:
+    from sensorless.core.identification import identify_point_force
+    from sensorless.core.pinocchio_model import PinocchioModel
+    from sensorless.robots import PLANAR_2R_URDF
+
+    pm = PinocchioModel(PLANAR_2R_URDF)
+    q = np.array([1.1, -0.7])
+    J = pm.point_jacobian(q, "link2", np.array([0.0, 0.0, -0.25]))[[0, 2]]  # planar rows
+    F = np.array([0.3, -0.45])
+    got = identify_point_force(J, J.T @ F)
+    np.testing.assert_allclose(got.force, F, atol=1e-12)
+    assert got.rank == 2 and got.residual_norm < 1e-14
+    # link 1 only moves joint 1: J_cᵀ has rank 1, the 2-D force is not identifiable
+    J1 = pm.point_jacobian(q, "link1", np.array([0.0, 0.0, -0.1]))[[0, 2]]
+    with pytest.raises(NotIdentifiable, match="rank"):
+        identify_point_force(J1, J1.T @ F)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from sensorless.core.model import FloatArray, check_vector
 from sensorless.core.planar2r import Planar2R
 
@@ -101,3 +103,47 @@ def identify_link2_tangential(
     if abs(Fy) < min_force:
         raise NotIdentifiable(f"normal force |F_y| = {abs(Fy):.2e} N below {min_force} N")
     return Link2Contact(d2=float(r[1] / Fy), Fx=0.0, Fy=float(Fy))
+
+
+# ------------------------------------------------------------------ any serial arm
+@dataclass(frozen=True)
+class PointForce:
+    """Least-squares contact force at a known point.
+
+    Attributes
+    ----------
+    force : (m,) ndarray — force in the base frame [N] (m = rows of the contact Jacobian)
+    residual_norm : float — ``‖J_cᵀ F − r‖`` [N·m], the part of ``r`` this point cannot explain
+    rank : int — rank of ``J_cᵀ`` (``m`` when the force is fully identifiable)
+    """
+
+    force: FloatArray
+    residual_norm: float
+    rank: int
+
+
+def identify_point_force(J_c: FloatArray, r: FloatArray, rcond: float = 1e-8) -> PointForce:
+    """Force ``F`` with ``J_cᵀ F = r`` in the least-squares sense (eq. 2 inverted).
+
+    Parameters
+    ----------
+    J_c : (m, n) ndarray — linear Jacobian of the contact point [m/rad] (``m`` = 2 or 3)
+    r : (n,) ndarray — residual in steady contact [N·m]
+    rcond : float — singular values below ``rcond · σ_max`` count as zero
+
+    Raises :class:`NotIdentifiable` if ``J_cᵀ`` has rank ``< m``: some force directions do no
+    work on any joint at this point (e.g. a contact on link 1 of a 6-joint arm, or a force
+    along a line through every moving axis), and the force is not determined by ``r``.
+    """
+    J_c = np.asarray(J_c, dtype=float)
+    if J_c.ndim != 2:
+        raise ValueError(f"J_c must be a 2-D (m, n) array, got shape {J_c.shape}")
+    r = check_vector("r", r, J_c.shape[1])
+    m = J_c.shape[0]
+    F, _, rank, sv = np.linalg.lstsq(J_c.T, r, rcond=rcond)
+    if rank < m:
+        raise NotIdentifiable(
+            f"contact force not identifiable at this point: rank J_cᵀ = {rank} < {m}"
+            f" (singular values {np.round(sv, 6).tolist()})"
+        )
+    return PointForce(force=F, residual_norm=float(np.linalg.norm(J_c.T @ F - r)), rank=int(rank))
