@@ -76,3 +76,24 @@ def test_point_force_least_squares_round_trip_on_urdf_arm() -> None:
     J1 = pm.point_jacobian(q, "link1", np.array([0.0, 0.0, -0.1]))[[0, 2]]
     with pytest.raises(NotIdentifiable, match="rank"):
         identify_point_force(J1, J1.T @ F)
+
+
+def test_locate_contact_on_link2_from_residual_alone(model: Planar2R) -> None:
+    from sensorless.core.identification import locate_contact
+
+    q = np.array([1.2, -0.6])
+    R2 = model.R(q, 2)
+    normal = R2[:, 1]  # frictionless force normal to link 2 (its y axis)
+    grid = np.linspace(0.01, model.params.l2, 200)
+    J = [model.jacobian(q, 2, d) for d in grid]
+    true_k = 87
+    r = J[true_k].T @ (0.6 * normal)
+    got = locate_contact(r, J, [normal] * grid.size, tolerance=1e-9, neighbourhood=set())
+    assert got.index == true_k and got.force == pytest.approx(0.6, rel=1e-12)
+    assert got.ambiguous == ()
+    # a normal force on link 1 never moves joint 2: every link-1 point explains r equally
+    J1 = [model.jacobian(q, 1, d) for d in np.linspace(0.02, model.params.l1, 20)]
+    n1 = model.R(q, 1)[:, 1]
+    r1 = J1[5].T @ (0.4 * n1)
+    got1 = locate_contact(r1, J1, [n1] * 20, tolerance=1e-3)
+    assert len(got1.ambiguous) > 0  # eq. (9): only d1·F_y is identifiable — reported

@@ -147,3 +147,66 @@ def identify_point_force(J_c: FloatArray, r: FloatArray, rcond: float = 1e-8) ->
             f" (singular values {np.round(sv, 6).tolist()})"
         )
     return PointForce(force=F, residual_norm=float(np.linalg.norm(J_c.T @ F - r)), rank=int(rank))
+
+
+@dataclass(frozen=True)
+class ContactLocation:
+    """Result of :func:`locate_contact`.
+
+    Attributes
+    ----------
+    index : int — best candidate (smallest unexplained residual)
+    force : float — normal force magnitude at it [N], ``>= 0`` (pushing)
+    residual_norm : float — ``‖f J_cᵀ n − r‖`` at it [N·m]
+    ambiguous : tuple of int — other candidates that explain ``r`` as well (within
+        ``tolerance``); non-empty means the residual does not decide between them
+    """
+
+    index: int
+    force: float
+    residual_norm: float
+    ambiguous: tuple[int, ...]
+
+
+def locate_contact(
+    r: FloatArray,
+    jacobians: list[FloatArray],
+    normals: list[FloatArray],
+    tolerance: float,
+    neighbourhood: set[int] | None = None,
+) -> ContactLocation:
+    """Contact point among candidates, from the residual alone (no external moment).
+
+    Each candidate ``i`` is a surface point with contact Jacobian ``J_i`` ``(m, n)`` [m/rad]
+    and inward surface normal ``n_i`` ``(m,)`` (the direction a frictionless contact pushes
+    the link). The force magnitude is the least-squares ``f_i = argmin ‖f J_iᵀ n_i − r‖``
+    with ``f_i >= 0``; the point is the candidate with the smallest unexplained residual —
+    the n-joint form of the paper's tangential assumption (eq. 10 with ``²F_x = 0``).
+
+    Parameters
+    ----------
+    r : (n,) residual in steady contact [N·m]
+    tolerance : float — candidates whose unexplained residual is within ``tolerance``
+        [N·m] of the best are reported in ``ambiguous`` (excluding the best's
+        ``neighbourhood`` indices, e.g. adjacent grid points)
+    """
+    if len(jacobians) != len(normals) or not jacobians:
+        raise ValueError("jacobians and normals must be non-empty lists of equal length")
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be >= 0 N·m, got {tolerance!r}")
+    r = check_vector("r", r, np.asarray(jacobians[0]).shape[1])
+    forces, errors = [], []
+    for J, nrm in zip(jacobians, normals, strict=True):
+        a = np.asarray(J, dtype=float).T @ np.asarray(nrm, dtype=float)  # τ per unit force
+        aa = float(a @ a)
+        f = max(float(a @ r) / aa, 0.0) if aa > 0 else 0.0  # unilateral: cannot pull
+        forces.append(f)
+        errors.append(float(np.linalg.norm(f * a - r)))
+    best = int(np.argmin(errors))
+    near = neighbourhood or set()
+    ambiguous = tuple(
+        i
+        for i, e in enumerate(errors)
+        if i != best and i not in near and e <= errors[best] + tolerance
+    )
+    return ContactLocation(best, forces[best], errors[best], ambiguous)
