@@ -27,6 +27,7 @@ forgotten with time constant ``1/K``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,7 @@ def observer_step(
     q: FloatArray,
     qd: FloatArray,
     tau_prev: FloatArray,
+    phi: FloatArray | None = None,
 ) -> ObserverState:
     """One sample of the discrete residual (see module docstring). Pure function.
 
@@ -76,6 +78,7 @@ def observer_step(
     t : float — time of this sample [s], ``> state.t``
     q, qd : (n,) ndarray — measured joint position [rad] and velocity [rad/s] at ``t``
     tau_prev : (n,) ndarray — torque applied over ``[state.t, t]`` [N·m]
+    phi : (n,) ndarray, optional — ``exp(−K Δt)`` if the caller has it (fixed-rate loops)
     """
     dt = t - state.t
     if not dt > 0.0:
@@ -83,7 +86,8 @@ def observer_step(
     p = model.M(q) @ qd
     alpha = model.alpha(q, qd)
     tau_c_mean = (p - state.p) / dt - tau_prev + 0.5 * (state.alpha + alpha)
-    phi = np.exp(-K * dt)
+    if phi is None:
+        phi = np.exp(-K * dt)
     r = phi * state.r + (1.0 - phi) * tau_c_mean
     return ObserverState(t=float(t), p=p, alpha=alpha, r=r)
 
@@ -101,6 +105,8 @@ class MomentumObserver:
         self.model = model
         self.K = check_positive_vector("K", K, model.n)
         self.state: ObserverState | None = None
+        self._phi_dt = math.nan
+        self._phi = np.ones(model.n)
 
     def reset(self, t: float, q: FloatArray, qd: FloatArray) -> None:
         """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
@@ -117,6 +123,9 @@ class MomentumObserver:
         if self.state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
         n = self.model.n
+        dt = t - self.state.t
+        if dt != self._phi_dt:  # exp(−K Δt) is recomputed only when the sample time changes
+            self._phi_dt, self._phi = dt, np.exp(-self.K * dt)
         self.state = observer_step(
             self.model,
             self.K,
@@ -125,6 +134,7 @@ class MomentumObserver:
             check_vector("q", q, n),
             check_vector("qd", qd, n),
             check_vector("tau_prev", tau_prev, n),
+            self._phi,
         )
         return self.state.r
 

@@ -122,6 +122,10 @@ class PinocchioModel:
         self.model.gravity.linear = g
         self.data = self.model.createData()
         self.joint_names = tuple(self.model.names[1:])
+        # Some Pinocchio versions fill only the upper triangle in crba: detect it once.
+        probe = pin.crba(self.model, self.data, 0.1 * np.arange(1.0, n + 1.0)).copy()
+        self._crba_full = bool(np.array_equal(probe, probe.T))
+        self._lower = np.tril_indices(n, -1)
 
     @property
     def n(self) -> int:
@@ -130,8 +134,10 @@ class PinocchioModel:
 
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(n, n)`` [kg·m²] (crba, armature included)."""
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, q).copy()
+        if not self._crba_full:
+            M[self._lower] = M.T[self._lower]
+        return M
 
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis matrix ``(n, n)`` [kg·m²/s] with ``Ṁ − 2C`` skew-symmetric."""
