@@ -113,6 +113,15 @@ def test_small_residual_holds_direction_without_spike(model: Planar2R) -> None:
         assert np.linalg.norm(b.tau - a.tau) < 0.1
 
 
+def test_bad_reference_shape_named(model: Planar2R) -> None:
+    ctrl = HybridForceMotionController(model, PAPER_GAINS)
+    ctrl.reset(np.array([-0.06, -0.04]))
+    with pytest.raises(ValueError, match=r"s_d and sd_dot must have shape \(1,\)"):
+        ctrl.update(
+            1e-3, np.zeros(2), np.zeros(2), np.array([-0.06, -0.04]), np.zeros(2), np.zeros(2), 0.1
+        )
+
+
 def test_bad_gains_named() -> None:
     with pytest.raises(ValueError, match=r"HybridGains\.K_If"):
         HybridGains(K_Ps=2.0, K_Is=1.0, K_Pf=0.01, K_If=0.0, r_min=0.005)

@@ -8,11 +8,16 @@ one sample at a time.
 from sensorless.core.control import ComputedTorqueController, HybridForceMotionController
 from sensorless.core.detection import Detection, ThresholdDetector, isolate_link
 from sensorless.core.identification import (
+    ContactLocation,
     Link1Contact,
     Link2Contact,
+    NotIdentifiable,
+    PointForce,
     identify_link1,
     identify_link2_end_effector,
     identify_link2_tangential,
+    identify_point_force,
+    locate_contact,
 )
 from sensorless.core.model import RobotModel
 from sensorless.core.observer import MomentumObserver, ObserverState, observer_step, run_observer
@@ -21,15 +26,18 @@ from sensorless.core.supervisor import Phase, Supervisor, SupervisorConfig
 
 __all__ = [
     "ComputedTorqueController",
+    "ContactLocation",
     "Detection",
     "HybridForceMotionController",
     "Link1Contact",
     "Link2Contact",
     "MomentumObserver",
+    "NotIdentifiable",
     "ObserverState",
     "Phase",
     "Planar2R",
     "Planar2RParams",
+    "PointForce",
     "RobotModel",
     "Supervisor",
     "SupervisorConfig",
@@ -37,7 +45,9 @@ __all__ = [
     "identify_link1",
     "identify_link2_end_effector",
     "identify_link2_tangential",
+    "identify_point_force",
     "isolate_link",
+    "locate_contact",
     "observer_step",
     "run_observer",
 ]

@@ -176,6 +176,11 @@ class HybridForceMotionController:
         """
         if self._r_hat is None or self._T is None:
             raise RuntimeError("HybridForceMotionController.update called before reset(r)")
+        if np.shape(s_d) != (self.model.n - 1,) or np.shape(sd_dot) != (self.model.n - 1,):
+            raise ValueError(
+                f"s_d and sd_dot must have shape ({self.model.n - 1},),"
+                f" got {np.shape(s_d)} and {np.shape(sd_dot)}"
+            )
         g = self.gains
         f = float(np.linalg.norm(r))
         held = f < g.r_min

@@ -119,16 +119,12 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     omega = 2.0 * math.pi * hyb_cfg.s_frequency
 
     N = round(sim.duration / Ts) + 1
-    nan2 = np.full((N, 2), np.nan)
-    L = {
-        name: np.zeros((N, 2))
-        for name in ("q", "qd", "q_meas", "qd_meas", "tau", "tau_c", "r", "contact_point")
-    }
+    L = {name: np.zeros((N, 2)) for name in ("q", "qd", "q_meas", "qd_meas", "tau", "tau_c", "r")}
+    L["contact_point"] = np.full((N, 2), np.nan)
     L1 = {name: np.full(N, np.nan) for name in ("f", "f_d", "s", "s_d", "contact_angle")}
     L1.update({name: np.zeros(N) for name in ("contact_d", "normal_force", "penetration")})
     phase_log = np.zeros(N, dtype=np.int64)
     link_log = np.zeros(N, dtype=np.int64)
-    L["contact_point"] = nan2
 
     tau = np.zeros(2)
     t = 0.0
