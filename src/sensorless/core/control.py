@@ -20,12 +20,17 @@ residual below ``r_min`` (no direction has ever been trusted).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, RobotModel, check_positive_vector, check_vector
+from sensorless.core.model import (
+    FloatArray,
+    RobotModel,
+    check_positive_vector,
+    check_scalar,
+    check_vector,
+)
 
 
 class ComputedTorqueController:
@@ -112,9 +117,7 @@ class HybridGains:
 
     def __post_init__(self) -> None:
         for name in ("K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"HybridGains.{name} must be a finite number > 0, got {value!r}")
+            check_scalar(f"HybridGains.{name}", getattr(self, name))
 
 
 class HybridForceMotionController:

@@ -6,6 +6,7 @@ Names follow Pinocchio: ``M`` (crba), ``C`` (Coriolis matrix), ``g`` (generalize
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -51,6 +52,19 @@ def check_vector(name: str, value: object, n: int) -> FloatArray:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = False) -> float:
+    """Return ``value`` as a float if it is a finite number ``> 0`` (``>= 0`` with
+    ``allow_zero``), else raise ``ValueError`` naming ``name``, the bound and ``unit``."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if ok:
+        v = float(value)
+        ok = math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound}{' ' + unit if unit else ''}, got {value!r}")
+    return float(value)
 
 
 def check_positive_vector(name: str, value: object, n: int) -> FloatArray:

@@ -15,7 +15,6 @@ Units: SI (rad, m, kg, N·m).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, check_scalar
 
 
 @dataclass(frozen=True)
@@ -50,10 +49,7 @@ class JointFriction:
                 raise ValueError(f"JointFriction.{name} must have {n} entries like viscous")
         if any(not (v >= 0) for v in self.viscous + self.coulomb):
             raise ValueError("JointFriction.viscous and .coulomb must be >= 0")
-        if not (math.isfinite(self.smooth_velocity) and self.smooth_velocity > 0):
-            raise ValueError(
-                f"JointFriction.smooth_velocity must be > 0 rad/s, got {self.smooth_velocity!r}"
-            )
+        check_scalar("JointFriction.smooth_velocity", self.smooth_velocity, "rad/s")
 
     def torque(self, qd: FloatArray) -> FloatArray:
         """Friction torque ``(n,)`` [N·m] at joint velocity ``qd`` ``(n,)`` [rad/s]."""

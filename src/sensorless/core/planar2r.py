@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, check_scalar
 
 
 @dataclass(frozen=True)
@@ -44,13 +44,8 @@ class Planar2RParams:
 
     def __post_init__(self) -> None:
         for name in ("m1", "m2", "l1", "l2", "I1", "I2", "h1", "h2"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"Planar2RParams.{name} must be a finite number > 0, got {value!r}"
-                )
-        if not (math.isfinite(self.g0) and self.g0 >= 0):
-            raise ValueError(f"Planar2RParams.g0 must be finite and >= 0, got {self.g0!r}")
+            check_scalar(f"Planar2RParams.{name}", getattr(self, name))
+        check_scalar("Planar2RParams.g0", self.g0, "m/s²", allow_zero=True)
         if self.h1 > self.l1 or self.h2 > self.l2:
             raise ValueError("Planar2RParams: centre of mass must lie on the link (h_k <= l_k)")
 

@@ -18,7 +18,6 @@ because it is not motion. ``"velocity"`` keeps the paper's literal test.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from enum import IntEnum
@@ -26,7 +25,7 @@ from enum import IntEnum
 import numpy as np
 
 from sensorless.core.detection import Detection
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, check_scalar
 
 
 class Phase(IntEnum):
@@ -56,12 +55,8 @@ class SupervisorConfig:
     test: str = "displacement"
 
     def __post_init__(self) -> None:
-        for name in ("v_thres", "dwell"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"SupervisorConfig.{name} must be a finite number > 0, got {value!r}"
-                )
+        check_scalar("SupervisorConfig.v_thres", self.v_thres, "rad/s")
+        check_scalar("SupervisorConfig.dwell", self.dwell, "s")
         if self.test not in QUASI_STATIC_TESTS:
             raise ValueError(
                 f"SupervisorConfig.test must be one of {QUASI_STATIC_TESTS}, got {self.test!r}"

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, check_scalar
 from sensorless.core.planar2r import Planar2R
 
 
@@ -40,12 +40,9 @@ class CircleObstacle:
     def __post_init__(self) -> None:
         if len(self.center) != 2 or not all(math.isfinite(c) for c in self.center):
             raise ValueError(f"obstacle center must be 2 finite numbers [m], got {self.center!r}")
-        if not (math.isfinite(self.radius) and self.radius > 0):
-            raise ValueError(f"obstacle radius must be > 0 m, got {self.radius!r}")
-        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
-            raise ValueError(f"obstacle stiffness must be > 0 N/m, got {self.stiffness!r}")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"obstacle damping must be >= 0 N·s/m, got {self.damping!r}")
+        check_scalar("obstacle radius", self.radius, "m")
+        check_scalar("obstacle stiffness", self.stiffness, "N/m")
+        check_scalar("obstacle damping", self.damping, "N·s/m", allow_zero=True)
 
 
 @dataclass(frozen=True)

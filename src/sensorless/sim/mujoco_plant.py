@@ -22,7 +22,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from sensorless.core.model import FloatArray, check_vector
+from sensorless.core.model import FloatArray, check_scalar, check_vector
 from sensorless.sim.plant import SimulationDiverged
 
 
@@ -39,11 +39,9 @@ class SphereObstacle:
     def __post_init__(self) -> None:
         if len(self.center) != 3 or not all(math.isfinite(c) for c in self.center):
             raise ValueError(f"sphere center must be 3 finite numbers [m], got {self.center!r}")
-        for name in ("radius", "stiffness"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"sphere {name} must be > 0, got {getattr(self, name)!r}")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"sphere damping must be >= 0 N·s/m, got {self.damping!r}")
+        check_scalar("sphere radius", self.radius, "m")
+        check_scalar("sphere stiffness", self.stiffness, "N/m")
+        check_scalar("sphere damping", self.damping, "N·s/m", allow_zero=True)
 
 
 @dataclass(frozen=True)
@@ -61,19 +59,19 @@ class BoxObstacle:
             raise ValueError("box center and half_size must have 3 entries [m]")
         if any(not (h > 0) for h in self.half_size):
             raise ValueError(f"box half_size must be > 0 m, got {self.half_size!r}")
-        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
-            raise ValueError(f"box stiffness must be > 0 N/m, got {self.stiffness!r}")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ValueError(f"box damping must be >= 0 N·s/m, got {self.damping!r}")
+        check_scalar("box stiffness", self.stiffness, "N/m")
+        check_scalar("box damping", self.damping, "N·s/m", allow_zero=True)
 
 
 Obstacle = SphereObstacle | BoxObstacle
 
-_CONTACT_TYPES = {
-    int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
-    int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL),
-    int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
-}
+_CONTACT_TYPES = np.array(  # built once: the mask is taken every MuJoCo step
+    [
+        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
+        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL),
+        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
+    ]
+)
 
 
 class MujocoPlant:
@@ -173,7 +171,7 @@ class MujocoPlant:
         d = self.data
         if d.nefc == 0:
             return np.zeros(self.n)
-        mask = np.isin(d.efc_type[: d.nefc], list(_CONTACT_TYPES))
+        mask = np.isin(d.efc_type[: d.nefc], _CONTACT_TYPES)
         force = np.where(mask, d.efc_force[: d.nefc], 0.0)
         out = np.zeros(self.n)
         mujoco.mj_mulJacTVec(self.model, d, out, force)
