@@ -37,6 +37,29 @@ def test_computed_torque_gives_linear_error_dynamics(model: Planar2R) -> None:
     assert errors[1] < 1e-3
 
 
+def test_computed_torque_tracks_a_trajectory(model: Planar2R) -> None:
+    # started on the reference, the exact-model CT error stays at the O(Δt) sampling level,
+    # while the same law without feed-forward (regulation to the moving set point) lags
+    w = np.array([6.0, 6.0])
+    ct = ComputedTorqueController(model, w**2, 2 * w, np.zeros(2))
+
+    def ref(t: float):  # q_d = 0.5 (1 − cos t): starts at rest at q = 0
+        one = np.ones(2)
+        return (0.5 * (1 - np.cos(t)) * one, 0.5 * np.sin(t) * one, 0.5 * np.cos(t) * one)
+
+    tr = simulate(model, (), np.zeros(2), lambda t, q, qd: ct.update(q, qd, ref(t)), 2.0, 2.5e-4, 4)
+    q_ref = 0.5 * (1 - np.cos(tr.t))[:, None]
+    assert np.abs(tr.q - q_ref).max() < 2e-3
+    ct_lag = ComputedTorqueController(model, w**2, 2 * w, np.zeros(2))
+
+    def regulate(t, q, qd):
+        ct_lag.q_d = ref(t)[0]
+        return ct_lag.update(q, qd)
+
+    lag = simulate(model, (), np.zeros(2), regulate, 2.0, 2.5e-4, 4)
+    assert np.abs(lag.q - q_ref).max() > 20 * np.abs(tr.q - q_ref).max()
+
+
 def test_tangent_basis_is_orthonormal_and_continuous() -> None:
     rng = np.random.default_rng(1)
     for n in (2, 3, 7):

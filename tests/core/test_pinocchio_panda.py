@@ -6,7 +6,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.pinocchio_model import (
+    PinocchioModel,
+    candidate_jacobians,
+    surface_candidates,
+)
 from sensorless.robots import example_robot_data_urdf
 
 FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
@@ -40,3 +44,71 @@ def test_identities(panda: PinocchioModel, q: np.ndarray, qd: np.ndarray) -> Non
     np.testing.assert_allclose(S + S.T, 0.0, atol=1e-8)  # Ṁ − 2C skew
     rnea = pin.rnea(panda.model, panda.data, q, qd, np.zeros(7))
     np.testing.assert_allclose(panda.C(q, qd) @ qd + panda.g(q), rnea, atol=1e-12)
+
+
+@pytest.mark.parametrize(("q", "qd"), STATES)
+def test_nle_is_coriolis_plus_gravity(panda: PinocchioModel, q, qd) -> None:
+    np.testing.assert_allclose(panda.nle(q, qd), panda.C(q, qd) @ qd + panda.g(q), atol=1e-10)
+
+
+COLLISION_URDF = example_robot_data_urdf("panda_description/urdf/panda_collision.urdf")
+
+
+@pytest.mark.parametrize("joint", [2, 4, 7])
+def test_surface_candidates_lie_on_the_collision_shapes(joint: int) -> None:
+    # independent reference: coal's own signed distance from each point to the link's shapes
+    import coal
+
+    arm = PinocchioModel(COLLISION_URDF, FINGERS)
+    cand = surface_candidates(arm, COLLISION_URDF, joint, spacing=0.02)
+    geom = pin.buildGeomFromUrdf(arm.model, str(COLLISION_URDF), pin.GeometryType.COLLISION)
+    shapes = [o for o in geom.geometryObjects if o.parentJoint == joint]
+    probe = coal.Sphere(1e-9)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    for p, nrm in zip(cand.points[::7], cand.normals[::7], strict=True):
+        assert np.linalg.norm(nrm) == pytest.approx(1.0)
+        dists = []
+        for o in shapes:
+            res.clear()
+            tf = coal.Transform3s(np.eye(3), p)
+            coal.distance(
+                o.geometry,
+                coal.Transform3s(o.placement.rotation, o.placement.translation),
+                probe,
+                tf,
+                req,
+                res,
+            )
+            dists.append(res.min_distance)
+        assert min(dists) == pytest.approx(0.0, abs=1e-6)  # on one surface, inside none
+        # the inward normal points into the link: a point just along it is inside a shape
+        res.clear()
+        inner = coal.Transform3s(np.eye(3), p + 1e-3 * nrm)
+        assert (
+            min(
+                coal.distance(
+                    o.geometry,
+                    coal.Transform3s(o.placement.rotation, o.placement.translation),
+                    probe,
+                    inner,
+                    req,
+                    res,
+                )
+                for o in shapes
+            )
+            < 0
+        )
+
+
+def test_candidate_jacobians_match_point_jacobian() -> None:
+    arm = PinocchioModel(COLLISION_URDF, FINGERS)
+    cand = surface_candidates(arm, COLLISION_URDF, 5, spacing=0.03)
+    q = STATES[0][0]
+    P, _, J = candidate_jacobians(arm, q, cand)
+    for k in (0, len(P) // 2, len(P) - 1):
+        np.testing.assert_allclose(
+            J[k], arm.point_jacobian(q, "panda_joint5", cand.points[k]), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            P[k], arm.point_position(q, "panda_joint5", cand.points[k]), atol=1e-12
+        )

@@ -34,10 +34,10 @@ from sensorless.core.model import (
 
 
 class ComputedTorqueController:
-    """Computed torque (feedback linearization) regulation to ``q_d``.
+    """Computed torque (feedback linearization): regulation to ``q_d`` or trajectory tracking.
 
-    ``τ = M(q) [K_p (q_d − q) − K_d q̇] + C(q, q̇) q̇ + g(q)`` gives ``ë = −K_d ė − K_p e``
-    in free motion.
+    ``τ = M(q) [q̈_d + K_p (q_d − q) + K_d (q̇_d − q̇)] + C(q, q̇) q̇ + g(q)`` gives
+    ``ë = −K_d ė − K_p e`` in free motion (``q̇_d = q̈_d = 0`` for regulation).
 
     Parameters
     ----------
@@ -55,11 +55,24 @@ class ComputedTorqueController:
         self.Kd = check_positive_vector("Kd", Kd, model.n)
         self.q_d = check_vector("q_d", q_d, model.n)
 
-    def update(self, q: FloatArray, qd: FloatArray) -> FloatArray:
-        """Torque ``(n,)`` [N·m] from measured ``q`` (n,) [rad] and ``qd`` (n,) [rad/s]."""
+    def update(
+        self,
+        q: FloatArray,
+        qd: FloatArray,
+        reference: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    ) -> FloatArray:
+        """Torque ``(n,)`` [N·m] from measured ``q`` (n,) [rad] and ``qd`` (n,) [rad/s].
+
+        ``reference = (q_d, q̇_d, q̈_d)``, each ``(n,)`` [rad, rad/s, rad/s²], tracks a
+        trajectory and replaces the fixed set point for this sample.
+        """
         m = self.model
-        v = self.Kp * (self.q_d - q) - self.Kd * qd
-        return m.M(q) @ v + m.C(q, qd) @ qd + m.g(q)
+        if reference is None:
+            v = self.Kp * (self.q_d - q) - self.Kd * qd
+        else:
+            q_d, qd_d, qdd_d = reference
+            v = qdd_d + self.Kp * (q_d - q) + self.Kd * (qd_d - qd)
+        return m.M(q) @ v + m.nle(q, qd)
 
 
 def tangent_basis(r_hat: FloatArray, T_prev: FloatArray | None = None) -> FloatArray:
@@ -199,5 +212,5 @@ class HybridForceMotionController:
         u_s = sd_dot + g.K_Ps * e_s + g.K_Is * self._int_s  # eq. (17)
         u_f = f_d + (g.K_Pf - 1.0) * e_f + g.K_If * self._int_f  # eq. (17)
         m = self.model
-        tau = m.M(q) @ (T @ u_s) - r_hat * u_f + m.C(q, qd) @ qd + m.g(q)  # eq. (15)
+        tau = m.M(q) @ (T @ u_s) - r_hat * u_f + m.nle(q, qd)  # eq. (15)
         return HybridCommand(tau=tau, f=f, s=s, r_hat=r_hat.copy(), direction_held=held)

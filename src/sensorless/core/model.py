@@ -36,6 +36,10 @@ class RobotModel(Protocol):
         """Generalized gravity ``(n,)`` [N·m]."""
         ...
 
+    def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Nonlinear effects ``C(q, q̇) q̇ + g(q)`` ``(n,)`` [N·m] (Pinocchio's name)."""
+        ...
+
     def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``α = g − Cᵀ q̇`` ``(n,)`` [N·m], eq. (4): ``ṗ = τ + τ_c − α``."""
         ...

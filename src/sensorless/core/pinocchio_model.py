@@ -15,6 +15,7 @@ Units: SI (rad, m, kg, N·m).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -143,6 +144,11 @@ class PinocchioModel:
         """Generalized gravity ``(n,)`` [N·m]."""
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
+    def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``C(q, q̇) q̇ + g(q)`` ``(n,)`` [N·m] (``pin.nonLinearEffects``, one RNEA pass;
+        rigid body only: the friction model is not in it)."""
+        return pin.nonLinearEffects(self.model, self.data, q, qd).copy()
+
     def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``α = g − Cᵀ q̇ (+ τ_friction(q̇))`` ``(n,)`` [N·m], eq. (4)."""
         C = pin.computeCoriolisMatrix(self.model, self.data, q, qd)
@@ -177,3 +183,150 @@ class PinocchioModel:
         fid = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[fid].act(np.asarray(point, dtype=float))
+
+
+# ------------------------------------------------------------ contact-location candidates
+@dataclass(frozen=True)
+class SurfaceCandidates:
+    """Candidate contact points on one link's collision geometry.
+
+    Attributes
+    ----------
+    joint : int — 1-based joint that moves the link (Pinocchio joint index)
+    points : (k, 3) ndarray — points in that joint's frame [m]
+    normals : (k, 3) ndarray — unit inward normals in that frame: the direction a
+        frictionless contact pushes the link
+    """
+
+    joint: int
+    points: FloatArray
+    normals: FloatArray
+
+
+def _sphere_points(radius: float, spacing: float) -> tuple[FloatArray, FloatArray]:
+    k = max(8, math.ceil(4.0 * math.pi * radius**2 / spacing**2))
+    i = np.arange(k) + 0.5
+    z = 1.0 - 2.0 * i / k  # Fibonacci lattice: near-uniform points
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * i
+    u = np.column_stack([np.sqrt(1 - z**2) * np.cos(phi), np.sqrt(1 - z**2) * np.sin(phi), z])
+    return radius * u, u
+
+
+def _cylinder_points(
+    radius: float, half_length: float, spacing: float
+) -> tuple[FloatArray, FloatArray]:
+    n_t = max(8, math.ceil(2.0 * math.pi * radius / spacing))
+    n_z = max(2, math.ceil(2.0 * half_length / spacing) + 1)
+    th, z = np.meshgrid(np.linspace(0, 2 * math.pi, n_t, endpoint=False), np.linspace(-1, 1, n_z))
+    u = np.column_stack([np.cos(th.ravel()), np.sin(th.ravel()), np.zeros(th.size)])
+    pts = [np.column_stack([radius * u[:, :2], half_length * z.ravel()])]
+    nrm = [u]
+    for side in (-1.0, 1.0):  # end caps: concentric rings
+        for rho in np.arange(0.0, radius, spacing):
+            m = max(1, math.ceil(2.0 * math.pi * rho / spacing))
+            a = np.linspace(0, 2 * math.pi, m, endpoint=False)
+            z_cap = np.full(m, side * half_length)
+            pts.append(np.column_stack([rho * np.cos(a), rho * np.sin(a), z_cap]))
+            nrm.append(np.tile([0.0, 0.0, side], (m, 1)))
+    return np.vstack(pts), np.vstack(nrm)
+
+
+def _box_points(half: FloatArray, spacing: float) -> tuple[FloatArray, FloatArray]:
+    pts, nrm = [], []
+    for axis in range(3):
+        a, b = [i for i in range(3) if i != axis]
+        ga = np.linspace(-half[a], half[a], max(2, math.ceil(2 * half[a] / spacing) + 1))
+        gb = np.linspace(-half[b], half[b], max(2, math.ceil(2 * half[b] / spacing) + 1))
+        A, B = np.meshgrid(ga, gb)
+        for side in (-1.0, 1.0):
+            p = np.zeros((A.size, 3))
+            p[:, a], p[:, b], p[:, axis] = A.ravel(), B.ravel(), side * half[axis]
+            n = np.zeros_like(p)
+            n[:, axis] = side
+            pts.append(p)
+            nrm.append(n)
+    return np.vstack(pts), np.vstack(nrm)
+
+
+def _inside(shape: object, local: FloatArray, margin: float) -> np.ndarray:
+    """Mask of points (k, 3), given in the shape's frame, strictly inside it by ``margin``."""
+    kind = type(shape).__name__
+    if kind == "Sphere":
+        return np.linalg.norm(local, axis=1) < shape.radius - margin
+    if kind == "Cylinder":
+        radial = np.linalg.norm(local[:, :2], axis=1)
+        return (radial < shape.radius - margin) & (np.abs(local[:, 2]) < shape.halfLength - margin)
+    if kind == "Capsule":
+        z = np.clip(local[:, 2], -shape.halfLength, shape.halfLength)
+        d = np.linalg.norm(local - np.column_stack([0 * z, 0 * z, z]), axis=1)
+        return d < shape.radius - margin
+    if kind == "Box":
+        return np.all(np.abs(local) < np.asarray(shape.halfSide) - margin, axis=1)
+    return np.zeros(len(local), dtype=bool)
+
+
+def _shape_points(shape: object, spacing: float) -> tuple[FloatArray, FloatArray]:
+    kind = type(shape).__name__
+    if kind == "Sphere":
+        return _sphere_points(shape.radius, spacing)
+    if kind == "Cylinder":
+        return _cylinder_points(shape.radius, shape.halfLength, spacing)
+    if kind == "Capsule":
+        p, n = _cylinder_points(shape.radius, shape.halfLength, spacing)
+        lateral = n[:, 2] == 0.0
+        sp, sn = _sphere_points(shape.radius, spacing)
+        caps = [(sp + np.array([0.0, 0.0, s * shape.halfLength]), sn) for s in (-1, 1)]
+        return (
+            np.vstack([p[lateral]] + [c[0] for c in caps]),
+            np.vstack([n[lateral]] + [c[1] for c in caps]),
+        )
+    if kind == "Box":
+        return _box_points(np.asarray(shape.halfSide), spacing)
+    raise ValueError(f"collision shape {kind} is not supported (sphere, cylinder, capsule, box)")
+
+
+def surface_candidates(
+    model: PinocchioModel, urdf: str | Path, joint: int, spacing: float = 0.01
+) -> SurfaceCandidates:
+    """Points every ``spacing`` [m] on the collision primitives moved by ``joint`` (1-based).
+
+    The URDF's ``<collision>`` shapes (spheres, cylinders, capsules, boxes) are read with
+    ``pin.buildGeomFromUrdf``; points inside another shape of the same link are dropped
+    (e.g. a cylinder's end caps inside the spheres that make it a capsule).
+    """
+    check_scalar("spacing", spacing, "m")
+    if not 1 <= joint <= model.n:
+        raise ValueError(f"joint must be in 1..{model.n}, got {joint!r}")
+    geom = pin.buildGeomFromUrdf(model.model, str(urdf), pin.GeometryType.COLLISION)
+    shapes = [(o.geometry, o.placement) for o in geom.geometryObjects if o.parentJoint == joint]
+    if not shapes:
+        raise ValueError(f"joint {joint} moves no collision geometry in {Path(urdf).name}")
+    pts, nrm = [], []
+    for i, (shape, placement) in enumerate(shapes):
+        p, n = _shape_points(shape, spacing)
+        R, c = placement.rotation, placement.translation
+        p_j, n_j = p @ R.T + c, n @ R.T
+        keep = np.ones(len(p_j), dtype=bool)
+        for k, (other, pl) in enumerate(shapes):
+            if k != i:
+                local = (p_j - pl.translation) @ pl.rotation
+                keep &= ~_inside(other, local, 1e-6)
+        pts.append(p_j[keep])
+        nrm.append(-n_j[keep])  # inward: a contact pushes the surface in
+    return SurfaceCandidates(joint, np.vstack(pts), np.vstack(nrm))
+
+
+def candidate_jacobians(
+    model: PinocchioModel, q: FloatArray, candidates: SurfaceCandidates
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """World points ``(k, 3)`` [m], inward normals ``(k, 3)`` and linear Jacobians
+    ``(k, 3, n)`` [m/rad] of the candidates at configuration ``q`` (n,) [rad]."""
+    pin.forwardKinematics(model.model, model.data, q)
+    J = pin.computeJointJacobian(model.model, model.data, q, candidates.joint)  # LOCAL
+    oMi = model.data.oMi[candidates.joint]
+    R = oMi.rotation
+    Jv, Jw = R @ J[:3], R @ J[3:]  # world-aligned, at the joint origin
+    r = candidates.points @ R.T  # joint origin → point, world axes
+    # v_p = v_o + ω × r  →  J_p = J_v − [r]_× J_ω, for every candidate at once
+    Jp = Jv[None] - np.cross(r[:, None, :], Jw.T[None, :, :]).transpose(0, 2, 1)
+    return r + oMi.translation, candidates.normals @ R.T, Jp

@@ -99,6 +99,10 @@ class Planar2R:
         h = self._b * math.sin(q[1])
         return np.array([-h * (2.0 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2])
 
+    def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``C(q, q̇) q̇ + g(q)`` ``(2,)`` [N·m]."""
+        return self.coriolis(q, qd) + self.g(q)
+
     def g(self, q: FloatArray) -> FloatArray:
         """Generalized gravity ``(2,)`` [N·m]."""
         s12 = math.sin(q[0] + q[1])

@@ -1,21 +1,38 @@
-"""MuJoCo as an independent plant for any URDF arm, with sphere and box obstacles.
+"""MuJoCo as an independent plant for any URDF arm, with compliant sphere and box obstacles.
 
 Model matching (on by default, stated here because the observer's model must not silently
 differ from the plant): URDF joint damping, armature and friction loss are set to zero and
-joint limits are switched off, unless given explicitly; robot geoms collide only with
-obstacles (no self-collision); every contact is frictionless (``condim = 1``).
+joint limits are switched off, unless asked for; locked joints (e.g. gripper fingers) are
+removed and their bodies welded at the locked value, as ``pin.buildReducedModel`` does;
+mimic equalities of removed joints go with them. Robot geoms collide only with obstacles (no
+self-collision) and every contact is frictionless (``condim = 1``).
 
-Ground truth: the contact joint torque ``τ_c = Σ J_efcᵀ f_efc`` over the constraint rows of
-type contact only (joint-limit and equality rows are not collisions). With the Euler
-integrator, the constraint forces computed in ``mj_step`` act over ``[t_k, t_{k+1}]``; this
-plant stores them after each step as :attr:`tau_c_last_step`, to be compared with the
-residual at ``k+1``.
+Compliant obstacles
+-------------------
+MuJoCo's contact is a soft *constraint*, not a spring: its force cancels the unconstrained
+acceleration plus a reference-acceleration term, so no contact parameter is a stiffness in
+N/m. A compliant obstacle of stiffness ``K_c`` [N/m] is therefore built as what it
+physically is: a rigid sphere or box on three orthogonal slide joints, each a spring
+``K_c`` with damping ``b`` [N·s/m], of mass ``m`` [kg], gravity-compensated. In a
+quasi-static contact the force is ``K_c δ`` with ``δ`` the obstacle's displacement along the
+contact normal (the paper's ``K_c`` × penetration); the robot–obstacle contact itself is
+near-rigid (``solref`` time constant ``contact_timeconst``, default ``max(2 ms, 2 h)``).
+``stiffness = inf`` gives an obstacle fixed in the world.
+
+Ground truth
+------------
+The contact joint torque ``τ_c = Σ J_efcᵀ f_efc`` over constraint rows of type *contact*
+only, restricted to the robot's joints (joint-limit and equality rows are not collisions).
+With the Euler integrator the constraint forces computed in ``mj_step`` act over
+``[t_k, t_{k+1}]``; :attr:`tau_c_last_step` is their mean over a :meth:`step` call, to be
+compared with the residual at its end. :meth:`contacts` gives each contact's robot link,
+world point and world force on the robot.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,41 +43,51 @@ from sensorless.core.model import FloatArray, check_scalar, check_vector
 from sensorless.sim.plant import SimulationDiverged
 
 
+def _check_center(name: str, center: Sequence[float]) -> None:
+    if len(center) != 3 or not all(math.isfinite(c) for c in center):
+        raise ValueError(f"{name} must be 3 finite numbers [m], got {center!r}")
+
+
+def _check_mount(kind: str, stiffness: float, damping: float, mass: float) -> None:
+    if not (stiffness > 0):  # inf allowed: a fixed obstacle
+        raise ValueError(f"{kind} stiffness must be > 0 N/m (inf = fixed), got {stiffness!r}")
+    check_scalar(f"{kind} damping", damping, "N·s/m", allow_zero=True)
+    check_scalar(f"{kind} mass", mass, "kg")
+
+
 @dataclass(frozen=True)
 class SphereObstacle:
-    """Sphere fixed in the world: ``center`` (3,) [m], ``radius`` [m], contact ``stiffness``
-    [N/m] and ``damping`` [N·s/m] (MuJoCo direct ``solref = (−stiffness, −damping)``)."""
+    """Sphere at rest at ``center`` (3,) [m], ``radius`` [m], mounted on an isotropic spring
+    of ``stiffness`` [N/m] (``inf``: fixed) with ``damping`` [N·s/m] and ``mass`` [kg]."""
 
     center: tuple[float, float, float]
     radius: float
     stiffness: float
     damping: float = 0.0
+    mass: float = 0.1
 
     def __post_init__(self) -> None:
-        if len(self.center) != 3 or not all(math.isfinite(c) for c in self.center):
-            raise ValueError(f"sphere center must be 3 finite numbers [m], got {self.center!r}")
+        _check_center("sphere center", self.center)
         check_scalar("sphere radius", self.radius, "m")
-        check_scalar("sphere stiffness", self.stiffness, "N/m")
-        check_scalar("sphere damping", self.damping, "N·s/m", allow_zero=True)
+        _check_mount("sphere", self.stiffness, self.damping, self.mass)
 
 
 @dataclass(frozen=True)
 class BoxObstacle:
-    """Box fixed in the world: ``center`` (3,) [m], ``half_size`` (3,) [m], axis-aligned,
-    contact ``stiffness`` [N/m] and ``damping`` [N·s/m]."""
+    """Axis-aligned box at rest at ``center`` (3,) [m] with ``half_size`` (3,) [m], mounted
+    like :class:`SphereObstacle` (``stiffness`` [N/m], ``damping`` [N·s/m], ``mass`` [kg])."""
 
     center: tuple[float, float, float]
     half_size: tuple[float, float, float]
     stiffness: float
     damping: float = 0.0
+    mass: float = 0.1
 
     def __post_init__(self) -> None:
-        if len(self.center) != 3 or len(self.half_size) != 3:
-            raise ValueError("box center and half_size must have 3 entries [m]")
-        if any(not (h > 0) for h in self.half_size):
-            raise ValueError(f"box half_size must be > 0 m, got {self.half_size!r}")
-        check_scalar("box stiffness", self.stiffness, "N/m")
-        check_scalar("box damping", self.damping, "N·s/m", allow_zero=True)
+        _check_center("box center", self.center)
+        if len(self.half_size) != 3 or any(not (h > 0) for h in self.half_size):
+            raise ValueError(f"box half_size must be 3 numbers > 0 m, got {self.half_size!r}")
+        _check_mount("box", self.stiffness, self.damping, self.mass)
 
 
 Obstacle = SphereObstacle | BoxObstacle
@@ -74,17 +101,57 @@ _CONTACT_TYPES = np.array(  # built once: the mask is taken every MuJoCo step
 )
 
 
+@dataclass(frozen=True)
+class Contact:
+    """One robot–obstacle contact: robot ``link`` (1-based, joint ``link`` moves it),
+    ``obstacle`` index, world ``point`` (3,) [m], world ``force`` (3,) [N] on the robot,
+    ``body`` name of the MuJoCo body touched."""
+
+    link: int
+    obstacle: int
+    point: FloatArray
+    force: FloatArray
+    body: str
+
+
+def _axis_angle_quat(axis: FloatArray, angle: float) -> FloatArray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.array([math.cos(angle / 2), *(math.sin(angle / 2) * a)])
+
+
+def _lock_joint(spec: mujoco.MjSpec, joint: mujoco.MjsJoint, value: float) -> None:
+    """Remove ``joint`` and weld its body at ``value`` [rad or m] (joint at the body origin)."""
+    body = joint.parent
+    axis = np.asarray(joint.axis, float)
+    if np.linalg.norm(np.asarray(joint.pos, float)) > 1e-12:
+        raise ValueError(f"cannot lock joint {joint.name!r}: its axis is off the body origin")
+    quat = np.asarray(body.quat, float)
+    if joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, quat)
+        body.pos = np.asarray(body.pos, float) + R.reshape(3, 3) @ (axis * value)
+    elif joint.type == mujoco.mjtJoint.mjJNT_HINGE:
+        out = np.zeros(4)
+        mujoco.mju_mulQuat(out, quat, _axis_angle_quat(axis, value))
+        body.quat = out
+    else:
+        raise ValueError(f"cannot lock joint {joint.name!r}: only hinge and slide joints")
+    spec.delete(joint)
+
+
 class MujocoPlant:
     """A URDF arm simulated by MuJoCo, driven by joint torques (``qfrc_applied``).
 
     Parameters
     ----------
     urdf : path of a URDF whose collision shapes are primitives
-    obstacles : spheres and boxes fixed in the world
-    q0, qd0 : (n,) initial state [rad], [rad/s]
-    timestep : MuJoCo step [s] (Euler integrator)
+    obstacles : compliant spheres and boxes (see module docstring)
+    q0, qd0 : (n,) initial state of the robot's (unlocked) joints [rad], [rad/s]
+    timestep : MuJoCo step h [s] (Euler integrator)
     gravity : (3,) [m/s²]
     joint_limits : keep the URDF joint limits (off by default: the observer model has none)
+    locked_joints : joint name → locked value [rad or m], removed from the model
+    contact_timeconst : robot–obstacle contact ``solref`` time constant [s]
     """
 
     def __init__(
@@ -96,50 +163,111 @@ class MujocoPlant:
         timestep: float = 1e-4,
         gravity: Sequence[float] = (0.0, 0.0, -9.81),
         joint_limits: bool = False,
+        locked_joints: Mapping[str, float] | None = None,
+        contact_timeconst: float | None = None,
     ) -> None:
         path = Path(urdf)
         if not path.is_file():
             raise FileNotFoundError(f"URDF not found: {path}")
-        if not (math.isfinite(timestep) and timestep > 0):
-            raise ValueError(f"timestep must be > 0 s, got {timestep!r}")
+        check_scalar("timestep", timestep, "s")
+        tc = max(2e-3, 2.0 * timestep) if contact_timeconst is None else contact_timeconst
+        check_scalar("contact_timeconst", tc, "s")
         spec = mujoco.MjSpec.from_file(str(path))
+        locked = dict(locked_joints or {})
+        by_name = {j.name: j for j in spec.joints}
+        for name in locked:
+            if name not in by_name:
+                raise ValueError(f"locked joint {name!r} is not in {path.name}")
+        for eq in list(spec.equalities):  # mimic constraints of locked joints go with them
+            if eq.name1 in locked or eq.name2 in locked:
+                spec.delete(eq)
+        for name, value in locked.items():
+            _lock_joint(spec, by_name[name], float(value))
         for joint in spec.joints:  # model matching with the rigid-body observer model
             joint.damping = np.zeros_like(joint.damping)
             joint.armature = 0.0
             joint.frictionloss = 0.0
             if not joint_limits:
                 joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        self.joint_names = tuple(j.name for j in spec.joints)
         for geom in spec.geoms:  # robot geoms: collide with obstacles only, frictionless
-            geom.contype, geom.conaffinity, geom.condim = 1, 0, 1
+            fixed_to_world = geom.parent.name == "world"
+            geom.contype, geom.conaffinity, geom.condim = (0 if fixed_to_world else 1), 0, 1
+        self._obstacle_bodies: list[str] = []
         for k, obs in enumerate(obstacles):
-            g = spec.worldbody.add_geom()
-            g.name = f"obstacle{k}"
-            if isinstance(obs, SphereObstacle):
-                g.type = mujoco.mjtGeom.mjGEOM_SPHERE
-                g.size = [obs.radius, 0.0, 0.0]
-            elif isinstance(obs, BoxObstacle):
-                g.type = mujoco.mjtGeom.mjGEOM_BOX
-                g.size = list(obs.half_size)
-            else:
-                raise TypeError(
-                    f"obstacle {k} must be a SphereObstacle or BoxObstacle, got {obs!r}"
-                )
-            g.pos = list(obs.center)
-            g.contype, g.conaffinity, g.condim = 0, 1, 1
-            g.solref = [-obs.stiffness, -obs.damping]
-            g.solimp = [0.99, 0.99, 0.001, 0.5, 2.0]
-            g.margin = 0.0
+            self._add_obstacle(spec, k, obs, tc)
         spec.option.timestep = timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
         spec.option.gravity = list(gravity)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        self.n = int(self.model.nv)
-        self.data.qpos[:] = check_vector("q0", q0, self.n)
-        self.data.qvel[:] = check_vector("qd0", qd0, self.n)
-        mujoco.mj_forward(self.model, self.data)
+        m = self.model
+        self.n = len(self.joint_names)
+        robot_dofs = [int(m.jnt_dofadr[m.joint(nm).id]) for nm in self.joint_names]
+        if robot_dofs != list(range(self.n)):  # robot first: its dofs are 0..n−1
+            raise RuntimeError(f"unexpected MuJoCo dof layout {robot_dofs}")
+        self._link_of_body = self._body_links()
+        self._obstacle_of_body = {m.body(nm).id: k for k, nm in enumerate(self._obstacle_bodies)}
+        self.data.qpos[: self.n] = check_vector("q0", q0, self.n)
+        self.data.qvel[: self.n] = check_vector("qd0", qd0, self.n)
+        mujoco.mj_forward(m, self.data)
         self.tau_c_last_step = np.zeros(self.n)
-        self._scratch = np.zeros(self.n)
+        self._jac_out = np.zeros(m.nv)
+        self._acc = np.zeros(self.n)
+
+    def _add_obstacle(self, spec: mujoco.MjSpec, k: int, obs: Obstacle, tc: float) -> None:
+        body = spec.worldbody.add_body()
+        body.name = f"obstacle{k}"
+        body.pos = list(obs.center)
+        self._obstacle_bodies.append(body.name)
+        if math.isfinite(obs.stiffness):
+            body.mass = obs.mass
+            body.inertia = [1e-6, 1e-6, 1e-6]  # slide joints only: rotation never moves
+            body.explicitinertial = True
+            body.gravcomp = 1.0
+            for i, axis in enumerate(np.eye(3)):
+                j = body.add_joint()
+                j.name = f"obstacle{k}_slide{i}"
+                j.type = mujoco.mjtJoint.mjJNT_SLIDE
+                j.axis = axis
+                j.stiffness = np.array([obs.stiffness, 0.0, 0.0])
+                j.damping = np.array([obs.damping, 0.0, 0.0])
+                j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        g = body.add_geom()
+        g.name = f"obstacle{k}_geom"
+        if isinstance(obs, SphereObstacle):
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = [obs.radius, 0.0, 0.0]
+        elif isinstance(obs, BoxObstacle):
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.size = list(obs.half_size)
+        else:
+            raise TypeError(f"obstacle {k} must be a SphereObstacle or BoxObstacle, got {obs!r}")
+        g.contype, g.conaffinity, g.condim = 0, 1, 1
+        g.solref = [tc, 1.0]
+        g.margin = 0.0
+        if math.isfinite(obs.stiffness):
+            g.mass = 0.0  # the body's explicit mass is the mount's
+
+    def _body_links(self) -> dict[int, int]:
+        """MuJoCo body id → robot link (1-based index of the joint that moves it; 0 base)."""
+        m = self.model
+        dof_link = {j: j + 1 for j in range(self.n)}
+        out: dict[int, int] = {}
+        for b in range(m.nbody):
+            a = b
+            while a != 0 and not any(
+                int(m.jnt_dofadr[j]) in dof_link
+                for j in range(m.body_jntadr[a], m.body_jntadr[a] + m.body_jntnum[a])
+                if m.body_jntadr[a] >= 0
+            ):
+                a = int(m.body_parentid[a])
+            if a == 0:
+                out[b] = 0
+            else:
+                j = int(m.body_jntadr[a]) + int(m.body_jntnum[a]) - 1
+                out[b] = dof_link[int(m.jnt_dofadr[j])]
+        return out
 
     @property
     def t(self) -> float:
@@ -148,37 +276,71 @@ class MujocoPlant:
 
     @property
     def q(self) -> FloatArray:
-        """Joint positions ``(n,)`` [rad] (a copy)."""
-        return self.data.qpos.copy()
+        """Robot joint positions ``(n,)`` [rad] (a copy)."""
+        return self.data.qpos[: self.n].copy()
 
     @property
     def qd(self) -> FloatArray:
-        """Joint velocities ``(n,)`` [rad/s] (a copy)."""
-        return self.data.qvel.copy()
+        """Robot joint velocities ``(n,)`` [rad/s] (a copy)."""
+        return self.data.qvel[: self.n].copy()
 
     def inertia(self) -> FloatArray:
-        """MuJoCo's joint-space inertia ``(n, n)`` [kg·m²] at the current state (``mj_fullM``)."""
-        M = np.zeros((self.n, self.n))
+        """MuJoCo's robot joint-space inertia ``(n, n)`` [kg·m²] (``mj_fullM``)."""
+        M = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, self.data, M)
-        return M
+        return M[: self.n, : self.n]
 
     def bias(self) -> FloatArray:
-        """MuJoCo's ``qfrc_bias`` ``(n,)`` [N·m] = ``C q̇ + g`` at the current state."""
-        return self.data.qfrc_bias.copy()
+        """MuJoCo's ``qfrc_bias`` on the robot joints ``(n,)`` [N·m] = ``C q̇ + g``."""
+        return self.data.qfrc_bias[: self.n].copy()
 
     def contact_torque(self) -> FloatArray:
-        """``Σ J_efcᵀ f_efc`` over contact rows ``(n,)`` [N·m] of the current ``data``."""
+        """``Σ J_efcᵀ f_efc`` over contact rows, robot joints ``(n,)`` [N·m], current ``data``."""
         d = self.data
         if d.nefc == 0:
             return np.zeros(self.n)
         mask = np.isin(d.efc_type[: d.nefc], _CONTACT_TYPES)
         force = np.where(mask, d.efc_force[: d.nefc], 0.0)
-        out = np.zeros(self.n)
-        mujoco.mj_mulJacTVec(self.model, d, out, force)
+        mujoco.mj_mulJacTVec(self.model, d, self._jac_out, force)
+        return self._jac_out[: self.n].copy()
+
+    def contacts(self) -> list[Contact]:
+        """Robot–obstacle contacts of the current ``data`` (the last step's start state)."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if b2 in self._obstacle_of_body:  # normal points from geom1 to geom2
+                robot_body, obstacle, sign = b1, self._obstacle_of_body[b2], -1.0
+            elif b1 in self._obstacle_of_body:
+                robot_body, obstacle, sign = b2, self._obstacle_of_body[b1], 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            force = sign * (c.frame.reshape(3, 3).T @ f6[:3])
+            out.append(
+                Contact(
+                    link=self._link_of_body[robot_body],
+                    obstacle=obstacle,
+                    point=c.pos.copy(),
+                    force=force,
+                    body=m.body(robot_body).name,
+                )
+            )
         return out
 
+    def obstacle_displacement(self, k: int) -> FloatArray:
+        """Displacement ``(3,)`` [m] of obstacle ``k`` from its rest position (0 if fixed)."""
+        body = self.model.body(self._obstacle_bodies[k])
+        if body.jntnum[0] == 0:
+            return np.zeros(3)
+        a = int(self.model.jnt_qposadr[body.jntadr[0]])
+        return self.data.qpos[a : a + 3].copy()
+
     def step(self, tau: FloatArray, period: float, substeps: int) -> None:
-        """Advance ``period`` [s] under constant joint torque ``tau`` (n,) [N·m].
+        """Advance ``period`` [s] under constant robot joint torque ``tau`` (n,) [N·m].
 
         ``period`` must equal ``substeps`` MuJoCo steps. After the call,
         :attr:`tau_c_last_step` is the mean contact torque over the period.
@@ -189,11 +351,14 @@ class MujocoPlant:
             raise ValueError(
                 f"period {period} s must be {substeps} MuJoCo steps of {self.model.opt.timestep} s"
             )
-        self.data.qfrc_applied[:] = tau
-        acc = np.zeros(self.n)
+        m, d = self.model, self.data
+        d.qfrc_applied[: self.n] = tau
+        acc = self._acc
+        acc[:] = 0.0
         for _ in range(substeps):
-            mujoco.mj_step(self.model, self.data)
-            acc += self.contact_torque()  # forces of this step's start state, acting over it
+            mujoco.mj_step(m, d)
+            if d.nefc:  # forces of this step's start state, acting over it
+                acc += self.contact_torque()
         self.tau_c_last_step = acc / substeps
-        if not np.all(np.isfinite(self.data.qpos)):
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or not np.all(np.isfinite(d.qpos)):
             raise SimulationDiverged(f"MuJoCo state not finite at t={self.t:.6f} s")
