@@ -6,16 +6,23 @@ import argparse
 import sys
 from pathlib import Path
 
+from sensorless.report.arm_figures import write_arm_figures
+from sensorless.report.arm_summary import summarize_arm
 from sensorless.report.figures import write_figures
 from sensorless.report.files import write_log_csv, write_summary
 from sensorless.report.summary import summarize
+from sensorless.sim.arm_runner import build_model, run_arm
+from sensorless.sim.arm_scenario import is_arm_scenario, load_arm_scenario
 from sensorless.sim.plant import SimulationDiverged
 from sensorless.sim.runner import run
-from sensorless.sim.scenario import ConfigError, load_scenario
+from sensorless.sim.scenario import ConfigError, load_scenario, read_toml
 
 
 def _run(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    path = Path(args.scenario)
+    if is_arm_scenario(read_toml(path)):
+        return _run_arm(args)
+    scenario = load_scenario(path)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stale = out / "summary.json"
@@ -28,6 +35,26 @@ def _run(args: argparse.Namespace) -> int:
     write_summary(summary, out / "summary.json")  # last: its presence means complete
     print(f"wrote {out}/summary.json, log.csv and 8 figures")
     for key in ("detection_s", "isolated_link", "switch_s", "f_mean", "s_rms_error"):
+        print(f"  {key} = {summary[key]}")
+    return 0
+
+
+def _run_arm(args: argparse.Namespace) -> int:
+    scenario = load_arm_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stale = out / "summary.json"
+    if stale.exists():
+        stale.unlink()
+    result = run_arm(scenario, seed=args.seed)
+    write_log_csv(result.log, out / "log.csv")
+    write_arm_figures(scenario, result, out)
+    summary = summarize_arm(scenario, result, build_model(scenario))
+    write_summary(summary, out / "summary.json")
+    duration = float(result.log.t[-1])
+    print(f"wrote {out}/summary.json, log.csv and figures")
+    print(f"  closed loop with MuJoCo: {duration / result.wall_time:.1f}x real time")
+    for key in ("contact_onset_s", "detection_s", "true_link", "isolated_link", "f_mean"):
         print(f"  {key} = {summary[key]}")
     return 0
 

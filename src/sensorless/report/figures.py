@@ -104,6 +104,11 @@ def write_figures(scenario: Scenario, result: RunResult, out: Path) -> list[Path
     ax.legend(fontsize=8)
     figs["fig9_torques.png"] = fig
 
+    return save_figures(figs, out)
+
+
+def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
+    """Write each figure as ``out/name`` (atomically: temporary name, then rename)."""
     paths = []
     for name, f in figs.items():
         path = out / name

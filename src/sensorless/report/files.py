@@ -5,11 +5,15 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from sensorless.sim.runner import RunLog
+
+class ColumnLog(Protocol):
+    """A run log that flattens to named columns (``RunLog``, ``ArmRunLog``)."""
+
+    def columns(self) -> dict[str, np.ndarray]: ...
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -18,7 +22,7 @@ def _atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_log_csv(log: RunLog, path: Path) -> None:
+def write_log_csv(log: ColumnLog, path: Path) -> None:
     """All columns of ``log`` as CSV with a header row (see :meth:`RunLog.columns`)."""
     cols = log.columns()
     data = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])

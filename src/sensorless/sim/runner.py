@@ -8,6 +8,7 @@ computes ``τ_k``, which the plant then holds over ``[t_k, t_{k+1}]``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 
@@ -18,8 +19,9 @@ from sensorless.core.detection import ThresholdDetector
 from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray
 from sensorless.core.observer import MomentumObserver
-from sensorless.core.planar2r import Planar2R
+from sensorless.core.planar2r import Planar2R, Planar2RParams
 from sensorless.core.supervisor import Phase, Supervisor
+from sensorless.sim.mujoco_2r import Mujoco2RPlant
 from sensorless.sim.plant import Planar2RPlant
 from sensorless.sim.scenario import Scenario
 from sensorless.sim.sensors import DifferentiatedVelocity, Encoder
@@ -94,7 +96,23 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     sim, sen = scenario.simulation, scenario.sensors
     rng = np.random.default_rng(sen.seed if seed is None else seed)
     model = Planar2R(scenario.robot)
-    plant = Planar2RPlant(model, scenario.obstacles, np.array(sim.q0), np.array(sim.qd0))
+    plant: Planar2RPlant | Mujoco2RPlant
+    if sim.plant == "mujoco":
+        if dataclasses.replace(scenario.robot, g0=Planar2RParams().g0) != Planar2RParams():
+            raise ValueError(
+                "simulation.plant = 'mujoco' simulates robots/planar_2r.urdf: [robot] must keep"
+                " the paper's parameters (only g0 may change)"
+            )
+        plant = Mujoco2RPlant(
+            scenario.obstacles,
+            np.array(sim.q0),
+            np.array(sim.qd0),
+            sim.plant_step,
+            scenario.robot.g0,
+            sim.obstacle_mass,
+        )
+    else:
+        plant = Planar2RPlant(model, scenario.obstacles, np.array(sim.q0), np.array(sim.qd0))
     res = np.array(sen.resolution)
     encoder = (
         Encoder.with_random_offset(res, rng) if sen.random_offsets else Encoder(res, np.zeros(2))

@@ -37,18 +37,28 @@ def _positive_all(path: str, values: tuple[float, ...], n: int = 2) -> None:
         raise ConfigError(f"{path} must be > 0 in every entry, got {list(values)}")
 
 
+PLANTS = ("own", "mujoco")
+
+
 @dataclass(frozen=True)
 class SimulationConfig:
     """Time base and initial state. ``duration``, ``control_period`` [s]; ``plant_step`` [s]
-    must divide ``control_period`` exactly; ``q0`` [rad], ``qd0`` [rad/s]."""
+    must divide ``control_period`` exactly; ``q0`` [rad], ``qd0`` [rad/s]; ``plant``:
+    ``"own"`` (RK4 of the analytic model) or ``"mujoco"`` (:mod:`sensorless.sim.mujoco_2r`,
+    Euler at ``plant_step``, obstacles of mass ``obstacle_mass`` [kg])."""
 
     duration: float
     control_period: float
     plant_step: float
     q0: tuple[float, float]
     qd0: tuple[float, float] = (0.0, 0.0)
+    plant: str = "own"
+    obstacle_mass: float = 0.01
 
     def __post_init__(self) -> None:
+        if self.plant not in PLANTS:
+            raise ConfigError(f"simulation.plant must be one of {PLANTS}, got {self.plant!r}")
+        _positive("simulation.obstacle_mass", self.obstacle_mass)
         _positive("simulation.duration", self.duration)
         _positive("simulation.control_period", self.control_period)
         _positive("simulation.plant_step", self.plant_step)
@@ -224,8 +234,8 @@ def _convert(path: str, value: Any, hint: Any) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{path} must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{path} must be finite, got {value!r}")
+        if math.isnan(value) or (math.isinf(value) and not path.endswith(".stiffness")):
+            raise ConfigError(f"{path} must be finite, got {value!r}")  # stiffness: inf = fixed
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -239,10 +249,16 @@ def _convert(path: str, value: Any, hint: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{path} must be a string, got {value!r}")
         return value
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path} must be a table, got {value!r}")
+        _, value_hint = typing.get_args(hint)
+        return {str(k): _convert(f"{path}.{k}", v, value_hint) for k, v in value.items()}
     raise TypeError(f"unsupported field type {hint!r} for {path}")  # programming error
 
 
-def _build(cls: type, table: Any, path: str) -> Any:
+def build_table(cls: type, table: Any, path: str) -> Any:
+    """Validate one TOML table into dataclass ``cls``; errors name ``path.key``."""
     if not isinstance(table, dict):
         raise ConfigError(f"[{path}] must be a table, got {table!r}")
     hints = typing.get_type_hints(cls)
@@ -290,14 +306,14 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     kwargs: dict[str, Any] = {"name": name}
     for key, cls in _SECTIONS.items():
         if key in data:
-            kwargs[key] = _build(cls, data[key], key)
+            kwargs[key] = build_table(cls, data[key], key)
         elif key not in _OPTIONAL:
             raise ConfigError(f"missing table [{key}]")
     obstacles = data.get("obstacles")
     if not isinstance(obstacles, list) or not obstacles:
         raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
     kwargs["obstacles"] = tuple(
-        _build(_ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
+        build_table(_ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
         for i, o in enumerate(obstacles)
     )
     return Scenario(**kwargs)
@@ -320,8 +336,8 @@ class _ObstacleTable:
             raise ConfigError(f"{path}: {exc}") from exc
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; :class:`ConfigError` naming the file if unreadable or invalid."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -331,4 +347,9 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from exc
-    return scenario_from_dict(data)
+    return data
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a (planar 2R) scenario TOML file."""
+    return scenario_from_dict(read_toml(path))
