@@ -37,16 +37,15 @@ def free_motion_bound(model: PinocchioModel, scenario: ArmScenario, result: ArmR
     is ``2 h max_k ‖Δ(τ − α)_k / T_s‖_∞`` over the free-motion samples.
     """
     L = result.log
-    free = L.contact_link == 0
-    idx = np.flatnonzero(free)
-    idx = idx[idx > 0]
+    touching = np.flatnonzero(L.contact_link > 0)
+    end = touching[0] if touching.size else len(L.t)
+    idx = np.arange(1, end)  # free motion before the first contact
     if idx.size < 3:
         return math.nan
     a = np.array([model.alpha(L.q[k], L.qd[k]) for k in idx])
     pdot = L.tau[idx - 1] - a  # torque held over [t_{k−1}, t_k]
     Ts = scenario.simulation.control_period
-    contiguous = np.diff(idx) == 1
-    rate = np.abs(np.diff(pdot, axis=0))[contiguous] / Ts
+    rate = np.abs(np.diff(pdot, axis=0)) / Ts
     return 2.0 * scenario.simulation.plant_step * float(rate.max())
 
 
@@ -61,15 +60,21 @@ def _isolation_note(
     L = result.log
     k = k_det if k_det is not None else int(np.argmax(np.abs(L.tau_c).sum(axis=1)))
     thr = scenario.detection.thresholds
-    peak = np.abs(L.r_ref[:, true_link - 1]).max()
     F, p = L.contact_force[k], L.contact_point[k]
-    arm = float(abs(L.tau_c[k, true_link - 1]) / np.linalg.norm(F)) if np.any(F) else math.nan
+    parts = []
+    for j in range(iso + 1, true_link + 1):
+        peak = float(np.abs(L.r_ref[:, j - 1]).max())
+        arm = float(abs(L.tau_c[k, j - 1]) / np.linalg.norm(F)) if np.any(F) else math.nan
+        parts.append(
+            f"joint {j}: {peak:.3g} N·m peak (threshold {thr[j - 1]} N·m), moment arm"
+            f" {arm * 1000:.1f} mm"
+        )
     return (
-        f"the contact torque on joint {true_link} stays under its threshold"
-        f" ({peak:.3g} N·m peak after eq. 7, threshold {thr[true_link - 1]} N·m): the contact"
-        f" normal passes {arm * 1000:.1f} mm from joint {true_link}'s axis"
-        f" (|τ_c,{true_link}| / ‖F‖ at detection, point {np.round(p, 3).tolist()} m), so"
-        f" eq. (8) names the last joint that does feel it, link {iso}"
+        f"eq. (8) names link {iso}, the last joint whose residual crosses its threshold: the"
+        f" contact torque on the joints after it stays under threshold because the contact"
+        f" normal passes close to their axes (peak of eq. 7 of the true torque, and"
+        f" |τ_c,j| / ‖F‖ at detection, contact point {np.round(p, 3).tolist()} m): "
+        + "; ".join(parts)
     )
 
 
@@ -161,7 +166,7 @@ def _identify(
     try:
         est = identify_point_force(J, r)
         out["force_error_rel"] = _f(
-            float(np.linalg.norm(est.force - F_true) / np.linalg.norm(F_true))
+            float(np.linalg.norm(est.force - F_true) / np.linalg.norm(F_true)), 9
         )
         out["force_note"] = f"rank J_cᵀ = {est.rank}"
     except NotIdentifiable as exc:

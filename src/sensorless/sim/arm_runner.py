@@ -16,6 +16,7 @@ import numpy as np
 
 from sensorless.core.control import ComputedTorqueController, HybridForceMotionController
 from sensorless.core.detection import ThresholdDetector
+from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray
 from sensorless.core.observer import MomentumObserver
 from sensorless.core.pinocchio_model import PinocchioModel
@@ -136,6 +137,8 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
     )
     hyb = scenario.hybrid
     hybrid = HybridForceMotionController(model, hyb.gains()) if hyb else None
+    r_lp = LowPass(Ts, hyb.residual_filter if hyb else 0.0)
+    r_lp.reset(np.zeros(n))
     q0, dq = np.array(sim.q0), np.array(traj.q_goal) - np.array(sim.q0)
 
     N = round(sim.duration / Ts) + 1
@@ -151,7 +154,7 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
     brake: tuple[float, float, float] | None = None  # (t, s, ṡ) at detection, for "stop"
     isolated = 0
     tau = np.zeros(n)
-    r, r_ref = np.zeros(n), np.zeros(n)
+    r, r_ref, r_ctrl = np.zeros(n), np.zeros(n), np.zeros(n)
     s_d_vec = np.zeros(n - 1)
     sd_dot_vec = np.zeros(n - 1)
     wall0 = time.perf_counter()
@@ -169,6 +172,7 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
             qd_m = qd_true if sen.velocity == "exact" else velocity.filtered
             r = observer.update(t, q_m, qd_m, tau)
             r_ref = phi * r_ref + (1.0 - phi) * plant.tau_c_last_step
+            r_ctrl = r_lp.update(r)
         detection = detector.update(t, r)
         if detection.collided:
             if detection_time is None:
@@ -194,7 +198,7 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
         q_ref, qd_ref, qdd_ref = q0 + s_ * dq, sd_ * dq, sdd_ * dq
         if phase is Phase.HYBRID and hybrid is not None and hyb is not None:
             if before is not Phase.HYBRID:
-                hybrid.reset(r)
+                hybrid.reset(r_ctrl)
             t_rel = t - (supervisor.switch_time or 0.0) if supervisor else 0.0
             w = 2.0 * math.pi * hyb.s_frequency
             s_d_vec[hyb.s_component] = hyb.s_amplitude * math.sin(w * t_rel)
@@ -203,7 +207,7 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
                 0.0 if before is not Phase.HYBRID else Ts,
                 q_m,
                 qd_m,
-                r,
+                r_ctrl,
                 s_d_vec,
                 sd_dot_vec,
                 hyb.f_d,
@@ -213,7 +217,7 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
             L1["s"][k], L1["s_d"][k] = cmd.s[hyb.s_component], s_d_vec[hyb.s_component]
         else:
             tau = ct.update(q_m, qd_m, (q_ref, qd_ref, qdd_ref))
-        L1["f"][k] = float(np.linalg.norm(r))
+        L1["f"][k] = float(np.linalg.norm(r_ctrl if phase is Phase.HYBRID else r))
         contacts = plant.contacts()
         if contacts:
             forces = np.array([c.force for c in contacts])

@@ -149,7 +149,11 @@ ON_DETECTION = ("continue", "stop")
 class ArmHybridConfig:
     """n-joint hybrid law (eq. 15–17): ``f_d`` [N·m]; ``s_d`` has ``s_amplitude``
     ``sin(2π s_frequency (t − t_sw))`` [rad/s] in tangent component ``s_component`` and 0 in
-    the others; gains and the direction floor ``r_min`` [N·m]."""
+    the others; gains and the direction floor ``r_min`` [N·m]. ``residual_filter`` [s]: a
+    first-order low-pass on the residual the law reads (0 = none). The force loop of eq. (17)
+    has no damping of its own (``m s³ + K_Pf k s + K_If k`` with the exact contact force);
+    the lag of eq. (7) supplies ``(1 − K_Pf) k / K``, which suffices in the paper's soft
+    contact but not with a stiff one and a fast observer, hence this filter."""
 
     f_d: float
     K_Ps: float
@@ -160,8 +164,10 @@ class ArmHybridConfig:
     s_amplitude: float = 0.0
     s_frequency: float = 0.0
     s_component: int = 0
+    residual_filter: float = 0.0
 
     def __post_init__(self) -> None:
+        _nonneg("hybrid.residual_filter", self.residual_filter)
         for name in ("f_d", "K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
             _pos(f"hybrid.{name}", getattr(self, name))
         _nonneg("hybrid.s_amplitude", self.s_amplitude)

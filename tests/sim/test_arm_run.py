@@ -1,0 +1,110 @@
+"""The Panda in MuJoCo: one contact scenario per link the geometry allows, and the n-joint
+hybrid law holding contact, against the bands of the URDF/MuJoCo issue.
+
+All references are MuJoCo's (contact torque through eq. 7, contact point and force); the
+scenarios use model-exact sensing (exact q, q̇), for which the issue states its bounds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorless.report.arm_summary import summarize_arm
+from sensorless.sim.arm_runner import build_model, run_arm
+from sensorless.sim.arm_scenario import load_arm_scenario
+from sensorless.sim.scenario import ConfigError
+
+PANDA = Path(__file__).resolve().parents[2] / "scenarios" / "panda"
+LINKS = (4, 5, 6, 7)  # generate.py finds no fast, clean hit for links 1–3 in this motion
+
+
+def _summary(path: Path) -> dict:
+    sc = load_arm_scenario(path)
+    return summarize_arm(sc, run_arm(sc), build_model(sc))
+
+
+@pytest.fixture(scope="module")
+def summaries() -> dict[str, dict]:
+    names = [f"panda_link{k}" for k in LINKS] + ["panda_hybrid", "free_motion"]
+    with ProcessPoolExecutor(2) as pool:
+        out = pool.map(_summary, [PANDA / f"{n}.toml" for n in names])
+    return dict(zip(names, out, strict=True))
+
+
+@pytest.mark.parametrize("link", LINKS)
+def test_detection_and_isolation(summaries, link: int) -> None:
+    s = summaries[f"panda_link{link}"]
+    assert s["true_link"] == link and s["false_alarm"] is False
+    assert 0.0 <= s["detection_delay_s"] <= 0.005  # issue: ≤ 5 ms at 0.5 N·m
+    assert 1 <= s["isolated_link"] <= link  # never beyond the contacted link
+    if s["isolated_link"] < link:  # and an earlier one is explained
+        assert "moment arm" in s["isolation_note"]
+
+
+@pytest.mark.parametrize("link", LINKS)
+def test_residual_accuracy(summaries, link: int) -> None:
+    s = summaries[f"panda_link{link}"]
+    assert s["residual_free_max_nm"] <= s["residual_free_bound_nm"]
+    assert s["residual_error_max_nm"] <= 0.02  # against eq. (7) of MuJoCo's contact torque
+
+
+@pytest.mark.parametrize("link", LINKS)
+def test_identification_in_quasi_static_contact(summaries, link: int) -> None:
+    s = summaries[f"panda_link{link}"]
+    assert s["quasi_static_contact"] and s["contact_force_n"] > 2.0
+    assert s["force_error_rel"] is not None and s["force_error_rel"] <= 0.05
+    if s["location_identifiable"]:
+        assert s["location_error_m"] <= 0.03
+
+
+def test_location_identified_where_the_normal_misses_the_axes(summaries) -> None:
+    # links 6 and 7 are hit off their joint axes: the residual alone locates the contact
+    for link in (6, 7):
+        s = summaries[f"panda_link{link}"]
+        assert s["location_identifiable"] and s["location_error_m"] <= 0.03
+
+
+def test_free_motion_has_no_contact_and_no_alarm(summaries) -> None:
+    s = summaries["free_motion"]
+    assert s["contact_onset_s"] is None and s["detection_s"] is None
+    assert s["residual_free_max_nm"] <= s["residual_free_bound_nm"] < 0.5
+
+
+def test_hybrid_holds_contact_and_regulates_force(summaries) -> None:
+    s = summaries["panda_hybrid"]
+    assert s["switch_s"] is not None and s["contact_lost"] is False
+    assert s["f_error_rel"] <= 0.10  # issue: within ±10 % of f_d in MuJoCo
+    assert s["f_peak_to_peak_rel"] <= 0.20  # settled: ±10 % around the mean
+
+
+def test_free_motion_error_is_first_order_in_the_mujoco_step() -> None:
+    sc = load_arm_scenario(PANDA / "free_motion.toml")
+    errs = []
+    for h in (1e-3, 2.5e-4):
+        sim = dataclasses.replace(sc.simulation, plant_step=h, duration=1.2)
+        errs.append(np.abs(run_arm(dataclasses.replace(sc, simulation=sim)).log.r).max())
+    assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.25)
+
+
+def test_bad_arm_scenarios(tmp_path: Path) -> None:
+    text = (PANDA / "free_motion.toml").read_text(encoding="utf-8")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        text.replace("K = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0, 500.0]", "K = [500.0]")
+    )
+    with pytest.raises(ConfigError, match=r"observer\.K must have 7 entries"):
+        build_model(load_arm_scenario(bad))
+    bad.write_text(text.replace('type = "sphere"', 'type = "cone"'))
+    with pytest.raises(ConfigError, match=r"obstacles\[0\].type must be 'sphere' or 'box'"):
+        load_arm_scenario(bad)
+    bad.write_text(text.replace("example-robot-data:panda_description", "nowhere"))
+    with pytest.raises(ConfigError, match=r"robot\.urdf: no file"):
+        load_arm_scenario(bad)
+    bad.write_text(text.replace('on_detection = "stop"', 'on_detection = "panic"'))
+    with pytest.raises(ConfigError, match=r"free_motion\.on_detection must be one of"):
+        load_arm_scenario(bad)
