@@ -92,6 +92,22 @@ def observer_step(
     return ObserverState(t=float(t), p=p, alpha=alpha, r=r)
 
 
+def _fast_ok(q: object, qd: object, tau: object, n: int) -> bool:
+    """True if all three are finite float64 arrays of shape ``(n,)`` (one cheap test; on
+    False the caller validates each one and names what is wrong)."""
+    shape = (n,)
+    return (
+        type(q) is np.ndarray
+        and type(qd) is np.ndarray
+        and type(tau) is np.ndarray
+        and q.shape == shape
+        and qd.shape == shape
+        and tau.shape == shape
+        and q.dtype == qd.dtype == tau.dtype == np.float64
+        and math.isfinite(q.dot(q) + qd.dot(qd) + tau.dot(tau))  # NaN/inf propagate
+    )
+
+
 class MomentumObserver:
     """Per-sample momentum observer (eq. 5): ``reset(t, q, qd)``, then ``update(...) -> r``.
 
@@ -123,19 +139,13 @@ class MomentumObserver:
         if self.state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
         n = self.model.n
+        if not _fast_ok(q, qd, tau_prev, n):  # slow path: convert, or name the bad input
+            q, qd = check_vector("q", q, n), check_vector("qd", qd, n)
+            tau_prev = check_vector("tau_prev", tau_prev, n)
         dt = t - self.state.t
         if dt != self._phi_dt:  # exp(−K Δt) is recomputed only when the sample time changes
             self._phi_dt, self._phi = dt, np.exp(-self.K * dt)
-        self.state = observer_step(
-            self.model,
-            self.K,
-            self.state,
-            t,
-            check_vector("q", q, n),
-            check_vector("qd", qd, n),
-            check_vector("tau_prev", tau_prev, n),
-            self._phi,
-        )
+        self.state = observer_step(self.model, self.K, self.state, t, q, qd, tau_prev, self._phi)
         return self.state.r
 
 

@@ -92,13 +92,14 @@ class BoxObstacle:
 
 Obstacle = SphereObstacle | BoxObstacle
 
-_CONTACT_TYPES = np.array(  # built once: the mask is taken every MuJoCo step
-    [
-        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
-        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL),
-        int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC),
-    ]
-)
+# efc_type → is a contact row; a lookup table, built once (np.isin costs ~40 µs a step)
+_IS_CONTACT = np.zeros(max(int(c) for c in mujoco.mjtConstraint.__members__.values()) + 1, bool)
+for _c in (
+    mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS,
+    mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
+    mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC,
+):
+    _IS_CONTACT[int(_c)] = True
 
 
 @dataclass(frozen=True)
@@ -299,7 +300,7 @@ class MujocoPlant:
         d = self.data
         if d.nefc == 0:
             return np.zeros(self.n)
-        mask = np.isin(d.efc_type[: d.nefc], _CONTACT_TYPES)
+        mask = _IS_CONTACT[d.efc_type[: d.nefc]]
         force = np.where(mask, d.efc_force[: d.nefc], 0.0)
         mujoco.mj_mulJacTVec(self.model, d, self._jac_out, force)
         return self._jac_out[: self.n].copy()
