@@ -22,6 +22,8 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_paper_2r.py
+	$(PY) benchmarks/bench_observer_panda.py
+	$(PY) benchmarks/bench_mujoco_panda.py
 
 clean:
 	rm -rf $(VENV) out
