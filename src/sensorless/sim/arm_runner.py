@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,6 +23,7 @@ from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.supervisor import Phase, Supervisor
 from sensorless.sim.arm_scenario import ArmScenario, quintic
 from sensorless.sim.mujoco_plant import MujocoPlant
+from sensorless.sim.runner import log_columns
 from sensorless.sim.sensors import DifferentiatedVelocity, Encoder
 
 
@@ -67,15 +68,7 @@ class ArmRunLog:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat columns ``name`` or ``name_1 … name_n`` (1-based joint/axis index)."""
-        out: dict[str, np.ndarray] = {}
-        for f in fields(self):
-            arr = getattr(self, f.name)
-            if arr.ndim == 1:
-                out[f.name] = arr
-            else:
-                for j in range(arr.shape[1]):
-                    out[f"{f.name}_{j + 1}"] = arr[:, j]
-        return out
+        return log_columns(self)
 
 
 @dataclass(frozen=True)

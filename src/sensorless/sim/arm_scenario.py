@@ -16,7 +16,7 @@ from typing import Any
 from sensorless.core.control import HybridGains
 from sensorless.core.supervisor import SupervisorConfig
 from sensorless.sim.mujoco_plant import BoxObstacle, Obstacle, SphereObstacle
-from sensorless.sim.scenario import ConfigError, build_table, read_toml
+from sensorless.sim.scenario import ConfigError, build_document, read_toml
 
 EXAMPLE_ROBOT_DATA = "example-robot-data:"
 
@@ -295,30 +295,11 @@ _OPTIONAL = {"supervisor", "hybrid", "report", "sensors"}
 
 def arm_scenario_from_dict(data: dict[str, Any], base: Path) -> ArmScenario:
     """Validate a parsed TOML document (``kind = "urdf_arm"``); ``base`` resolves paths."""
-    allowed = {"name", "kind", "obstacles", *_TABLES}
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
     if data.get("kind") != "urdf_arm":
         raise ConfigError(f"kind must be 'urdf_arm', got {data.get('kind')!r}")
-    name = data.get("name")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"name must be a non-empty string, got {name!r}")
-    kwargs: dict[str, Any] = {"name": name}
-    for key, cls in _TABLES.items():
-        if key in data:
-            kwargs[key] = build_table(cls, data[key], key)
-        elif key not in _OPTIONAL:
-            raise ConfigError(f"missing table [{key}]")
+    kwargs = build_document(data, _TABLES, _OPTIONAL, _ObstacleTable, extra_keys=("kind",))
     if ("hybrid" in kwargs) != ("supervisor" in kwargs):
         raise ConfigError("[hybrid] and [supervisor] go together: give both or neither")
-    obstacles = data.get("obstacles")
-    if not isinstance(obstacles, list) or not obstacles:
-        raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
-    kwargs["obstacles"] = tuple(
-        build_table(_ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
-        for i, o in enumerate(obstacles)
-    )
     kwargs["urdf"] = resolve_urdf(kwargs["robot"].urdf, base)
     return ArmScenario(**kwargs)
 

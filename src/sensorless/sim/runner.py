@@ -27,6 +27,20 @@ from sensorless.sim.scenario import Scenario
 from sensorless.sim.sensors import DifferentiatedVelocity, Encoder
 
 
+def log_columns(log: object) -> dict[str, np.ndarray]:
+    """A log dataclass's arrays as flat columns: ``name`` for (N,), ``name_1 … name_m``
+    (1-based joint/axis index) for (N, m)."""
+    out: dict[str, np.ndarray] = {}
+    for f in fields(log):  # type: ignore[arg-type]
+        arr = getattr(log, f.name)
+        if arr.ndim == 1:
+            out[f.name] = arr
+        else:
+            for j in range(arr.shape[1]):
+                out[f"{f.name}_{j + 1}"] = arr[:, j]
+    return out
+
+
 @dataclass(frozen=True)
 class RunLog:
     """Every signal of a run, time on axis 0 (``N`` control samples).
@@ -70,15 +84,7 @@ class RunLog:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat columns ``name`` or ``name_1, name_2`` (1-based joint/axis index)."""
-        out: dict[str, np.ndarray] = {}
-        for f in fields(self):
-            arr = getattr(self, f.name)
-            if arr.ndim == 1:
-                out[f.name] = arr
-            else:
-                for j in range(arr.shape[1]):
-                    out[f"{f.name}_{j + 1}"] = arr[:, j]
-        return out
+        return log_columns(self)
 
 
 @dataclass(frozen=True)

@@ -294,9 +294,16 @@ _SECTIONS: dict[str, type] = {
 _OPTIONAL = {"robot", "report"}
 
 
-def scenario_from_dict(data: dict[str, Any]) -> Scenario:
-    """Validate a parsed TOML document into a :class:`Scenario`."""
-    allowed = {"name", "obstacles", *_SECTIONS}
+def build_document(
+    data: dict[str, Any],
+    tables: dict[str, type],
+    optional: set[str],
+    obstacle_table: type,
+    extra_keys: tuple[str, ...] = (),
+) -> dict[str, Any]:
+    """Validate a scenario document's ``name``, tables and ``[[obstacles]]`` into keyword
+    arguments; unknown keys, missing tables and bad values name the key."""
+    allowed = {"name", "obstacles", *extra_keys, *tables}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
@@ -304,19 +311,24 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if not isinstance(name, str) or not name:
         raise ConfigError(f"name must be a non-empty string, got {name!r}")
     kwargs: dict[str, Any] = {"name": name}
-    for key, cls in _SECTIONS.items():
+    for key, cls in tables.items():
         if key in data:
             kwargs[key] = build_table(cls, data[key], key)
-        elif key not in _OPTIONAL:
+        elif key not in optional:
             raise ConfigError(f"missing table [{key}]")
     obstacles = data.get("obstacles")
     if not isinstance(obstacles, list) or not obstacles:
         raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
     kwargs["obstacles"] = tuple(
-        build_table(_ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
+        build_table(obstacle_table, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
         for i, o in enumerate(obstacles)
     )
-    return Scenario(**kwargs)
+    return kwargs
+
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Validate a parsed TOML document into a :class:`Scenario`."""
+    return Scenario(**build_document(data, _SECTIONS, _OPTIONAL, _ObstacleTable))
 
 
 @dataclass(frozen=True)
