@@ -18,16 +18,20 @@ from sensorless.sim.runner import run
 from sensorless.sim.scenario import ConfigError, load_scenario, read_toml
 
 
+def _prepare_out(path: str) -> Path:
+    """Create the output folder; drop an old ``summary.json``, which marks a complete one."""
+    out = Path(path)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    return out
+
+
 def _run(args: argparse.Namespace) -> int:
     path = Path(args.scenario)
     if is_arm_scenario(read_toml(path)):
         return _run_arm(args)
     scenario = load_scenario(path)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    stale = out / "summary.json"
-    if stale.exists():
-        stale.unlink()  # summary.json marks a complete output folder; drop the old one first
+    out = _prepare_out(args.out)
     result = run(scenario, seed=args.seed)
     write_log_csv(result.log, out / "log.csv")
     write_figures(scenario, result, out)
@@ -41,11 +45,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _run_arm(args: argparse.Namespace) -> int:
     scenario = load_arm_scenario(args.scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    stale = out / "summary.json"
-    if stale.exists():
-        stale.unlink()
+    out = _prepare_out(args.out)
     result = run_arm(scenario, seed=args.seed)
     write_log_csv(result.log, out / "log.csv")
     write_arm_figures(scenario, result, out)

@@ -105,6 +105,11 @@ def test_bad_arm_scenarios(tmp_path: Path) -> None:
     bad.write_text(text.replace("example-robot-data:panda_description", "nowhere"))
     with pytest.raises(ConfigError, match=r"robot\.urdf: no file"):
         load_arm_scenario(bad)
+    bad.write_text(text.replace("radius = 0.05", "radius = inf"))
+    with pytest.raises(ConfigError, match=r"obstacles\[0\]\.radius must be finite"):
+        load_arm_scenario(bad)
+    bad.write_text(text.replace("stiffness = 1000.0", "stiffness = inf"))  # inf: a fixed sphere
+    assert load_arm_scenario(bad).obstacles[0].stiffness == float("inf")
     bad.write_text(text.replace('on_detection = "stop"', 'on_detection = "panic"'))
     with pytest.raises(ConfigError, match=r"free_motion\.on_detection must be one of"):
         load_arm_scenario(bad)

@@ -87,9 +87,8 @@ def summarize_arm(
     rep = scenario.report
     touching = np.flatnonzero(L.contact_link > 0)
     onset = float(L.t[touching[0]]) if touching.size else None
-    true_link = int(L.contact_link[touching[0]]) if touching.size else 0
-    if touching.size:  # the first few samples: the link that was hit, not later rolling
-        true_link = int(L.contact_link[touching[: max(1, round(0.01 / Ts))]].max())
+    # the link hit: highest link in contact over the first 10 ms (not later rolling)
+    true_link = int(L.contact_link[touching[: round(0.01 / Ts) + 1]].max(initial=0))
     det = result.detection_time
     k_det = None if det is None else round(det / Ts)
     false_alarm = det is not None and (onset is None or det < onset)

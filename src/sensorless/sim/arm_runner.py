@@ -161,8 +161,11 @@ def run_arm(scenario: ArmScenario, seed: int | None = None) -> ArmRunResult:
             observer.reset(t, q_m, qd_m)
             detector.reset(t)
         else:
-            velocity.update(q_m)
-            qd_m = qd_true if sen.velocity == "exact" else velocity.filtered
+            if sen.velocity == "exact":
+                qd_m = qd_true
+            else:
+                velocity.update(q_m)
+                qd_m = velocity.filtered
             r = observer.update(t, q_m, qd_m, tau)
             r_ref = phi * r_ref + (1.0 - phi) * plant.tau_c_last_step
             r_ctrl = r_lp.update(r)

@@ -16,7 +16,7 @@ from typing import Any
 from sensorless.core.control import HybridGains
 from sensorless.core.supervisor import SupervisorConfig
 from sensorless.sim.mujoco_plant import BoxObstacle, Obstacle, SphereObstacle
-from sensorless.sim.scenario import ConfigError, build_document, read_toml
+from sensorless.sim.scenario import ALLOW_INF, ConfigError, build_document, read_toml
 
 EXAMPLE_ROBOT_DATA = "example-robot-data:"
 
@@ -203,7 +203,7 @@ class ArmReportConfig:
 class _ObstacleTable:
     type: str
     center: tuple[float, float, float]
-    stiffness: float
+    stiffness: float = field(metadata=ALLOW_INF)  # N/m; inf: fixed in the world
     radius: float = 0.0
     half_size: tuple[float, float, float] = (0.0, 0.0, 0.0)
     damping: float = 0.0

@@ -75,19 +75,13 @@ class Mujoco2RPlant:
         c = max(contacts, key=lambda c: float(np.linalg.norm(c.force)))
         obs = self.obstacles[c.obstacle]
         px, pz = float(c.point[0]), float(c.point[2])
-        if c.link == 1:
-            d = math.hypot(px, pz)
-        else:
-            q1 = float(self.mj.data.qpos[0])
-            l1 = 0.1492  # planar_2r.urdf joint2 offset
-            d = math.hypot(px - l1 * math.sin(q1), pz + l1 * math.cos(q1))
+        joint = self.mj.data.xanchor[c.link - 1]  # world position of the link's joint
+        d = math.hypot(px - joint[0], pz - joint[2])
         fn = float(np.linalg.norm(c.force))
-        shift = self.mj.obstacle_displacement(c.obstacle)
+        shifts = [self.mj.obstacle_displacement(k) for k in range(len(self.obstacles))]
+        shift = shifts[c.obstacle]
         energy = sum(
-            0.5
-            * o.stiffness
-            * float(self.mj.obstacle_displacement(k) @ self.mj.obstacle_displacement(k))
-            for k, o in enumerate(self.obstacles)
+            0.5 * o.stiffness * float(u @ u) for o, u in zip(self.obstacles, shifts, strict=True)
         )
         return ContactState(
             tau_c=tau_c,

@@ -253,21 +253,12 @@ class MujocoPlant:
     def _body_links(self) -> dict[int, int]:
         """MuJoCo body id → robot link (1-based index of the joint that moves it; 0 base)."""
         m = self.model
-        dof_link = {j: j + 1 for j in range(self.n)}
         out: dict[int, int] = {}
         for b in range(m.nbody):
             a = b
-            while a != 0 and not any(
-                int(m.jnt_dofadr[j]) in dof_link
-                for j in range(m.body_jntadr[a], m.body_jntadr[a] + m.body_jntnum[a])
-                if m.body_jntadr[a] >= 0
-            ):
-                a = int(m.body_parentid[a])
-            if a == 0:
-                out[b] = 0
-            else:
-                j = int(m.body_jntadr[a]) + int(m.body_jntnum[a]) - 1
-                out[b] = dof_link[int(m.jnt_dofadr[j])]
+            while a != 0 and not (m.body_dofnum[a] and m.body_dofadr[a] < self.n):
+                a = int(m.body_parentid[a])  # fixed (welded) bodies move with their parent
+            out[b] = 0 if a == 0 else int(m.body_dofadr[a] + m.body_dofnum[a])
         return out
 
     @property

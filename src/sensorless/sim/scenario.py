@@ -220,7 +220,10 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------- loading
-def _convert(path: str, value: Any, hint: Any) -> Any:
+ALLOW_INF = {"allow_inf": True}  # dataclass field metadata: ``inf`` is a valid value
+
+
+def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
     """Check/convert a TOML value against a type hint (float, int, str, bool, tuple[float...])."""
     origin = typing.get_origin(hint)
     if origin is tuple:
@@ -234,8 +237,8 @@ def _convert(path: str, value: Any, hint: Any) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{path} must be a number, got {value!r}")
-        if math.isnan(value) or (math.isinf(value) and not path.endswith(".stiffness")):
-            raise ConfigError(f"{path} must be finite, got {value!r}")  # stiffness: inf = fixed
+        if math.isnan(value) or (math.isinf(value) and not allow_inf):
+            raise ConfigError(f"{path} must be finite, got {value!r}")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -269,7 +272,9 @@ def build_table(cls: type, table: Any, path: str) -> Any:
     kwargs = {}
     for name, f in fields.items():
         if name in table:
-            kwargs[name] = _convert(f"{path}.{name}", table[name], hints[name])
+            kwargs[name] = _convert(
+                f"{path}.{name}", table[name], hints[name], bool(f.metadata.get("allow_inf"))
+            )
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"missing key {path}.{name}")
     try:
