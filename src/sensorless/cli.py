@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from sensorless.config import ConfigError, read_toml
 from sensorless.report.arm_figures import write_arm_figures
 from sensorless.report.arm_summary import summarize_arm
 from sensorless.report.figures import write_figures
@@ -15,7 +16,7 @@ from sensorless.sim.arm_runner import build_model, run_arm
 from sensorless.sim.arm_scenario import is_arm_scenario, load_arm_scenario
 from sensorless.sim.plant import SimulationDiverged
 from sensorless.sim.runner import run
-from sensorless.sim.scenario import ConfigError, load_scenario, read_toml
+from sensorless.sim.scenario import load_scenario
 
 
 def _prepare_out(path: str) -> Path:

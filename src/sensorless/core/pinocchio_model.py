@@ -123,6 +123,7 @@ class PinocchioModel:
         probe = pin.crba(self.model, self.data, 0.1 * np.arange(1.0, n + 1.0)).copy()
         self._crba_full = bool(np.array_equal(probe, probe.T))
         self._lower = np.tril_indices(n, -1)
+        self._m0: tuple[pin.Model, pin.Data] | None = None
 
     @property
     def n(self) -> int:
@@ -156,6 +157,45 @@ class PinocchioModel:
         if self.friction is not None:
             a = a + self.friction.torque(qd)
         return a
+
+    def set_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> None:
+        """Replace the inertia of the bodies moved by the named joints (e.g. identified
+        parameters instead of the URDF's); ``ValueError`` naming an unknown joint."""
+        for name, inertia in inertias.items():
+            if name not in self.joint_names:
+                raise ValueError(f"joint {name!r} is not an unlocked joint of the model")
+            self.model.inertias[self.model.getJointId(name)] = inertia
+        self.data = self.model.createData()
+        self._m0 = None
+
+    def _zero_gravity(self) -> tuple[pin.Model, pin.Data]:
+        """A copy of the model without gravity (for ``M v`` by one RNEA pass), made once."""
+        if self._m0 is None:
+            m0 = pin.Model(self.model)
+            m0.gravity.linear = np.zeros(3)
+            self._m0 = (m0, m0.createData())
+        return self._m0
+
+    def momentum_and_alpha_batch(
+        self, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``p = M q̇`` [N·m·s] and ``α`` [N·m], each ``(N, n)``, for ``q``, ``qd`` ``(N, n)``:
+        the Pinocchio calls of :meth:`M` and :meth:`alpha` in one tight loop, friction
+        added for all samples at once."""
+        m, d = self.model, self.data
+        m0, d0 = self._zero_gravity()
+        rnea, coriolis = pin.rnea, pin.computeCoriolisMatrix
+        gravity = pin.computeGeneralizedGravity
+        N = len(q)
+        p, a = np.empty((N, self.n)), np.empty((N, self.n))
+        zero = np.zeros(self.n)
+        for k in range(N):
+            qk, vk = q[k], qd[k]
+            p[k] = rnea(m0, d0, qk, zero, vk)  # zero gravity, q̇ = 0, q̈ = v: exactly M(q) v
+            a[k] = gravity(m, d, qk) - vk @ coriolis(m, d, qk, vk)  # vᵀC = (Cᵀ v)ᵀ
+        if self.friction is not None:
+            a += self.friction.torque(qd)
+        return p, a
 
     def frame_id(self, frame: str) -> int:
         """Index of a URDF link/frame name; ``ValueError`` naming it if absent."""

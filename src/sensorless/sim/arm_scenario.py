@@ -13,10 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sensorless.config import ALLOW_INF, ConfigError, read_toml
 from sensorless.core.control import HybridGains
 from sensorless.core.supervisor import SupervisorConfig
 from sensorless.sim.mujoco_plant import BoxObstacle, Obstacle, SphereObstacle
-from sensorless.sim.scenario import ALLOW_INF, ConfigError, build_document, read_toml
+from sensorless.sim.scenario import build_document
 
 EXAMPLE_ROBOT_DATA = "example-robot-data:"
 

@@ -1,0 +1,97 @@
+"""TOML configuration validated into frozen dataclasses, shared by every layer.
+
+An unknown key, a missing key, a wrong type or a bad value raises :class:`ConfigError` naming
+the key as ``table.key``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """A scenario file is malformed; the message names the offending key."""
+
+
+ALLOW_INF = {"allow_inf": True}  # dataclass field metadata: ``inf`` is a valid value
+
+
+def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
+    """Check/convert a TOML value against a type hint (float, int, str, bool, tuple[float...])."""
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        if not isinstance(value, list):
+            raise ConfigError(f"{path} must be an array, got {value!r}")
+        args = typing.get_args(hint)
+        n = len(args) if args[-1] is not Ellipsis else len(value)
+        if len(value) != n:
+            raise ConfigError(f"{path} must have {n} entries, got {len(value)}")
+        return tuple(_convert(f"{path}[{i}]", v, args[0]) for i, v in enumerate(value))
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{path} must be a number, got {value!r}")
+        if math.isnan(value) or (math.isinf(value) and not allow_inf):
+            raise ConfigError(f"{path} must be finite, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{path} must be an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path} must be true or false, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path} must be a string, got {value!r}")
+        return value
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path} must be a table, got {value!r}")
+        _, value_hint = typing.get_args(hint)
+        return {str(k): _convert(f"{path}.{k}", v, value_hint) for k, v in value.items()}
+    raise TypeError(f"unsupported field type {hint!r} for {path}")  # programming error
+
+
+def build_table(cls: type, table: Any, path: str) -> Any:
+    """Validate one TOML table into dataclass ``cls``; errors name ``path.key``."""
+    if not isinstance(table, dict):
+        raise ConfigError(f"[{path}] must be a table, got {table!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown key {path}.{unknown[0]} (allowed: {', '.join(fields)})")
+    kwargs = {}
+    for name, f in fields.items():
+        if name in table:
+            kwargs[name] = _convert(
+                f"{path}.{name}", table[name], hints[name], bool(f.metadata.get("allow_inf"))
+            )
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"missing key {path}.{name}")
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except ValueError as exc:
+        raise ConfigError(f"[{path}] {exc}") from exc
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; :class:`ConfigError` naming the file if unreadable or invalid."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read {path}: {exc.strerror}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from exc
+    return data

@@ -1,0 +1,205 @@
+"""Offline collision analysis of recorded logs: residuals, threshold calibration, events.
+
+Data flow: log CSV → :func:`~sensorless.offline.logfile.read_log` → torque (drive gains ×
+current) → batch residual (:mod:`sensorless.core.batch`, same arithmetic as the per-sample
+observer) → state-dependent two-level thresholds (:mod:`sensorless.core.thresholds`) →
+events. Times are relative to each log's first sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sensorless.config import ConfigError, build_table, read_toml
+from sensorless.core.batch import first_order_filter, residual_batch
+from sensorless.core.model import FloatArray
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
+from sensorless.offline.logfile import JointLog, read_log
+from sensorless.offline.robot import RobotConfig
+
+
+@dataclass(frozen=True)
+class Signals:
+    """What the analysis needs from one log: ``t`` (N,) [s]; ``q``, ``qd``, ``qdd``, ``tau``
+    and residual ``r``, each (N, n) [rad, rad/s, rad/s², N·m, N·m]."""
+
+    log: JointLog
+    t: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    tau: FloatArray
+    r: FloatArray
+
+
+def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
+    """Read ``path`` with the robot's log format and run the observer over it.
+
+    ``q̈`` is the backward difference of ``q̇`` over the actual steps, through a first-order
+    filter of time constant ``1 / max(K)`` (the residual's own bandwidth, eq. 7)."""
+    log = read_log(path, cfg.log)
+    n = model.n
+    if log.q.shape[1] != n:
+        raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
+    tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
+    K = np.asarray(cfg.observer.K)
+    r = residual_batch(model, K, log.t, log.q, log.qd, tau)
+    qdd_raw = np.zeros_like(log.qd)
+    qdd_raw[1:] = np.diff(log.qd, axis=0) / np.diff(log.t)[:, None]
+    qdd = first_order_filter(log.t, qdd_raw, 1.0 / float(K.max()))
+    return Signals(log, log.t, log.qd, qdd, tau, r)
+
+
+# ------------------------------------------------------------------------ calibration
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """Choices of :func:`calibrate` (defaults in parentheses): stiction-band weight ``beta``
+    (1.0) and width ``v_band`` [rad/s] (0.05), peak hold ``hold`` [s] (3/K), ``margin``
+    (1.5), ``collision_factor`` (2.0)."""
+
+    beta: float = 1.0
+    v_band: float = 0.05
+    hold: float | None = None
+    margin: float = 1.5
+    collision_factor: float = 2.0
+
+
+def calibrate(
+    cfg: RobotConfig, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
+) -> StateThresholds:
+    """Thresholds from contact-free logs (their envelope times the margin)."""
+    if not runs:
+        raise ValueError("calibrate needs at least one contact-free log")
+    K = float(np.max(cfg.observer.K))
+    steps = np.concatenate([np.diff(s.t) for s in runs])
+    hold_s = settings.hold if settings.hold is not None else 3.0 / K
+    hold_samples = max(1, round(hold_s / float(np.median(steps))))
+    if cfg.friction is None:
+        raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
+    coulomb = np.asarray(cfg.friction.coulomb)
+    proto = StateThresholds(
+        a=(0.0,) * model.n,
+        b=(0.0,) * model.n,
+        c=(0.0,) * model.n,
+        coulomb=tuple(coulomb),
+        beta=settings.beta,
+        v_band=settings.v_band,
+        hold_samples=hold_samples,
+        margin=settings.margin,
+        collision_factor=settings.collision_factor,
+    )
+    held = np.concatenate([running_max(proto.features(s.qd, s.qdd), hold_samples) for s in runs])
+    r = np.concatenate([s.r for s in runs])
+    a, b, c = fit_envelope(r, held, coulomb, settings.beta)
+    return replace(proto, a=tuple(a), b=tuple(b), c=tuple(c))
+
+
+def constant_thresholds(runs: list[Signals], margin: float) -> FloatArray:
+    """The baseline: one constant per joint, ``margin × max |r|`` over the logs (n,)."""
+    return margin * np.max(np.abs(np.concatenate([s.r for s in runs])), axis=0)
+
+
+def false_alarm_time(run: Signals, level: FloatArray) -> float:
+    """Time [s] during which some ``|r_i|`` exceeds its level (``(N, n)`` or ``(n,)``) in a
+    contact-free log: each flagged sample counts for the step that follows it."""
+    over = np.any(np.abs(run.r) > level, axis=1)
+    dt = np.append(np.diff(run.t), 0.0)
+    return float(np.sum(dt[over]))
+
+
+# -------------------------------------------------------------- thresholds TOML file
+def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: str) -> None:
+    """Write ``th`` as TOML (``[thresholds]``, with the robot name and observer gains it was
+    calibrated for), atomically."""
+    vec = lambda v: "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"  # noqa: E731
+    text = (
+        f"# sensorless calibrate: {note}\n"
+        f'robot = "{cfg.name}"\n'
+        f"observer_K = {vec(cfg.observer.K)}   # 1/s; analyze refuses other gains\n\n"
+        "[thresholds]   # θ = margin (a + b H|q̇| + c H|q̈|) + beta coulomb H(exp(−(q̇/v_band)²))\n"
+        f"a = {vec(th.a)}   # N·m\n"
+        f"b = {vec(th.b)}   # N·m·s/rad\n"
+        f"c = {vec(th.c)}   # N·m·s²/rad\n"
+        f"coulomb = {vec(th.coulomb)}   # N·m, from the robot's friction model\n"
+        f"beta = {th.beta}\n"
+        f"v_band = {th.v_band}   # rad/s\n"
+        f"hold_samples = {th.hold_samples}\n"
+        f"margin = {th.margin}\n"
+        f"collision_factor = {th.collision_factor}\n"
+    )
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
+    """Read a thresholds file; it must match the robot's observer gains."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"robot", "observer_K", "thresholds"})
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]} in {Path(path).name}")
+    if "thresholds" not in data:
+        raise ConfigError(f"missing table [thresholds] in {Path(path).name}")
+    K = data.get("observer_K")
+    if K is None or not np.allclose(K, cfg.observer.K, rtol=1e-6):
+        raise ConfigError(
+            f"observer_K = {K} in {Path(path).name} differs from the robot's observer.K ="
+            f" {list(cfg.observer.K)}: calibrate again"
+        )
+    return build_table(StateThresholds, data["thresholds"], "thresholds")
+
+
+# --------------------------------------------------------------------------- events
+def find_events(run: Signals, th: StateThresholds, merge_gap: float = 0.1) -> list[dict[str, Any]]:
+    """Intervals where some residual is over its lower level (gaps shorter than
+    ``merge_gap`` [s] merged): start/end [s], per-joint peak residual [N·m] (signed, largest
+    magnitude), isolated link (eq. 8: the last joint over its level during the event), and
+    whether the upper (collision) level was crossed."""
+    level = th.levels(run.qd, run.qdd)
+    over = np.abs(run.r) > level
+    flagged = np.flatnonzero(np.any(over, axis=1))
+    events: list[dict[str, Any]] = []
+    if flagged.size == 0:
+        return events
+    breaks = np.flatnonzero(np.diff(run.t[flagged]) > merge_gap + 1e-9)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [flagged.size - 1]])
+    for s, e in zip(starts, ends, strict=True):
+        k0, k1 = int(flagged[s]), int(flagged[e])
+        seg = run.r[k0 : k1 + 1]
+        peak = seg[np.argmax(np.abs(seg), axis=0), np.arange(seg.shape[1])]
+        joints_over = np.flatnonzero(np.any(over[k0 : k1 + 1], axis=0))
+        collided = bool(np.any(np.abs(seg) > th.collision_factor * level[k0 : k1 + 1]))
+        events.append(
+            {
+                "start_s": round(float(run.t[k0]), 4),
+                "end_s": round(float(run.t[k1]), 4),
+                "peak_residual_nm": [round(float(v), 3) for v in peak],
+                "link": int(joints_over[-1]) + 1,
+                "collision": collided,
+            }
+        )
+    return events
+
+
+def summarize_log(
+    run: Signals, th: StateThresholds, events: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """``summary.json`` content of ``sensorless analyze``."""
+    first_collision = next((e["start_s"] for e in events if e["collision"]), None)
+    return {
+        "log": run.log.path.name,
+        "samples": len(run.t),
+        "duration_s": round(float(run.t[-1]), 4),
+        "velocity": "measured" if run.log.qd_measured else "differentiated from q",
+        "events": events,
+        "collision_latched_at_s": first_collision,
+        "max_abs_residual_nm": [round(float(v), 3) for v in np.max(np.abs(run.r), axis=0)],
+        "threshold_model": "margin (a + b H|q̇| + c H|q̈|) + beta F_c H(w)",
+        "margin": th.margin,
+        "collision_factor": th.collision_factor,
+    }

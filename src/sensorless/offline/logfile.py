@@ -1,0 +1,152 @@
+"""Recorded joint logs (CSV) described by a ``[log]`` TOML table.
+
+``[log]`` keys: ``columns`` (how many every row has), ``time``, ``q``, and either ``current``
+[A] or ``torque`` [N·m] — 1-based column numbers —, optional ``qd`` (absent: the velocity is
+differentiated from ``q`` over the actual time steps), ``delimiter``, ``header_rows``,
+``time_unit`` (``"s"`` or ``"ms"``), ``angle_unit`` (``"rad"`` or ``"deg"``).
+
+Nothing is dropped silently: a row with the wrong number of columns, a value that is not a
+number or not finite, or a time stamp that does not increase raises :class:`LogError` naming
+the file, the row (1-based line number) and the column.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sensorless.config import ConfigError
+from sensorless.core.model import FloatArray
+
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
+
+
+class LogError(ValueError):
+    """A log file does not match its format; the message names the row and column."""
+
+
+@dataclass(frozen=True)
+class LogFormat:
+    """The ``[log]`` table (see module docstring)."""
+
+    columns: int
+    time: int
+    q: tuple[int, ...]
+    qd: tuple[int, ...] = ()
+    current: tuple[int, ...] = ()
+    torque: tuple[int, ...] = ()
+    delimiter: str = ","
+    header_rows: int = 0
+    time_unit: str = "s"
+    angle_unit: str = "rad"
+
+    def __post_init__(self) -> None:
+        if self.columns < 2:
+            raise ConfigError(f"log.columns must be >= 2, got {self.columns}")
+        if bool(self.current) == bool(self.torque):
+            raise ConfigError("log: give exactly one of current (A) or torque (N·m) columns")
+        n = len(self.q)
+        for key in ("qd", "current", "torque"):
+            cols = getattr(self, key)
+            if cols and len(cols) != n:
+                raise ConfigError(f"log.{key} must have {n} columns like log.q, got {len(cols)}")
+        for key in ("time", "q", "qd", "current", "torque"):
+            cols = getattr(self, key)
+            for c in (cols,) if isinstance(cols, int) else cols:
+                if not 1 <= c <= self.columns:
+                    raise ConfigError(f"log.{key}: column {c} is outside 1..{self.columns}")
+        if self.time_unit not in TIME_UNITS:
+            raise ConfigError(f"log.time_unit must be one of {sorted(TIME_UNITS)}")
+        if self.angle_unit not in ANGLE_UNITS:
+            raise ConfigError(f"log.angle_unit must be one of {sorted(ANGLE_UNITS)}")
+        if self.header_rows < 0 or len(self.delimiter) != 1:
+            raise ConfigError("log.header_rows must be >= 0 and log.delimiter one character")
+
+
+@dataclass(frozen=True)
+class JointLog:
+    """One log in SI units. ``t`` (N,) [s] from the first sample; ``q``, ``qd`` (N, n)
+    [rad], [rad/s]; ``effort`` (N, n) — motor current [A] or joint torque [N·m] as
+    ``effort_is_current`` says; ``qd_measured``: whether ``qd`` came from the log."""
+
+    path: Path
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    effort: FloatArray
+    effort_is_current: bool
+    qd_measured: bool
+
+
+def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) -> LogError:
+    for i, line in enumerate(lines):
+        for j, field in enumerate(line.split(delim)):
+            try:
+                float(field)
+            except ValueError:
+                where = f"{path.name}: row {first_row + i}, column {j + 1}"
+                return LogError(f"{where}: {field.strip()!r} is not a number")
+    return LogError(f"{path.name}: could not parse the numbers")  # pragma: no cover
+
+
+def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
+    """Read a CSV log; see the module docstring for what is checked."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise LogError(f"cannot read log {path}: {exc.strerror}") from exc
+    lines = text.splitlines()[fmt.header_rows :]
+    while lines and not lines[-1].strip():
+        lines.pop()  # a trailing newline, not a row
+    first_row = fmt.header_rows + 1
+    if len(lines) < 2:
+        raise LogError(f"{path.name}: needs at least 2 rows, has {len(lines)}")
+    d = fmt.delimiter
+    want = fmt.columns - 1
+    for i, line in enumerate(lines):
+        if line.count(d) != want:
+            got = line.count(d) + 1
+            raise LogError(
+                f"{path.name}: row {first_row + i} has {got} columns, expected {fmt.columns}"
+            )
+    try:
+        data = np.loadtxt(lines, delimiter=d, dtype=float, ndmin=2)
+    except ValueError:
+        raise _locate_bad_value(lines, first_row, d, path) from None
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        i, j = bad[0]
+        raise LogError(
+            f"{path.name}: row {first_row + i}, column {j + 1} is {data[i, j]} (not finite)"
+        )
+    t = data[:, fmt.time - 1] * TIME_UNITS[fmt.time_unit]
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        raise LogError(
+            f"{path.name}: row {first_row + i}, column {fmt.time}: time {t[i]!r} s does not"
+            f" increase (previous {t[i - 1]!r} s)"
+        )
+    cols = lambda c: data[:, [k - 1 for k in c]]  # noqa: E731
+    angle = ANGLE_UNITS[fmt.angle_unit]
+    q = cols(fmt.q) * angle
+    if fmt.qd:
+        qd = cols(fmt.qd) * angle
+    else:  # backward difference over the actual steps; first sample copies the second
+        qd = np.empty_like(q)
+        qd[1:] = np.diff(q, axis=0) / steps[:, None]
+        qd[0] = qd[1]
+    return JointLog(
+        path=path,
+        t=t - t[0],
+        q=q,
+        qd=qd,
+        effort=cols(fmt.current or fmt.torque),
+        effort_is_current=bool(fmt.current),
+        qd_measured=bool(fmt.qd),
+    )

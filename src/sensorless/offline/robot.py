@@ -1,0 +1,178 @@
+"""Robot configuration (TOML) → a :class:`~sensorless.core.pinocchio_model.PinocchioModel`.
+
+Tables (see ``examples/ur10e/robot.toml``)::
+
+    name = "ur10e"
+    [robot]     urdf (relative to this file), gravity (3,) [m/s²], drive_gains (n,) [N·m/A],
+                armature (n,) [kg·m²], locked_joints {name = value}
+    [friction]  viscous (n,) [N·m·s/rad], coulomb (n,) [N·m], offset (n,) [N·m],
+                smooth_velocity [rad/s]: τ_f = F_v q̇ + F_c tanh(q̇ / v_s) + τ_0
+    [[links]]   joint = "<name>", standard = [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz,
+                m c_x, m c_y, m c_z, m] in the joint frame, inertia about its origin —
+                overrides the URDF inertia of the body that joint moves
+    [observer]  K (n,) [1/s]
+    [log]       the CSV layout, see :mod:`sensorless.offline.logfile`
+
+Every error is a :class:`~sensorless.config.ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from sensorless.config import ConfigError, build_table, read_toml
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.offline.logfile import LogFormat
+
+
+@dataclass(frozen=True)
+class RobotTable:
+    """``[robot]``: URDF path, gravity [m/s²], drive gains [N·m/A], armature [kg·m²]."""
+
+    urdf: str
+    drive_gains: tuple[float, ...] = ()
+    armature: tuple[float, ...] = ()
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    locked_joints: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class FrictionTable:
+    """``[friction]``: per joint viscous [N·m·s/rad], Coulomb [N·m], offset [N·m]; width of
+    the smooth sign [rad/s]."""
+
+    viscous: tuple[float, ...]
+    coulomb: tuple[float, ...]
+    offset: tuple[float, ...]
+    smooth_velocity: float = 0.01
+
+
+@dataclass(frozen=True)
+class LinkTable:
+    """``[[links]]``: standard parameters of the body moved by ``joint``."""
+
+    joint: str
+    standard: tuple[float, float, float, float, float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class ObserverTable:
+    """``[observer]``: diagonal gains ``K`` (n,) [1/s]."""
+
+    K: tuple[float, ...]
+
+
+def inertia_from_standard(standard: np.ndarray | tuple[float, ...]) -> pin.Inertia:
+    """Pinocchio inertia from ``[I_xx, I_xy, I_xz, I_yy, I_yz, I_zz, m c_x, m c_y, m c_z, m]``
+    (joint frame, inertia about the frame origin). Pinocchio's dynamic-parameter vector is
+    ``[m, m c, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` about the same origin: only the order
+    differs, and Pinocchio moves the inertia to the centre of mass itself."""
+    Ixx, Ixy, Ixz, Iyy, Iyz, Izz, mx, my, mz, m = (float(v) for v in standard)
+    if not m > 0:
+        raise ValueError(f"link mass must be > 0 kg, got {m!r}")
+    return pin.Inertia.FromDynamicParameters(
+        np.array([m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz])
+    )
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A validated robot file; :meth:`build_model` makes the dynamics model."""
+
+    name: str
+    path: Path
+    robot: RobotTable
+    friction: FrictionTable | None
+    links: tuple[LinkTable, ...]
+    observer: ObserverTable
+    log: LogFormat
+
+    @property
+    def urdf(self) -> Path:
+        """The URDF, resolved against the robot file's folder."""
+        return (self.path.parent / self.robot.urdf).resolve()
+
+    def build_model(self, friction: bool = True, identified: bool = True) -> PinocchioModel:
+        """The model; ``friction=False`` or ``identified=False`` leave out the friction
+        model or the ``[[links]]`` overrides (to measure what each is worth)."""
+        if not self.urdf.is_file():
+            raise ConfigError(f"robot.urdf: no file {self.urdf}")
+        rob = self.robot
+        fr = self.friction if friction else None
+        try:
+            model = PinocchioModel(
+                self.urdf,
+                rob.locked_joints,
+                armature=rob.armature or None,
+                friction=JointFriction(fr.viscous, fr.coulomb, fr.offset, fr.smooth_velocity)
+                if fr
+                else None,
+                gravity=rob.gravity,
+            )
+        except ValueError as exc:
+            raise ConfigError(f"[robot]/[friction]: {exc}") from exc
+        n = model.n
+        for key, values in (
+            ("robot.drive_gains", rob.drive_gains),
+            ("observer.K", self.observer.K),
+            ("log.q", self.log.q),
+        ):
+            if values and len(values) != n:
+                raise ConfigError(
+                    f"{key} must have {n} entries (joints of the URDF), got {len(values)}"
+                )
+        if any(not k > 0 for k in self.observer.K):
+            raise ConfigError(f"observer.K must be > 0 in every entry, got {list(self.observer.K)}")
+        if identified and self.links:
+            inertias = {}
+            for i, link in enumerate(self.links):
+                try:
+                    inertias[link.joint] = inertia_from_standard(link.standard)
+                except ValueError as exc:
+                    raise ConfigError(f"links[{i}].standard: {exc}") from exc
+            try:
+                model.set_link_inertias(inertias)
+            except ValueError as exc:
+                raise ConfigError(f"links: {exc}") from exc
+        return model
+
+    def torque_from(self, current: np.ndarray) -> np.ndarray:
+        """Joint torque ``(N, n)`` [N·m] = drive gain × motor current ``(N, n)`` [A]."""
+        if not self.robot.drive_gains:
+            raise ConfigError("robot.drive_gains are needed to turn log currents into torques")
+        return current * np.asarray(self.robot.drive_gains)
+
+
+def load_robot(path: str | Path) -> RobotConfig:
+    """Read and validate a robot TOML file."""
+    path = Path(path).resolve()
+    data: dict[str, Any] = read_toml(path)
+    allowed = {"name", "robot", "friction", "links", "observer", "log"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
+    for key in ("robot", "observer", "log"):
+        if key not in data:
+            raise ConfigError(f"missing table [{key}]")
+    links = data.get("links", [])
+    if not isinstance(links, list):
+        raise ConfigError("links must be an array of tables [[links]]")
+    gains = build_table(RobotTable, data["robot"], "robot")
+    if any(not g > 0 for g in gains.drive_gains):
+        raise ConfigError(f"robot.drive_gains must be > 0 N·m/A, got {list(gains.drive_gains)}")
+    return RobotConfig(
+        name=str(data.get("name", path.stem)),
+        path=path,
+        robot=gains,
+        friction=build_table(FrictionTable, data["friction"], "friction")
+        if "friction" in data
+        else None,
+        links=tuple(build_table(LinkTable, t, f"links[{i}]") for i, t in enumerate(links)),
+        observer=build_table(ObserverTable, data["observer"], "observer"),
+        log=build_table(LogFormat, data["log"], "log"),
+    )
