@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ConfigError, build_table, read_toml
-from sensorless.core.batch import first_order_filter, residual_batch
+from sensorless.core.batch import residual_batch
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
@@ -39,8 +39,10 @@ class Signals:
 def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
     """Read ``path`` with the robot's log format and run the observer over it.
 
-    ``q̈`` is the backward difference of ``q̇`` over the actual steps, through a first-order
-    filter of time constant ``1 / max(K)`` (the residual's own bandwidth, eq. 7)."""
+    ``q̈`` is the backward difference of ``q̇`` over the actual steps, unfiltered: a filter
+    would delay the acceleration term of the threshold behind the residual, which reacts to
+    an abrupt stop within one sample (cross-validation on the UR10e logs: with a 0.1 s
+    filter the stop at the end of a fast trajectory crosses the threshold)."""
     log = read_log(path, cfg.log)
     n = model.n
     if log.q.shape[1] != n:
@@ -48,9 +50,8 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
     K = np.asarray(cfg.observer.K)
     r = residual_batch(model, K, log.t, log.q, log.qd, tau)
-    qdd_raw = np.zeros_like(log.qd)
-    qdd_raw[1:] = np.diff(log.qd, axis=0) / np.diff(log.t)[:, None]
-    qdd = first_order_filter(log.t, qdd_raw, 1.0 / float(K.max()))
+    qdd = np.zeros_like(log.qd)
+    qdd[1:] = np.diff(log.qd, axis=0) / np.diff(log.t)[:, None]
     return Signals(log, log.t, log.qd, qdd, tau, r)
 
 
@@ -58,13 +59,16 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
 @dataclass(frozen=True)
 class CalibrationSettings:
     """Choices of :func:`calibrate` (defaults in parentheses): stiction-band weight ``beta``
-    (1.0) and width ``v_band`` [rad/s] (0.05), peak hold ``hold`` [s] (3/K), ``margin``
-    (1.5), ``collision_factor`` (2.0)."""
+    (1.2: static friction above the Coulomb level, as a Stribeck curve has it; with 1.0 a
+    joint at rest in a held-out moving log exceeded the band by 0.1 N·m), its width
+    ``v_band`` [rad/s] (0.05), peak hold ``hold`` [s] (3/K), ``margin`` (2.0: the smallest
+    with no event on the held-out logs of both cross-validation folds), ``collision_factor``
+    (2.0)."""
 
-    beta: float = 1.0
+    beta: float = 1.2
     v_band: float = 0.05
     hold: float | None = None
-    margin: float = 1.5
+    margin: float = 2.0
     collision_factor: float = 2.0
 
 
@@ -120,7 +124,7 @@ def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: st
         f"# sensorless calibrate: {note}\n"
         f'robot = "{cfg.name}"\n'
         f"observer_K = {vec(cfg.observer.K)}   # 1/s; analyze refuses other gains\n\n"
-        "[thresholds]   # θ = margin (a + b H|q̇| + c H|q̈|) + beta coulomb H(exp(−(q̇/v_band)²))\n"
+        "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖) + beta coulomb H(exp(−(q̇/v_band)²))\n"
         f"a = {vec(th.a)}   # N·m\n"
         f"b = {vec(th.b)}   # N·m·s/rad\n"
         f"c = {vec(th.c)}   # N·m·s²/rad\n"
@@ -154,12 +158,14 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
 
 
 # --------------------------------------------------------------------------- events
-def find_events(run: Signals, th: StateThresholds, merge_gap: float = 0.1) -> list[dict[str, Any]]:
-    """Intervals where some residual is over its lower level (gaps shorter than
-    ``merge_gap`` [s] merged): start/end [s], per-joint peak residual [N·m] (signed, largest
-    magnitude), isolated link (eq. 8: the last joint over its level during the event), and
-    whether the upper (collision) level was crossed."""
-    level = th.levels(run.qd, run.qdd)
+def find_events(
+    run: Signals, level: FloatArray, collision_factor: float, merge_gap: float = 0.1
+) -> list[dict[str, Any]]:
+    """Intervals where some residual is over its lower ``level`` ((N, n) or (n,) [N·m]),
+    gaps shorter than ``merge_gap`` [s] merged: start/end [s], per-joint peak residual [N·m]
+    (signed, largest magnitude), isolated link (eq. 8: the last joint over its level during
+    the event), and whether the upper level ``collision_factor × level`` was crossed."""
+    level = np.broadcast_to(level, run.r.shape)
     over = np.abs(run.r) > level
     flagged = np.flatnonzero(np.any(over, axis=1))
     events: list[dict[str, Any]] = []
@@ -173,7 +179,7 @@ def find_events(run: Signals, th: StateThresholds, merge_gap: float = 0.1) -> li
         seg = run.r[k0 : k1 + 1]
         peak = seg[np.argmax(np.abs(seg), axis=0), np.arange(seg.shape[1])]
         joints_over = np.flatnonzero(np.any(over[k0 : k1 + 1], axis=0))
-        collided = bool(np.any(np.abs(seg) > th.collision_factor * level[k0 : k1 + 1]))
+        collided = bool(np.any(np.abs(seg) > collision_factor * level[k0 : k1 + 1]))
         events.append(
             {
                 "start_s": round(float(run.t[k0]), 4),
@@ -199,7 +205,61 @@ def summarize_log(
         "events": events,
         "collision_latched_at_s": first_collision,
         "max_abs_residual_nm": [round(float(v), 3) for v in np.max(np.abs(run.r), axis=0)],
-        "threshold_model": "margin (a + b H|q̇| + c H|q̈|) + beta F_c H(w)",
+        "threshold_model": "margin (a + b H‖q̇‖ + c H‖q̈‖) + beta F_c H(w)",
         "margin": th.margin,
         "collision_factor": th.collision_factor,
     }
+
+
+MARGINS = (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
+
+
+def roc(
+    th: StateThresholds,
+    calibration: list[Signals],
+    holdout: list[Signals],
+    contact: list[Signals],
+    margins: tuple[float, ...] = MARGINS,
+) -> list[dict[str, float]]:
+    """Per margin: false-alarm time [s] summed over the held-out contact-free logs, and the
+    number of events found in logs with contacts, for the state-dependent thresholds and for
+    the constant baseline (``margin × max |r|`` of the calibration logs)."""
+    rows = []
+    for m in margins:
+        state = replace(th, margin=m)
+        const = constant_thresholds(calibration, m)
+        row = {
+            "margin": m,
+            "false_alarm_s_state": sum(
+                false_alarm_time(s, state.levels(s.qd, s.qdd)) for s in holdout
+            ),
+            "false_alarm_s_constant": sum(false_alarm_time(s, const) for s in holdout),
+        }
+        if contact:
+            row["events_state"] = sum(
+                len(find_events(s, state.levels(s.qd, s.qdd), th.collision_factor)) for s in contact
+            )
+            row["events_constant"] = sum(
+                len(find_events(s, const, th.collision_factor)) for s in contact
+            )
+        rows.append(row)
+    return rows
+
+
+def torque_prediction_rms(
+    cfg: RobotConfig, path: str | Path, friction: bool, identified: bool
+) -> FloatArray:
+    """RMS over a log of ``τ_measured − (M q̈ + C q̇ + g + τ_friction)`` per joint (n,)
+    [N·m], with or without the friction model and with the identified ``[[links]]`` or the
+    URDF inertias; ``q̈`` as in :func:`signals`. Shows what each part of the model is worth."""
+    model = cfg.build_model(friction=friction, identified=identified)
+    run = signals(cfg, model, path)
+    pred = np.array(
+        [
+            model.M(q) @ a + model.nle(q, v)
+            for q, v, a in zip(run.log.q, run.qd, run.qdd, strict=True)
+        ]
+    )
+    if model.friction is not None:
+        pred += model.friction.torque(run.qd)
+    return np.sqrt(np.mean((run.tau - pred) ** 2, axis=0))

@@ -129,8 +129,8 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
         raise LogError(
-            f"{path.name}: row {first_row + i}, column {fmt.time}: time {t[i]!r} s does not"
-            f" increase (previous {t[i - 1]!r} s)"
+            f"{path.name}: row {first_row + i}, column {fmt.time}: time {float(t[i])!r} s does not"
+            f" increase (previous {float(t[i - 1])!r} s)"
         )
     cols = lambda c: data[:, [k - 1 for k in c]]  # noqa: E731
     angle = ANGLE_UNITS[fmt.angle_unit]

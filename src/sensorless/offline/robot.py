@@ -98,8 +98,9 @@ class RobotConfig:
         return (self.path.parent / self.robot.urdf).resolve()
 
     def build_model(self, friction: bool = True, identified: bool = True) -> PinocchioModel:
-        """The model; ``friction=False`` or ``identified=False`` leave out the friction
-        model or the ``[[links]]`` overrides (to measure what each is worth)."""
+        """The model; ``friction=False`` leaves out the friction model, ``identified=False``
+        the identified parts (``[[links]]`` inertias and the armature), to measure what each
+        is worth."""
         if not self.urdf.is_file():
             raise ConfigError(f"robot.urdf: no file {self.urdf}")
         rob = self.robot
@@ -108,7 +109,7 @@ class RobotConfig:
             model = PinocchioModel(
                 self.urdf,
                 rob.locked_joints,
-                armature=rob.armature or None,
+                armature=(rob.armature or None) if identified else None,
                 friction=JointFriction(fr.viscous, fr.coulomb, fr.offset, fr.smooth_velocity)
                 if fr
                 else None,

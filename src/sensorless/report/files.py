@@ -24,7 +24,11 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 def write_log_csv(log: ColumnLog, path: Path) -> None:
     """All columns of ``log`` as CSV with a header row (see :meth:`RunLog.columns`)."""
-    cols = log.columns()
+    write_columns_csv(log.columns(), path)
+
+
+def write_columns_csv(cols: dict[str, np.ndarray], path: Path) -> None:
+    """Named columns of equal length as CSV with a header row."""
     data = np.column_stack([np.asarray(c, dtype=float) for c in cols.values()])
     tmp = path.with_name(path.name + ".partial")
     np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")

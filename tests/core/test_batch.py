@@ -1,0 +1,43 @@
+"""The batch residual over a log equals the per-sample observer; the batch filter equals
+LowPass."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sensorless.core.batch import first_order_filter, residual_batch
+from sensorless.core.filters import LowPass
+from sensorless.core.observer import run_observer
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.robots import PLANAR_2R_URDF
+
+
+def _log(N: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.choice([0.01, 0.012, 0.0137], size=N))  # non-uniform, as real logs
+    q = np.cumsum(rng.normal(0, 0.01, (N, 2)), axis=0)
+    qd = rng.normal(0, 1, (N, 2))
+    tau = rng.normal(0, 1, (N, 2))
+    return t, q, qd, tau
+
+
+def test_batch_residual_equals_run_observer_over_many_blocks(model) -> None:
+    # analytic model (generic path) and Pinocchio model (its batch method), K·T ≫ block size
+    t, q, qd, tau = _log(6000)
+    for m in (
+        model,
+        PinocchioModel(PLANAR_2R_URDF, friction=JointFriction((0.1, 0.2), (0.3, 0.1), (0.0, 0.05))),
+    ):
+        ref = run_observer(m, [50.0, 80.0], t, q, qd, tau)
+        got = residual_batch(m, [50.0, 80.0], t, q, qd, tau)
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
+
+
+def test_batch_filter_equals_lowpass_at_a_fixed_step() -> None:
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(500, 3))
+    t = np.arange(500) * 0.01
+    lp = LowPass(0.01, 0.05)
+    lp.reset(x[0])
+    ref = np.array([x[0]] + [lp.update(xk) for xk in x[1:]])
+    np.testing.assert_allclose(first_order_filter(t, x, 0.05), ref, atol=1e-12)

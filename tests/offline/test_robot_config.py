@@ -1,0 +1,68 @@
+"""Robot TOML: identified standard parameters → Pinocchio inertias, paths, errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorless.config import ConfigError
+from sensorless.offline.robot import inertia_from_standard, load_robot
+
+ROBOT = Path(__file__).resolve().parents[2] / "examples" / "ur10e" / "robot.toml"
+
+
+def test_standard_parameters_convert_by_the_parallel_axis_theorem() -> None:
+    # reference: I_origin = I_c + m (‖c‖² 1 − c cᵀ), written out here by hand
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3))
+    I_c = A @ A.T + 0.1 * np.eye(3)
+    m, c = 2.5, np.array([0.1, -0.05, 0.3])
+    I_o = I_c + m * (c @ c * np.eye(3) - np.outer(c, c))
+    std = [I_o[0, 0], I_o[0, 1], I_o[0, 2], I_o[1, 1], I_o[1, 2], I_o[2, 2], *(m * c), m]
+    inertia = inertia_from_standard(std)
+    assert inertia.mass == pytest.approx(m)
+    np.testing.assert_allclose(inertia.lever, c, atol=1e-14)
+    np.testing.assert_allclose(inertia.inertia, I_c, atol=1e-12)
+    with pytest.raises(ValueError, match="mass must be > 0"):
+        inertia_from_standard([1, 0, 0, 1, 0, 1, 0, 0, 0, 0.0])
+
+
+def test_ur10e_model_uses_the_identified_links() -> None:
+    cfg = load_robot(ROBOT)
+    assert cfg.urdf == (ROBOT.parent / "data" / "ur10e.urdf").resolve()  # relative to the TOML
+    ident, urdf = cfg.build_model(), cfg.build_model(identified=False)
+    assert ident.n == urdf.n == 6
+    link2 = cfg.links[1].standard
+    assert ident.model.inertias[2].mass == pytest.approx(link2[9])
+    np.testing.assert_allclose(ident.model.inertias[2].lever, np.array(link2[6:9]) / link2[9])
+    assert urdf.model.inertias[2].mass == pytest.approx(12.93)  # the URDF's upper arm
+    q = np.array([0.1, -1.2, 1.0, -0.5, 1.2, 0.3])
+    # armature (rotor inertia) on the diagonal of the identified model only
+    d = np.diag(ident.M(q)) - np.diag(cfg.build_model(friction=False).M(q))
+    np.testing.assert_allclose(d, 0.0, atol=1e-12)
+    assert ident.M(q)[1, 1] - urdf.M(q)[1, 1] != pytest.approx(0.0)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("drive_gains = [10.0,", "drive_gains = [-10.0,"), r"robot\.drive_gains must be > 0"),
+        (
+            ('joint = "elbow_joint"', 'joint = "knee_joint"'),
+            "'knee_joint' is not an unlocked joint",
+        ),
+        (("[observer]", "[observers]"), "unknown key observers"),
+        (("columns = 31", "columns = 12"), r"log\.qd: column 13 is outside 1\.\.12"),
+        (('urdf = "data/ur10e.urdf"', 'urdf = "nowhere.urdf"'), r"robot\.urdf: no file"),
+    ],
+)
+def test_bad_robot_files_name_the_key(tmp_path: Path, edit, message: str) -> None:
+    text = ROBOT.read_text(encoding="utf-8")
+    assert edit[0] in text
+    bad = tmp_path / "robot.toml"
+    (tmp_path / "data").symlink_to(ROBOT.parent / "data")
+    bad.write_text(text.replace(edit[0], edit[1], 1), encoding="utf-8")
+    with pytest.raises(ConfigError, match=message):
+        load_robot(bad).build_model()
