@@ -24,6 +24,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_paper_2r.py
 	$(PY) benchmarks/bench_observer_panda.py
 	$(PY) benchmarks/bench_mujoco_panda.py
+	$(PY) benchmarks/bench_offline_ur10e.py
 
 clean:
 	rm -rf $(VENV) out

@@ -1,4 +1,5 @@
-"""The core must import with the simulator, reports and plotting unavailable."""
+"""The core must import with the simulator, reports and plotting unavailable; the offline
+log analysis (what runs next to a real robot) must import without the simulator."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import sys
 class Block:
     def find_spec(self, name, path=None, target=None):
         if name.split('.')[0] in {'matplotlib', 'mujoco'} or name.startswith(
-            ('sensorless.sim', 'sensorless.report', 'sensorless.cli')):
+            ('sensorless.sim', 'sensorless.report', 'sensorless.cli', 'sensorless.offline')):
             raise ImportError('blocked: ' + name)
         return None
 sys.meta_path.insert(0, Block())
@@ -26,3 +27,25 @@ def test_core_imports_without_simulator() -> None:
     proc = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert "[0. 0.]" in proc.stdout.replace("-0.", "0.")
+
+
+OFFLINE = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] == 'mujoco' or name.startswith('sensorless.sim'):
+            raise ImportError('blocked: ' + name)
+        return None
+sys.meta_path.insert(0, Block())
+import sensorless.offline.analysis, sensorless.offline.figures
+import sensorless.core.thresholds, sensorless.core.batch
+print('ok')
+"""
+
+
+def test_offline_analysis_imports_without_simulator() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", OFFLINE], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "ok" in proc.stdout

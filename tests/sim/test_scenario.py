@@ -79,7 +79,7 @@ def test_bad_obstacle_and_missing_table() -> None:
 
 
 def test_unreadable_and_malformed_files(tmp_path) -> None:
-    with pytest.raises(ConfigError, match="cannot read scenario file"):
+    with pytest.raises(ConfigError, match=r"cannot read .*nope\.toml: No such file"):
         load_scenario(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = 'x'\n[observer\n")

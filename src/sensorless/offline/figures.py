@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sensorless.core.model import FloatArray
-from sensorless.report.figures import save_figures
+from sensorless.report.files import save_figures
 
 
 def analysis_figures(

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from sensorless.report.figures import save_figures
+from sensorless.report.files import save_figures
 from sensorless.sim.arm_runner import ArmRunResult
 from sensorless.sim.arm_scenario import ArmScenario
 

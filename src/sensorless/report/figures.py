@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from sensorless.core.planar2r import Planar2R
+from sensorless.report.files import save_figures
 from sensorless.sim.runner import RunResult
 from sensorless.sim.scenario import Scenario
 
@@ -105,16 +106,3 @@ def write_figures(scenario: Scenario, result: RunResult, out: Path) -> list[Path
     figs["fig9_torques.png"] = fig
 
     return save_figures(figs, out)
-
-
-def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
-    """Write each figure as ``out/name`` (atomically: temporary name, then rename)."""
-    paths = []
-    for name, f in figs.items():
-        path = out / name
-        tmp = path.with_suffix(".partial.png")
-        f.savefig(tmp, dpi=110)
-        plt.close(f)
-        tmp.replace(path)
-        paths.append(path)
-    return paths

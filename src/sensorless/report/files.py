@@ -1,4 +1,6 @@
-"""Run-log CSV and summary JSON, written atomically (temporary name, then rename)."""
+"""Run-log CSV, summary JSON and figures, written atomically (temporary name, then rename).
+
+Imports neither the simulator nor the offline analysis: both write through it."""
 
 from __future__ import annotations
 
@@ -7,7 +9,12 @@ import os
 from pathlib import Path
 from typing import Any, Protocol
 
+import matplotlib
 import numpy as np
+
+matplotlib.use("Agg")  # files only, never a window
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
 
 class ColumnLog(Protocol):
@@ -38,3 +45,16 @@ def write_columns_csv(cols: dict[str, np.ndarray], path: Path) -> None:
 def write_summary(summary: dict[str, Any], path: Path) -> None:
     """``summary`` as indented JSON."""
     _atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
+
+
+def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
+    """Write each figure as ``out/name`` (atomically: temporary name, then rename)."""
+    paths = []
+    for name, f in figs.items():
+        path = out / name
+        tmp = path.with_suffix(".partial.png")
+        f.savefig(tmp, dpi=110)
+        plt.close(f)
+        tmp.replace(path)
+        paths.append(path)
+    return paths
