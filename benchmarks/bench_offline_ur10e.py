@@ -31,7 +31,7 @@ def main() -> None:
     t = np.concatenate([run.t + k * (run.t[-1] + 0.01) for k in range(tiles)])
     q, qd, tau = (np.tile(a, (tiles, 1)) for a in (run.log.q, run.qd, run.tau))
     m, d = model.model, model.data
-    m0, d0 = model._zero_gravity()
+    m0, d0 = model.without_gravity()
     zero = np.zeros(model.n)
 
     t0 = time.perf_counter()

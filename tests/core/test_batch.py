@@ -1,12 +1,10 @@
-"""The batch residual over a log equals the per-sample observer; the batch filter equals
-LowPass."""
+"""The batch residual over a log equals the per-sample observer."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from sensorless.core.batch import first_order_filter, residual_batch
-from sensorless.core.filters import LowPass
+from sensorless.core.batch import residual_batch
 from sensorless.core.observer import run_observer
 from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
 from sensorless.robots import PLANAR_2R_URDF
@@ -31,13 +29,3 @@ def test_batch_residual_equals_run_observer_over_many_blocks(model) -> None:
         ref = run_observer(m, [50.0, 80.0], t, q, qd, tau)
         got = residual_batch(m, [50.0, 80.0], t, q, qd, tau)
         np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
-
-
-def test_batch_filter_equals_lowpass_at_a_fixed_step() -> None:
-    rng = np.random.default_rng(1)
-    x = rng.normal(size=(500, 3))
-    t = np.arange(500) * 0.01
-    lp = LowPass(0.01, 0.05)
-    lp.reset(x[0])
-    ref = np.array([x[0]] + [lp.update(xk) for xk in x[1:]])
-    np.testing.assert_allclose(first_order_filter(t, x, 0.05), ref, atol=1e-12)

@@ -67,20 +67,6 @@ def first_order_recursion(log_phi: FloatArray, x: FloatArray, y0: FloatArray) ->
     return y
 
 
-def first_order_filter(t: FloatArray, x: FloatArray, tau: float) -> FloatArray:
-    """``1 / (τ s + 1)`` applied to ``x`` (N, n) sampled at ``t`` (N,) [s], input held over
-    each step (same as :class:`sensorless.core.filters.LowPass` at a fixed step);
-    ``y[0] = x[0]``; ``tau = 0`` returns a copy of ``x``."""
-    x = np.asarray(x, dtype=float)
-    if tau == 0.0 or len(x) < 2:
-        return x.copy()
-    y = np.empty_like(x)
-    y[0] = x[0]
-    log_phi = -(np.diff(t) / tau)[:, None] * np.ones((1, x.shape[1]))
-    y[1:] = first_order_recursion(log_phi, x[1:], x[0])
-    return y
-
-
 def residual_batch(
     model: RobotModel,
     K: float | FloatArray,

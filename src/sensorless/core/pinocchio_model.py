@@ -168,8 +168,9 @@ class PinocchioModel:
         self.data = self.model.createData()
         self._m0 = None
 
-    def _zero_gravity(self) -> tuple[pin.Model, pin.Data]:
-        """A copy of the model without gravity (for ``M v`` by one RNEA pass), made once."""
+    def without_gravity(self) -> tuple[pin.Model, pin.Data]:
+        """A copy of the Pinocchio model and data without gravity, made once: one RNEA pass
+        with ``q̇ = 0, q̈ = v`` on it is ``M(q) v``."""
         if self._m0 is None:
             m0 = pin.Model(self.model)
             m0.gravity.linear = np.zeros(3)
@@ -183,7 +184,7 @@ class PinocchioModel:
         the Pinocchio calls of :meth:`M` and :meth:`alpha` in one tight loop, friction
         added for all samples at once."""
         m, d = self.model, self.data
-        m0, d0 = self._zero_gravity()
+        m0, d0 = self.without_gravity()
         rnea, coriolis = pin.rnea, pin.computeCoriolisMatrix
         gravity = pin.computeGeneralizedGravity
         N = len(q)
