@@ -26,7 +26,7 @@ def momentum_and_alpha(
     batch = getattr(model, "momentum_and_alpha_batch", None)
     if batch is not None:
         return batch(q, qd)
-    p = np.array([model.M(qk) @ vk for qk, vk in zip(q, qd, strict=True)])
+    p = np.array([model.momentum(qk, vk) for qk, vk in zip(q, qd, strict=True)])
     a = np.array([model.alpha(qk, vk) for qk, vk in zip(q, qd, strict=True)])
     return p, a
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, check_positive_vector, check_vector
+from sensorless.core.model import FloatArray, as_vector, check_positive_vector
 
 
 def isolate_link(r: FloatArray, thresholds: FloatArray) -> int:
@@ -70,7 +70,7 @@ class ThresholdDetector:
         """Classify residual ``r`` (n,) [N·m] at time ``t`` [s]."""
         if self._t0 is None:
             raise RuntimeError("ThresholdDetector.update called before reset(t)")
-        r = check_vector("r", r, self.n)
+        r = as_vector("r", r, self.n)
         exceeded = np.abs(r) > self.thresholds
         armed = t - self._t0 >= self.arming_delay
         if armed and exceeded.any():

@@ -36,6 +36,10 @@ class RobotModel(Protocol):
         """Generalized gravity ``(n,)`` [N·m]."""
         ...
 
+    def momentum(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """Generalized momentum ``p = M(q) q̇`` ``(n,)`` [N·m·s]."""
+        ...
+
     def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Nonlinear effects ``C(q, q̇) q̇ + g(q)`` ``(n,)`` [N·m] (Pinocchio's name)."""
         ...
@@ -56,6 +60,20 @@ def check_vector(name: str, value: object, n: int) -> FloatArray:
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+def as_vector(name: str, value: object, n: int) -> FloatArray:
+    """``value`` itself if it already is a finite float64 array of shape ``(n,)`` (one cheap
+    test, for per-sample hot paths), otherwise :func:`check_vector` (converts, or names what
+    is wrong)."""
+    if (
+        type(value) is np.ndarray
+        and value.shape == (n,)
+        and value.dtype == np.float64
+        and math.isfinite(value.dot(value))  # NaN and inf propagate; overflow falls back
+    ):
+        return value
+    return check_vector(name, value, n)
 
 
 def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = False) -> float:

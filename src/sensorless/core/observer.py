@@ -32,7 +32,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, RobotModel, check_positive_vector, check_vector
+from sensorless.core.model import (
+    FloatArray,
+    RobotModel,
+    as_vector,
+    check_positive_vector,
+    check_vector,
+)
 
 
 @dataclass(frozen=True)
@@ -55,7 +61,7 @@ class ObserverState:
 
 def observer_init(model: RobotModel, t: float, q: FloatArray, qd: FloatArray) -> ObserverState:
     """Initial state at time ``t`` [s] from ``q`` (n,) [rad], ``qd`` (n,) [rad/s]; ``r(0) = 0``."""
-    p = model.M(q) @ qd
+    p = model.momentum(q, qd)
     return ObserverState(t=float(t), p=p, alpha=model.alpha(q, qd), r=np.zeros(model.n))
 
 
@@ -83,29 +89,13 @@ def observer_step(
     dt = t - state.t
     if not dt > 0.0:
         raise ValueError(f"sample time must increase: t={t!r} after t={state.t!r}")
-    p = model.M(q) @ qd
+    p = model.momentum(q, qd)
     alpha = model.alpha(q, qd)
     tau_c_mean = (p - state.p) / dt - tau_prev + 0.5 * (state.alpha + alpha)
     if phi is None:
         phi = np.exp(-K * dt)
     r = phi * state.r + (1.0 - phi) * tau_c_mean
     return ObserverState(t=float(t), p=p, alpha=alpha, r=r)
-
-
-def _fast_ok(q: object, qd: object, tau: object, n: int) -> bool:
-    """True if all three are finite float64 arrays of shape ``(n,)`` (one cheap test; on
-    False the caller validates each one and names what is wrong)."""
-    shape = (n,)
-    return (
-        type(q) is np.ndarray
-        and type(qd) is np.ndarray
-        and type(tau) is np.ndarray
-        and q.shape == shape
-        and qd.shape == shape
-        and tau.shape == shape
-        and q.dtype == qd.dtype == tau.dtype == np.float64
-        and math.isfinite(q.dot(q) + qd.dot(qd) + tau.dot(tau))  # NaN/inf propagate
-    )
 
 
 class MomentumObserver:
@@ -139,9 +129,11 @@ class MomentumObserver:
         if self.state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
         n = self.model.n
-        if not _fast_ok(q, qd, tau_prev, n):  # slow path: convert, or name the bad input
-            q, qd = check_vector("q", q, n), check_vector("qd", qd, n)
-            tau_prev = check_vector("tau_prev", tau_prev, n)
+        q, qd, tau_prev = (
+            as_vector("q", q, n),
+            as_vector("qd", qd, n),
+            as_vector("tau_prev", tau_prev, n),
+        )
         dt = t - self.state.t
         if dt != self._phi_dt:  # exp(−K Δt) is recomputed only when the sample time changes
             self._phi_dt, self._phi = dt, np.exp(-self.K * dt)

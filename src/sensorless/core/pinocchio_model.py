@@ -124,6 +124,7 @@ class PinocchioModel:
         self._crba_full = bool(np.array_equal(probe, probe.T))
         self._lower = np.tril_indices(n, -1)
         self._m0: tuple[pin.Model, pin.Data] | None = None
+        self._zero_v = np.zeros(n)
 
     @property
     def n(self) -> int:
@@ -136,6 +137,12 @@ class PinocchioModel:
         if not self._crba_full:
             M[self._lower] = M.T[self._lower]
         return M
+
+    def momentum(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``p = M(q) q̇`` ``(n,)`` [N·m·s]: one RNEA pass on the gravity-free copy (with
+        ``q̇ = 0`` and ``q̈ = v`` RNEA returns ``M v``), no matrix formed."""
+        m0, d0 = self.without_gravity()
+        return pin.rnea(m0, d0, q, self._zero_v, qd).copy()
 
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis matrix ``(n, n)`` [kg·m²/s] with ``Ṁ − 2C`` skew-symmetric."""

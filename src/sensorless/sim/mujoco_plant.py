@@ -102,6 +102,9 @@ for _c in (
     _IS_CONTACT[int(_c)] = True
 
 
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
 @dataclass(frozen=True)
 class Contact:
     """One robot–obstacle contact: robot ``link`` (1-based, joint ``link`` moves it),
@@ -215,6 +218,7 @@ class MujocoPlant:
         self.tau_c_last_step = np.zeros(self.n)
         self._jac_out = np.zeros(m.nv)
         self._acc = np.zeros(self.n)
+        self._checked_timing: tuple[float, int] | None = None
 
     def _add_obstacle(self, spec: mujoco.MjSpec, k: int, obs: Obstacle, tc: float) -> None:
         body = spec.worldbody.add_body()
@@ -337,12 +341,13 @@ class MujocoPlant:
         ``period`` must equal ``substeps`` MuJoCo steps. After the call,
         :attr:`tau_c_last_step` is the mean contact torque over the period.
         """
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        if abs(period - substeps * self.model.opt.timestep) > 1e-12:
-            raise ValueError(
-                f"period {period} s must be {substeps} MuJoCo steps of {self.model.opt.timestep} s"
-            )
+        if (period, substeps) != self._checked_timing:  # validated once per timing
+            if not (isinstance(substeps, int) and substeps >= 1):
+                raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+            h = self.model.opt.timestep
+            if abs(period - substeps * h) > 1e-12:
+                raise ValueError(f"period {period} s must be {substeps} MuJoCo steps of {h} s")
+            self._checked_timing = (period, substeps)
         m, d = self.model, self.data
         d.qfrc_applied[: self.n] = tau
         acc = self._acc
@@ -352,5 +357,6 @@ class MujocoPlant:
             if d.nefc:  # forces of this step's start state, acting over it
                 acc += self.contact_torque()
         self.tau_c_last_step = acc / substeps
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number or not np.all(np.isfinite(d.qpos)):
+        # MuJoCo flags a non-finite or huge acceleration and resets the state: never continue
+        if d.warning[_BADQACC].number or not math.isfinite(d.qpos.sum()):
             raise SimulationDiverged(f"MuJoCo state not finite at t={self.t:.6f} s")
