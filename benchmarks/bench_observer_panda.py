@@ -34,8 +34,11 @@ def main() -> None:
     rng = np.random.default_rng(0)
     q, qd, tau = rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 7)
 
-    def raw() -> None:
-        pin.crba(m, d, q)
+    m0, d0 = arm.without_gravity()
+    zero = np.zeros(arm.n)
+
+    def raw() -> None:  # exactly the Pinocchio work of one update: M q̇, C, g
+        pin.rnea(m0, d0, q, zero, qd)
         pin.computeCoriolisMatrix(m, d, q, qd)
         pin.computeGeneralizedGravity(m, d, q)
 
@@ -48,7 +51,7 @@ def main() -> None:
         obs.update(clock[0], q, qd, tau)
 
     t_raw, t_obs = _us(raw), _us(update)
-    print(f"raw Pinocchio calls (crba, Coriolis matrix, gravity): {t_raw:6.2f} µs")
+    print(f"raw Pinocchio calls (rnea M q̇, Coriolis, gravity)  : {t_raw:6.2f} µs")
     print(f"MomentumObserver.update (7 joints)                  : {t_obs:6.2f} µs")
     print(f"ratio observer / raw                                : {t_obs / t_raw:6.2f}")
 
