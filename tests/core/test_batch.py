@@ -29,3 +29,16 @@ def test_batch_residual_equals_run_observer_over_many_blocks(model) -> None:
         ref = run_observer(m, [50.0, 80.0], t, q, qd, tau)
         got = residual_batch(m, [50.0, 80.0], t, q, qd, tau)
         np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9)
+
+
+def test_batch_residual_rejects_bad_logs_like_run_observer(model) -> None:
+    import pytest
+
+    t, q, qd, tau = _log(20)
+    q[7, 1] = np.nan
+    with pytest.raises(ValueError, match="q is not finite at row 7, column 1"):
+        residual_batch(model, 50.0, t, q, qd, tau)
+    t2 = t.copy()
+    t2[5] = t2[4]
+    with pytest.raises(ValueError, match=r"t must be strictly increasing: t\[5\]"):
+        residual_batch(model, 50.0, t2, qd, qd, tau)

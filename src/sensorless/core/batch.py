@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, RobotModel, check_positive_vector
+from sensorless.core.model import FloatArray, RobotModel
+from sensorless.core.observer import check_log
 
 _BLOCK_DECAY = 50.0  # max K·(block duration): exp(50) ≈ 5e21, well inside float64
 
@@ -76,8 +77,7 @@ def residual_batch(
     tau: FloatArray,
 ) -> FloatArray:
     """Residual ``(N, n)`` [N·m] over a log: ``t`` (N,) [s], ``q``, ``qd``, ``tau`` (N, n)
-    [rad, rad/s, N·m]; inputs must already be validated (see
-    :func:`sensorless.core.observer.run_observer` for a validating per-sample version)."""
-    Kv = check_positive_vector("K", K, model.n)
+    [rad, rad/s, N·m], validated as by :func:`sensorless.core.observer.run_observer`."""
+    Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
     p, alpha = momentum_and_alpha(model, q, qd)
-    return residual_from_terms(np.asarray(t, float), p, alpha, np.asarray(tau, float), Kv)
+    return residual_from_terms(t, p, alpha, tau, Kv)

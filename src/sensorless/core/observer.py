@@ -141,6 +141,37 @@ class MomentumObserver:
         return self.state.r
 
 
+def check_log(
+    model: RobotModel,
+    K: float | FloatArray,
+    t: FloatArray,
+    q: FloatArray,
+    qd: FloatArray,
+    tau: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Validate a recorded log for the residual: gains ``K`` (n,) > 0, ``t`` (N,) strictly
+    increasing, ``q``, ``qd``, ``tau`` (N, n) finite; errors name the array, row and column.
+    Returns them as float arrays."""
+    n = model.n
+    Kv = check_positive_vector("K", K, n)
+    t = np.asarray(t, dtype=float)
+    arrays = {"q": np.asarray(q, float), "qd": np.asarray(qd, float), "tau": np.asarray(tau, float)}
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"t must have shape (N,) with N >= 1, got {t.shape}")
+    for name, arr in arrays.items():
+        if arr.shape != (t.size, n):
+            raise ValueError(f"{name} must have shape ({t.size}, {n}), got {arr.shape}")
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            raise ValueError(f"{name} is not finite at row {bad[0][0]}, column {bad[0][1]}")
+    steps = np.diff(t)
+    if np.any(~(steps > 0)):
+        k = int(np.argmax(~(steps > 0))) + 1
+        raise ValueError(f"t must be strictly increasing: t[{k}]={t[k]!r} after {t[k - 1]!r}")
+    q, qd, tau = arrays["q"], arrays["qd"], arrays["tau"]
+    return Kv, t, q, qd, tau
+
+
 def run_observer(
     model: RobotModel,
     K: float | FloatArray,
@@ -162,23 +193,8 @@ def run_observer(
     -------
     r : (N, n) ndarray — residual [N·m], ``r[0] = 0``
     """
+    Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
     n = model.n
-    Kv = check_positive_vector("K", K, n)
-    t = np.asarray(t, dtype=float)
-    arrays = {"q": np.asarray(q, float), "qd": np.asarray(qd, float), "tau": np.asarray(tau, float)}
-    if t.ndim != 1 or t.size < 1:
-        raise ValueError(f"t must have shape (N,) with N >= 1, got {t.shape}")
-    for name, arr in arrays.items():
-        if arr.shape != (t.size, n):
-            raise ValueError(f"{name} must have shape ({t.size}, {n}), got {arr.shape}")
-        bad = np.argwhere(~np.isfinite(arr))
-        if bad.size:
-            raise ValueError(f"{name} is not finite at row {bad[0][0]}, column {bad[0][1]}")
-    steps = np.diff(t)
-    if np.any(~(steps > 0)):
-        k = int(np.argmax(~(steps > 0))) + 1
-        raise ValueError(f"t must be strictly increasing: t[{k}]={t[k]!r} after {t[k - 1]!r}")
-    q, qd, tau = arrays["q"], arrays["qd"], arrays["tau"]
     r = np.zeros((t.size, n))
     state = observer_init(model, t[0], q[0], qd[0])
     for k in range(1, t.size):
