@@ -24,6 +24,8 @@ ALLOW_INF = {"allow_inf": True}  # dataclass field metadata: ``inf`` is a valid 
 def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
     """Check/convert a TOML value against a type hint (float, int, str, bool, tuple[float...])."""
     origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return build_table(hint, value, path)
     if origin is tuple:
         if not isinstance(value, list):
             raise ConfigError(f"{path} must be an array, got {value!r}")
@@ -61,7 +63,7 @@ def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
 def build_table(cls: type, table: Any, path: str) -> Any:
     """Validate one TOML table into dataclass ``cls``; errors name ``path.key``."""
     if not isinstance(table, dict):
-        raise ConfigError(f"[{path}] must be a table, got {table!r}")
+        raise ConfigError(f"{path} must be a table, got {table!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(table) - set(fields))

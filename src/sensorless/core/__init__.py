@@ -5,8 +5,14 @@ simulator; every object takes measured ``q`` [rad], ``qd`` [rad/s] and applied `
 one sample at a time.
 """
 
-from sensorless.core.control import ComputedTorqueController, HybridForceMotionController
-from sensorless.core.detection import Detection, ThresholdDetector, isolate_link
+from sensorless.core.control import (
+    ComputedTorqueController,
+    HybridForceMotionController,
+    HybridGains,
+    HybridTask,
+)
+from sensorless.core.detection import Detector, ThresholdDetector, isolate_link
+from sensorless.core.events import CollisionEvent, EventTracker
 from sensorless.core.identification import (
     ContactLocation,
     Link1Contact,
@@ -20,18 +26,36 @@ from sensorless.core.identification import (
     locate_contact,
 )
 from sensorless.core.model import RobotModel
+from sensorless.core.monitor import (
+    CollisionMonitor,
+    CollisionRecord,
+    ControlOutput,
+    MonitorRecord,
+    TaskController,
+)
 from sensorless.core.observer import MomentumObserver, ObserverState, observer_step, run_observer
 from sensorless.core.planar2r import Planar2R, Planar2RParams
 from sensorless.core.supervisor import Phase, Supervisor, SupervisorConfig
+from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+from sensorless.core.trajectory import ControlledStop, StraightPath
 
 __all__ = [
+    "CollisionEvent",
+    "CollisionMonitor",
+    "CollisionRecord",
     "ComputedTorqueController",
     "ContactLocation",
-    "Detection",
+    "ControlOutput",
+    "ControlledStop",
+    "Detector",
+    "EventTracker",
     "HybridForceMotionController",
+    "HybridGains",
+    "HybridTask",
     "Link1Contact",
     "Link2Contact",
     "MomentumObserver",
+    "MonitorRecord",
     "NotIdentifiable",
     "ObserverState",
     "Phase",
@@ -39,9 +63,13 @@ __all__ = [
     "Planar2RParams",
     "PointForce",
     "RobotModel",
+    "StateThresholds",
+    "StraightPath",
     "Supervisor",
     "SupervisorConfig",
+    "TaskController",
     "ThresholdDetector",
+    "TwoLevelDetector",
     "identify_link1",
     "identify_link2_end_effector",
     "identify_link2_tangential",

@@ -214,3 +214,30 @@ class HybridForceMotionController:
         m = self.model
         tau = m.M(q) @ (T @ u_s) - r_hat * u_f + m.nle(q, qd)  # eq. (15)
         return HybridCommand(tau=tau, f=f, s=s, r_hat=r_hat.copy(), direction_held=held)
+
+
+@dataclass(frozen=True)
+class HybridTask:
+    """References of the hybrid task (eq. 17): ``f_d`` [N·m]; ``s_d`` has
+    ``s_amplitude sin(2π s_frequency (t − t_sw))`` [rad/s] in tangent component
+    ``s_component`` and 0 in the others, timed from the switch ``t_sw``; ``force_filter``
+    [s]: a first-order low-pass on the residual the law reads (0 = none). With the exact
+    contact force the force loop of eq. (17) has no damping of its own
+    (``m s³ + K_Pf k s + K_If k``); the lag of eq. (7) supplies ``(1 − K_Pf) k / K``, enough
+    in the paper's soft contact but not with a stiff one and a fast observer, hence this
+    filter."""
+
+    gains: HybridGains
+    f_d: float
+    s_amplitude: float = 0.0
+    s_frequency: float = 0.0
+    s_component: int = 0
+    force_filter: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_scalar("HybridTask.f_d", self.f_d, "N·m")
+        check_scalar("HybridTask.s_amplitude", self.s_amplitude, "rad/s", allow_zero=True)
+        check_scalar("HybridTask.s_frequency", self.s_frequency, "Hz", allow_zero=True)
+        check_scalar("HybridTask.force_filter", self.force_filter, "s", allow_zero=True)
+        if self.s_component < 0:
+            raise ValueError(f"HybridTask.s_component must be >= 0, got {self.s_component}")

@@ -1,13 +1,40 @@
-"""Collision detection by per-joint thresholds and isolation of the collided link (eq. 8)."""
+"""Collision thresholds per sample and isolation of the collided link (eq. 8).
+
+A detector here is a *threshold model*: each sample it gives the lower (contact) level
+``θ`` (n,) [N·m]; the upper (collision) level is ``collision_factor · θ``.
+:class:`~sensorless.core.monitor.CollisionMonitor` compares the residual with both, arms,
+latches and isolates. Two models share the :class:`Detector` protocol: constant per-joint
+thresholds (:class:`ThresholdDetector`, the paper's) and the state-dependent two-level
+thresholds of real arms (:class:`~sensorless.core.thresholds.TwoLevelDetector`).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, as_vector, check_positive_vector
+from sensorless.core.model import FloatArray, check_positive_vector
+
+
+class Detector(Protocol):
+    """Threshold model: ``n`` joints, ``collision_factor`` (upper / lower level, >= 1)."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def collision_factor(self) -> float: ...
+
+    def reset(self) -> None:
+        """Forget the history (peak holds, previous sample)."""
+        ...
+
+    def level(self, t: float, qd: FloatArray) -> FloatArray:
+        """Lower (contact) level ``(n,)`` [N·m] at time ``t`` [s] with measured velocity
+        ``qd`` (n,) [rad/s] (already validated). The caller must not modify it."""
+        ...
 
 
 def isolate_link(r: FloatArray, thresholds: FloatArray) -> int:
@@ -27,52 +54,40 @@ def isolate_link(r: FloatArray, thresholds: FloatArray) -> int:
     return int(over[-1]) + 1 if over.size else 0
 
 
-@dataclass(frozen=True)
-class Detection:
-    """Result of one detector sample.
-
-    Attributes
-    ----------
-    collided : bool — some ``|r_i|`` exceeds its threshold and the detector is armed
-    link : int — eq. (8) isolated link (1-based), 0 when not collided
-    exceeded : (n,) bool ndarray — which joints exceed their threshold (armed or not)
-    """
-
-    collided: bool
-    link: int
-    exceeded: np.ndarray
-
-
 class ThresholdDetector:
-    """Per-joint constant thresholds with an optional arming delay.
+    """Constant per-joint thresholds (the paper's: 0.02 N·m on every residual).
 
     Parameters
     ----------
-    thresholds : float or (n,) array_like — ``|r_i|`` thresholds [N·m], ``> 0``
+    thresholds : float or (n,) array_like — lower (contact) level ``θ`` [N·m], ``> 0``
     n : int — number of joints
-    arming_delay : float — detections are suppressed for this long after ``reset`` [s],
-        ``>= 0``; covers the observer's start-up transient (e.g. a velocity filter settling).
+    collision_factor : float — upper level / lower level, ``>= 1`` (1: one level, every
+        contact is a collision, as in the paper)
     """
 
-    def __init__(self, thresholds: float | FloatArray, n: int, arming_delay: float = 0.0) -> None:
+    def __init__(
+        self, thresholds: float | FloatArray, n: int, collision_factor: float = 1.0
+    ) -> None:
         self.thresholds = check_positive_vector("thresholds", thresholds, n)
-        if not (math.isfinite(arming_delay) and arming_delay >= 0.0):
-            raise ValueError(f"arming_delay must be finite and >= 0 s, got {arming_delay!r}")
-        self.n = n
-        self.arming_delay = float(arming_delay)
-        self._t0: float | None = None
+        self.thresholds.flags.writeable = False
+        if not (math.isfinite(collision_factor) and collision_factor >= 1.0):
+            raise ValueError(f"collision_factor must be finite and >= 1, got {collision_factor!r}")
+        self._n = n
+        self._factor = float(collision_factor)
 
-    def reset(self, t: float) -> None:
-        """Start the arming clock at time ``t`` [s]."""
-        self._t0 = float(t)
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self._n
 
-    def update(self, t: float, r: FloatArray) -> Detection:
-        """Classify residual ``r`` (n,) [N·m] at time ``t`` [s]."""
-        if self._t0 is None:
-            raise RuntimeError("ThresholdDetector.update called before reset(t)")
-        r = as_vector("r", r, self.n)
-        exceeded = np.abs(r) > self.thresholds
-        armed = t - self._t0 >= self.arming_delay
-        if armed and exceeded.any():
-            return Detection(True, int(np.flatnonzero(exceeded)[-1]) + 1, exceeded)
-        return Detection(False, 0, exceeded)
+    @property
+    def collision_factor(self) -> float:
+        """Upper level / lower level."""
+        return self._factor
+
+    def reset(self) -> None:
+        """Nothing to forget: the levels are constant."""
+
+    def level(self, t: float, qd: FloatArray) -> FloatArray:
+        """The constant lower level ``(n,)`` [N·m] (read-only)."""
+        return self.thresholds

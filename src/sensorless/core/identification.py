@@ -140,7 +140,8 @@ def identify_point_force(J_c: FloatArray, r: FloatArray, rcond: float = 1e-8) ->
         raise ValueError(f"J_c must be a 2-D (m, n) array, got shape {J_c.shape}")
     r = check_vector("r", r, J_c.shape[1])
     m = J_c.shape[0]
-    F, _, rank, sv = np.linalg.lstsq(J_c.T, r, rcond=rcond)
+    F_ls, _, rank, sv = np.linalg.lstsq(J_c.T, r, rcond=rcond)
+    F = np.asarray(F_ls, dtype=float)  # float64 in, float64 out: no copy
     if rank < m:
         raise NotIdentifiable(
             f"contact force not identifiable at this point: rank J_cᵀ = {rank} < {m}"

@@ -79,14 +79,12 @@ def as_vector(name: str, value: object, n: int) -> FloatArray:
 def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = False) -> float:
     """Return ``value`` as a float if it is a finite number ``> 0`` (``>= 0`` with
     ``allow_zero``), else raise ``ValueError`` naming ``name``, the bound and ``unit``."""
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if ok:
+    if isinstance(value, int | float) and not isinstance(value, bool):
         v = float(value)
-        ok = math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be {bound}{' ' + unit if unit else ''}, got {value!r}")
-    return float(value)
+        if math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0):
+            return v
+    bound = ">= 0" if allow_zero else "> 0"
+    raise ValueError(f"{name} must be {bound}{' ' + unit if unit else ''}, got {value!r}")
 
 
 def check_positive_vector(name: str, value: object, n: int) -> FloatArray:

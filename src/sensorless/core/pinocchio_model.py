@@ -19,9 +19,11 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from sensorless.core.model import FloatArray, check_scalar
 
@@ -133,7 +135,7 @@ class PinocchioModel:
 
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(n, n)`` [kg·m²] (crba, armature included)."""
-        M = pin.crba(self.model, self.data, q).copy()
+        M = np.asarray(pin.crba(self.model, self.data, q).copy(), dtype=float)
         if not self._crba_full:
             M[self._lower] = M.T[self._lower]
         return M
@@ -142,25 +144,30 @@ class PinocchioModel:
         """``p = M(q) q̇`` ``(n,)`` [N·m·s]: one RNEA pass on the gravity-free copy (with
         ``q̇ = 0`` and ``q̈ = v`` RNEA returns ``M v``), no matrix formed."""
         m0, d0 = self.without_gravity()
-        return pin.rnea(m0, d0, q, self._zero_v, qd).copy()
+        return np.asarray(pin.rnea(m0, d0, q, self._zero_v, qd).copy(), dtype=float)
 
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis matrix ``(n, n)`` [kg·m²/s] with ``Ṁ − 2C`` skew-symmetric."""
-        return pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
+        return np.asarray(
+            pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy(), dtype=float
+        )
 
     def g(self, q: FloatArray) -> FloatArray:
         """Generalized gravity ``(n,)`` [N·m]."""
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return np.asarray(
+            pin.computeGeneralizedGravity(self.model, self.data, q).copy(), dtype=float
+        )
 
     def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``C(q, q̇) q̇ + g(q)`` ``(n,)`` [N·m] (``pin.nonLinearEffects``, one RNEA pass;
         rigid body only: the friction model is not in it)."""
-        return pin.nonLinearEffects(self.model, self.data, q, qd).copy()
+        return np.asarray(pin.nonLinearEffects(self.model, self.data, q, qd).copy(), dtype=float)
 
     def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``α = g − Cᵀ q̇ (+ τ_friction(q̇))`` ``(n,)`` [N·m], eq. (4)."""
-        C = pin.computeCoriolisMatrix(self.model, self.data, q, qd)
-        a = pin.computeGeneralizedGravity(self.model, self.data, q) - C.T @ qd
+        C = np.asarray(pin.computeCoriolisMatrix(self.model, self.data, q, qd), dtype=float)
+        g = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, q), dtype=float)
+        a = g - C.T @ qd
         if self.friction is not None:
             a = a + self.friction.torque(qd)
         return a
@@ -218,8 +225,11 @@ class PinocchioModel:
         """
         fid = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, q)
-        J = pin.computeFrameJacobian(
-            self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        J = np.asarray(
+            pin.computeFrameJacobian(
+                self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            ),
+            dtype=float,
         )
         R = self.data.oMf[fid].rotation
         r = R @ np.asarray(point, dtype=float)
@@ -230,7 +240,7 @@ class PinocchioModel:
         """Base-frame position ``(3,)`` [m] of ``point`` ``(3,)`` [m] given in ``frame``."""
         fid = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[fid].act(np.asarray(point, dtype=float))
+        return np.asarray(self.data.oMf[fid].act(np.asarray(point, dtype=float)), dtype=float)
 
 
 # ------------------------------------------------------------ contact-location candidates
@@ -296,40 +306,55 @@ def _box_points(half: FloatArray, spacing: float) -> tuple[FloatArray, FloatArra
     return np.vstack(pts), np.vstack(nrm)
 
 
-def _inside(shape: object, local: FloatArray, margin: float) -> np.ndarray:
+def _fcl() -> Any:
+    """The collision library Pinocchio's geometry objects come from: ``coal``, named
+    ``hppfcl`` before Pinocchio 3.4 (imported here, only when collision shapes are read)."""
+    try:
+        import coal
+    except ImportError:  # pragma: no cover - Pinocchio < 3.4
+        import hppfcl as coal
+    return coal
+
+
+def _inside(shape: object, local: FloatArray, margin: float) -> NDArray[np.bool_]:
     """Mask of points (k, 3), given in the shape's frame, strictly inside it by ``margin``."""
-    kind = type(shape).__name__
-    if kind == "Sphere":
-        return np.linalg.norm(local, axis=1) < shape.radius - margin
-    if kind == "Cylinder":
+    fcl = _fcl()
+    if isinstance(shape, fcl.Sphere):
+        return np.linalg.norm(local, axis=1) < float(shape.radius) - margin
+    if isinstance(shape, fcl.Cylinder):
         radial = np.linalg.norm(local[:, :2], axis=1)
-        return (radial < shape.radius - margin) & (np.abs(local[:, 2]) < shape.halfLength - margin)
-    if kind == "Capsule":
-        z = np.clip(local[:, 2], -shape.halfLength, shape.halfLength)
+        return (radial < float(shape.radius) - margin) & (
+            np.abs(local[:, 2]) < float(shape.halfLength) - margin
+        )
+    if isinstance(shape, fcl.Capsule):
+        half_length = float(shape.halfLength)
+        z = np.clip(local[:, 2], -half_length, half_length)
         d = np.linalg.norm(local - np.column_stack([0 * z, 0 * z, z]), axis=1)
-        return d < shape.radius - margin
-    if kind == "Box":
-        return np.all(np.abs(local) < np.asarray(shape.halfSide) - margin, axis=1)
+        return d < float(shape.radius) - margin
+    if isinstance(shape, fcl.Box):
+        return np.all(np.abs(local) < np.asarray(shape.halfSide, dtype=float) - margin, axis=1)
     return np.zeros(len(local), dtype=bool)
 
 
 def _shape_points(shape: object, spacing: float) -> tuple[FloatArray, FloatArray]:
-    kind = type(shape).__name__
-    if kind == "Sphere":
-        return _sphere_points(shape.radius, spacing)
-    if kind == "Cylinder":
-        return _cylinder_points(shape.radius, shape.halfLength, spacing)
-    if kind == "Capsule":
-        p, n = _cylinder_points(shape.radius, shape.halfLength, spacing)
+    fcl = _fcl()
+    if isinstance(shape, fcl.Sphere):
+        return _sphere_points(float(shape.radius), spacing)
+    if isinstance(shape, fcl.Cylinder):
+        return _cylinder_points(float(shape.radius), float(shape.halfLength), spacing)
+    if isinstance(shape, fcl.Capsule):
+        radius, half_length = float(shape.radius), float(shape.halfLength)
+        p, n = _cylinder_points(radius, half_length, spacing)
         lateral = n[:, 2] == 0.0
-        sp, sn = _sphere_points(shape.radius, spacing)
-        caps = [(sp + np.array([0.0, 0.0, s * shape.halfLength]), sn) for s in (-1, 1)]
+        sp, sn = _sphere_points(radius, spacing)
+        caps = [(sp + np.array([0.0, 0.0, s * half_length]), sn) for s in (-1, 1)]
         return (
             np.vstack([p[lateral]] + [c[0] for c in caps]),
             np.vstack([n[lateral]] + [c[1] for c in caps]),
         )
-    if kind == "Box":
-        return _box_points(np.asarray(shape.halfSide), spacing)
+    if isinstance(shape, fcl.Box):
+        return _box_points(np.asarray(shape.halfSide, dtype=float), spacing)
+    kind = type(shape).__name__
     raise ValueError(f"collision shape {kind} is not supported (sphere, cylinder, capsule, box)")
 
 

@@ -18,13 +18,12 @@ because it is not motion. ``"velocity"`` keeps the paper's literal test.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 
-from sensorless.core.detection import Detection
+from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, check_scalar
 
 
@@ -64,29 +63,41 @@ class SupervisorConfig:
 
 
 class Supervisor:
-    """Phase machine driven by detections and measured joint motion.
+    """Phase machine driven by the collision flags and measured joint motion.
 
-    A detection moves FREE → COLLISION. In COLLISION the arm keeps its free-motion
-    controller until it is quasi-static; then, if a residual is still over threshold (the
-    contact persists) the phase becomes HYBRID, otherwise the episode is cleared back to FREE
-    (a transient, or a contact that was lost). HYBRID is kept until ``reset``.
+    A latched collision moves FREE → COLLISION. In COLLISION the arm keeps its free-motion
+    controller until it is quasi-static; then, if some residual is still over its contact
+    level (the contact persists) the phase becomes HYBRID, otherwise it goes back to FREE
+    (a transient, or a contact that was lost) and :attr:`cleared` is set for that sample, so
+    that the owner (:class:`~sensorless.core.monitor.CollisionMonitor`) recovers its latch
+    explicitly and records why. HYBRID is kept until :meth:`reset`.
 
-    ``update(t, q, qd, detection)`` returns the phase to use for this sample's control.
-    Attributes ``detection_time``, ``switch_time`` and ``isolated_link`` record the events.
+    The quasi-static window holds ``round(dwell / period) + 1`` samples (it spans ``Δt``)
+    as two sliding maxima (of ``q`` and ``−q``): constant work per sample.
+
+    Parameters
+    ----------
+    config : SupervisorConfig
+    n : int — number of joints
+    period : float — control period ``T_s`` [s]
     """
 
-    def __init__(self, config: SupervisorConfig) -> None:
+    def __init__(self, config: SupervisorConfig, n: int, period: float) -> None:
         self.config = config
+        check_scalar("Supervisor period", period, "s")
+        self.window = round(config.dwell / period) + 1
+        self._q_max = SlidingMax(self.window, (n,))
+        self._q_neg_max = SlidingMax(self.window, (n,))
         self.reset()
 
     def reset(self) -> None:
-        """Back to free motion, forgetting all events."""
+        """Back to free motion."""
         self.phase = Phase.FREE
-        self.detection_time: float | None = None
-        self.switch_time: float | None = None
-        self.isolated_link = 0
-        self._window: deque[tuple[float, FloatArray]] = deque()
+        self.cleared = False
+        self._samples = 0
         self._slow_since: float | None = None
+        self._q_max.reset()
+        self._q_neg_max.reset()
 
     def _quasi_static(self, t: float, q: FloatArray, qd: FloatArray) -> bool:
         cfg = self.config
@@ -97,28 +108,26 @@ class Supervisor:
             if self._slow_since is None:
                 self._slow_since = t
             return t - self._slow_since >= cfg.dwell - 1e-12
-        self._window.append((t, q.copy()))
-        while t - self._window[0][0] > cfg.dwell + 1e-12:
-            self._window.popleft()
-        if t - self._window[0][0] < cfg.dwell - 1e-12:
+        hi = self._q_max.update(q)
+        lo_neg = self._q_neg_max.update(-q)
+        self._samples += 1
+        if self._samples < self.window:
             return False  # window does not yet span Δt
-        qs = np.array([w[1] for w in self._window])
-        return float(np.linalg.norm(qs.max(axis=0) - qs.min(axis=0))) <= cfg.v_thres * cfg.dwell
+        return float(np.linalg.norm(hi + lo_neg)) <= cfg.v_thres * cfg.dwell  # max q − min q
 
-    def update(self, t: float, q: FloatArray, qd: FloatArray, detection: Detection) -> Phase:
-        """Advance at time ``t`` [s] with measured ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
-        if self.phase is Phase.FREE and detection.collided:
+    def update(
+        self, t: float, q: FloatArray, qd: FloatArray, collision: bool, contact: bool
+    ) -> Phase:
+        """Phase for this sample's control at time ``t`` [s] from measured ``q`` (n,) [rad],
+        ``qd`` (n,) [rad/s], whether a collision is latched and whether some residual is
+        over its contact level now."""
+        self.cleared = False
+        if self.phase is Phase.FREE and collision:
             self.phase = Phase.COLLISION
-            self.detection_time = t
-            self.isolated_link = detection.link
-        elif self.phase is Phase.COLLISION:
-            if detection.collided:
-                self.isolated_link = max(self.isolated_link, detection.link)
-            if self._quasi_static(t, q, qd):
-                if detection.collided:
-                    self.phase = Phase.HYBRID
-                    self.switch_time = t
-                else:
-                    # at rest with every residual back under threshold: no contact to keep
-                    self.reset()
+        elif self.phase is Phase.COLLISION and self._quasi_static(t, q, qd):
+            if contact:
+                self.phase = Phase.HYBRID
+            else:  # at rest with every residual back under its level: no contact to keep
+                self.reset()
+                self.cleared = True
         return self.phase

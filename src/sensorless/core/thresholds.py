@@ -14,19 +14,19 @@ level), ``m`` the margin. ``a, b, c`` come from contact-free logs (:func:`fit_en
 
 Two levels, as industrial arms use: ``|r_i| > θ_i`` flags *contact* (cleared when the
 residual falls back), ``|r_i| > collision_factor · θ_i`` flags *collision* (latched until
-:meth:`TwoLevelDetector.reset`).
+:meth:`~sensorless.core.monitor.CollisionMonitor.recover`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray
 
 
@@ -166,33 +166,54 @@ def _golden(f: Callable[[float], float], lo: float, hi: float, iters: int = 40) 
 
 
 class TwoLevelDetector:
-    """Per-sample two-level detector with the state-dependent thresholds.
+    """The state-dependent thresholds one sample at a time, for a live robot.
 
-    ``update(r, qd, qdd)`` takes the residual [N·m], measured velocity [rad/s] and
-    acceleration [rad/s²], each ``(n,)``, and returns ``(contact, collision)`` per joint:
-    contact is the lower level now; collision is latched from its first crossing until
-    :meth:`reset`. ``level`` holds this sample's lower level ``(n,)`` [N·m].
+    ``level(t, qd)`` takes the time [s] and measured velocity ``qd`` (n,) [rad/s]; ``q̈`` is
+    the backward difference of ``q̇`` over the actual step (0 at the first sample), as
+    :func:`sensorless.offline.analysis.signals` has it over a log, and the peak hold ``H`` is
+    a :class:`~sensorless.core.filters.SlidingMax` of ``hold_samples`` (constant work per
+    sample). The upper (collision) level is ``collision_factor`` times the returned one;
+    :class:`~sensorless.core.monitor.CollisionMonitor` compares, latches and isolates.
     """
 
     def __init__(self, thresholds: StateThresholds) -> None:
         self.thresholds = thresholds
-        self.reset()
+        th = thresholds
+        self._a = np.asarray(th.a, dtype=float)
+        self._b = np.asarray(th.b, dtype=float)
+        self._c = np.asarray(th.c, dtype=float)
+        self._band = th.beta * np.asarray(th.coulomb, dtype=float)
+        self._hold = SlidingMax(th.hold_samples, (th.n + 2,))
+        self._features = np.empty(th.n + 2)
+        self._prev: tuple[float, FloatArray] | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.thresholds.n
+
+    @property
+    def collision_factor(self) -> float:
+        """Upper level / lower level."""
+        return self.thresholds.collision_factor
 
     def reset(self) -> None:
-        """Clear the latch and the peak-hold history."""
-        n = self.thresholds.n
-        self._history: deque[FloatArray] = deque(maxlen=self.thresholds.hold_samples)
-        self.collision = np.zeros(n, dtype=bool)
-        self.level = np.zeros(n)
+        """Forget the peak-hold history and the previous sample."""
+        self._hold.reset()
+        self._prev = None
 
-    def update(
-        self, r: FloatArray, qd: FloatArray, qdd: FloatArray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Contact (n,) bool now and latched collision (n,) bool."""
+    def level(self, t: float, qd: FloatArray) -> FloatArray:
+        """Lower (contact) level ``(n,)`` [N·m] (module docstring)."""
         th = self.thresholds
-        self._history.append(th.features(qd, qdd))
-        self.level = th.from_held(np.max(np.array(self._history), axis=0))
-        over = np.abs(r)
-        contact = over > self.level
-        self.collision |= over > th.collision_factor * self.level
-        return contact, self.collision.copy()
+        f = self._features
+        f[0] = np.linalg.norm(qd)
+        if self._prev is None:
+            f[1] = 0.0
+        else:
+            t_prev, qd_prev = self._prev
+            f[1] = np.linalg.norm((qd - qd_prev) / (t - t_prev))
+        np.exp(-((qd / th.v_band) ** 2), out=f[2:])
+        self._prev = (t, qd.copy())
+        held = self._hold.update(f)
+        model = self._a + self._b * held[0] + self._c * held[1]
+        return th.margin * model + self._band * held[2:]

@@ -6,11 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from sensorless.core.model import FloatArray
 from sensorless.report.files import save_figures
@@ -29,7 +26,8 @@ def analysis_figures(
     """``residuals.png`` (per joint: r, ± lower and upper levels, events shaded) and
     ``torques.png``; arrays ``(N, n)`` [N·m] over ``t`` (N,) [s]."""
     n = r.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(9, 1.4 * n + 1), sharex=True, layout="constrained")
+    fig = Figure(figsize=(9, 1.4 * n + 1), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
     for j, ax in enumerate(axes):
         ax.plot(t, r[:, j], linewidth=0.8, label="residual")
         ax.plot(t, level[:, j], "r", linewidth=0.6, label="contact level")
@@ -45,7 +43,8 @@ def analysis_figures(
     axes[0].set_title(f"{title}: residuals, thresholds, events (shaded)")
     axes[-1].set_xlabel("t [s] from the first sample")
     figs = {"residuals.png": fig}
-    fig, ax = plt.subplots(figsize=(9, 3.6), layout="constrained")
+    fig = Figure(figsize=(9, 3.6), layout="constrained")
+    ax = fig.subplots()
     for j in range(n):
         ax.plot(t, tau[:, j], linewidth=0.8, label=f"τ{j + 1}")
     ax.set_xlabel("t [s]")
@@ -60,7 +59,8 @@ def roc_figure(rows: list[dict[str, float]], out: Path) -> list[Path]:
     """``roc.png``: held-out false-alarm time against the margin, state-dependent against
     constant thresholds, and (if given) the events found in logs with contacts."""
     m = [row["margin"] for row in rows]
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
     ax.plot(m, [row["false_alarm_s_state"] for row in rows], "o-", label="state-dependent")
     ax.plot(m, [row["false_alarm_s_constant"] for row in rows], "s--", label="constant per joint")
     ax.set_xlabel("margin m")

@@ -132,7 +132,10 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
             f"{path.name}: row {first_row + i}, column {fmt.time}: time {float(t[i])!r} s does not"
             f" increase (previous {float(t[i - 1])!r} s)"
         )
-    cols = lambda c: data[:, [k - 1 for k in c]]  # noqa: E731
+
+    def cols(c: tuple[int, ...]) -> FloatArray:
+        return data[:, [k - 1 for k in c]]
+
     angle = ANGLE_UNITS[fmt.angle_unit]
     q = cols(fmt.q) * angle
     if fmt.qd:

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from sensorless.config import ConfigError, build_table, read_toml
+from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
 from sensorless.offline.logfile import LogFormat
 
@@ -142,11 +143,11 @@ class RobotConfig:
                 raise ConfigError(f"links: {exc}") from exc
         return model
 
-    def torque_from(self, current: np.ndarray) -> np.ndarray:
+    def torque_from(self, current: FloatArray) -> FloatArray:
         """Joint torque ``(N, n)`` [N·m] = drive gain × motor current ``(N, n)`` [A]."""
         if not self.robot.drive_gains:
             raise ConfigError("robot.drive_gains are needed to turn log currents into torques")
-        return current * np.asarray(self.robot.drive_gains)
+        return current * np.asarray(self.robot.drive_gains, dtype=float)
 
 
 def load_robot(path: str | Path) -> RobotConfig:

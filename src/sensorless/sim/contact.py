@@ -16,33 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, check_scalar
+from sensorless.core.model import FloatArray
 from sensorless.core.planar2r import Planar2R
-
-
-@dataclass(frozen=True)
-class CircleObstacle:
-    """Compliant disc.
-
-    Attributes
-    ----------
-    center : (2,) tuple — centre in the base frame [m]
-    radius : float — ``ρ`` [m], > 0
-    stiffness : float — ``K_c`` [N/m], > 0
-    damping : float — ``D_c`` [N·s/m], >= 0
-    """
-
-    center: tuple[float, float]
-    radius: float
-    stiffness: float
-    damping: float = 0.0
-
-    def __post_init__(self) -> None:
-        if len(self.center) != 2 or not all(math.isfinite(c) for c in self.center):
-            raise ValueError(f"obstacle center must be 2 finite numbers [m], got {self.center!r}")
-        check_scalar("obstacle radius", self.radius, "m")
-        check_scalar("obstacle stiffness", self.stiffness, "N/m")
-        check_scalar("obstacle damping", self.damping, "N·s/m", allow_zero=True)
+from sensorless.sim.obstacles import CircleObstacle
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ world point and world force on the robot.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,57 +41,23 @@ import mujoco
 import numpy as np
 
 from sensorless.core.model import FloatArray, check_scalar, check_vector
-from sensorless.sim.plant import SimulationDiverged
+from sensorless.sim.obstacles import BoxObstacle, MountedObstacle, SphereObstacle
+from sensorless.sim.plant import PlantTruth, SimulationDiverged, check_duration
+
+# MuJoCo writes its warnings to MUJOCO_LOG.TXT in the working folder unless a handler is
+# installed. The plant installs one (once, unless the user has their own) that keeps the last
+# messages here; divergence itself is read from ``data.warning`` and raised as an error.
+MUJOCO_WARNINGS: deque[str] = deque(maxlen=20)
 
 
-def _check_center(name: str, center: Sequence[float]) -> None:
-    if len(center) != 3 or not all(math.isfinite(c) for c in center):
-        raise ValueError(f"{name} must be 3 finite numbers [m], got {center!r}")
+def _keep_warning(message: str) -> None:
+    MUJOCO_WARNINGS.append(str(message))
 
 
-def _check_mount(kind: str, stiffness: float, damping: float, mass: float) -> None:
-    if not (stiffness > 0):  # inf allowed: a fixed obstacle
-        raise ValueError(f"{kind} stiffness must be > 0 N/m (inf = fixed), got {stiffness!r}")
-    check_scalar(f"{kind} damping", damping, "N·s/m", allow_zero=True)
-    check_scalar(f"{kind} mass", mass, "kg")
+def _install_warning_handler() -> None:
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_keep_warning)
 
-
-@dataclass(frozen=True)
-class SphereObstacle:
-    """Sphere at rest at ``center`` (3,) [m], ``radius`` [m], mounted on an isotropic spring
-    of ``stiffness`` [N/m] (``inf``: fixed) with ``damping`` [N·s/m] and ``mass`` [kg]."""
-
-    center: tuple[float, float, float]
-    radius: float
-    stiffness: float
-    damping: float = 0.0
-    mass: float = 0.1
-
-    def __post_init__(self) -> None:
-        _check_center("sphere center", self.center)
-        check_scalar("sphere radius", self.radius, "m")
-        _check_mount("sphere", self.stiffness, self.damping, self.mass)
-
-
-@dataclass(frozen=True)
-class BoxObstacle:
-    """Axis-aligned box at rest at ``center`` (3,) [m] with ``half_size`` (3,) [m], mounted
-    like :class:`SphereObstacle` (``stiffness`` [N/m], ``damping`` [N·s/m], ``mass`` [kg])."""
-
-    center: tuple[float, float, float]
-    half_size: tuple[float, float, float]
-    stiffness: float
-    damping: float = 0.0
-    mass: float = 0.1
-
-    def __post_init__(self) -> None:
-        _check_center("box center", self.center)
-        if len(self.half_size) != 3 or any(not (h > 0) for h in self.half_size):
-            raise ValueError(f"box half_size must be 3 numbers > 0 m, got {self.half_size!r}")
-        _check_mount("box", self.stiffness, self.damping, self.mass)
-
-
-Obstacle = SphereObstacle | BoxObstacle
 
 # efc_type → is a contact row; a lookup table, built once (np.isin costs ~40 µs a step)
 _IS_CONTACT = np.zeros(max(int(c) for c in mujoco.mjtConstraint.__members__.values()) + 1, bool)
@@ -161,7 +128,7 @@ class MujocoPlant:
     def __init__(
         self,
         urdf: str | Path,
-        obstacles: Sequence[Obstacle],
+        obstacles: Sequence[MountedObstacle],
         q0: FloatArray,
         qd0: FloatArray,
         timestep: float = 1e-4,
@@ -170,6 +137,7 @@ class MujocoPlant:
         locked_joints: Mapping[str, float] | None = None,
         contact_timeconst: float | None = None,
     ) -> None:
+        _install_warning_handler()
         path = Path(urdf)
         if not path.is_file():
             raise FileNotFoundError(f"URDF not found: {path}")
@@ -220,7 +188,7 @@ class MujocoPlant:
         self._acc = np.zeros(self.n)
         self._checked_timing: tuple[float, int] | None = None
 
-    def _add_obstacle(self, spec: mujoco.MjSpec, k: int, obs: Obstacle, tc: float) -> None:
+    def _add_obstacle(self, spec: mujoco.MjSpec, k: int, obs: MountedObstacle, tc: float) -> None:
         body = spec.worldbody.add_body()
         body.name = f"obstacle{k}"
         body.pos = list(obs.center)
@@ -335,19 +303,13 @@ class MujocoPlant:
         a = int(self.model.jnt_qposadr[body.jntadr[0]])
         return self.data.qpos[a : a + 3].copy()
 
-    def step(self, tau: FloatArray, period: float, substeps: int) -> None:
-        """Advance ``period`` [s] under constant robot joint torque ``tau`` (n,) [N·m].
-
-        ``period`` must equal ``substeps`` MuJoCo steps. After the call,
-        :attr:`tau_c_last_step` is the mean contact torque over the period.
-        """
-        if (period, substeps) != self._checked_timing:  # validated once per timing
-            if not (isinstance(substeps, int) and substeps >= 1):
-                raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-            h = self.model.opt.timestep
-            if abs(period - substeps * h) > 1e-12:
-                raise ValueError(f"period {period} s must be {substeps} MuJoCo steps of {h} s")
-            self._checked_timing = (period, substeps)
+    def step(self, tau: FloatArray, duration: float) -> None:
+        """Advance ``duration`` [s] (a whole number of MuJoCo steps) under constant robot
+        joint torque ``tau`` (n,) [N·m]. After the call, :attr:`tau_c_last_step` is the mean
+        contact torque over the interval."""
+        if self._checked_timing is None or self._checked_timing[0] != duration:
+            self._checked_timing = (duration, check_duration(duration, self.model.opt.timestep))
+        substeps = self._checked_timing[1]
         m, d = self.model, self.data
         d.qfrc_applied[: self.n] = tau
         acc = self._acc
@@ -359,4 +321,22 @@ class MujocoPlant:
         self.tau_c_last_step = acc / substeps
         # MuJoCo flags a non-finite or huge acceleration and resets the state: never continue
         if d.warning[_BADQACC].number or not math.isfinite(d.qpos.sum()):
-            raise SimulationDiverged(f"MuJoCo state not finite at t={self.t:.6f} s")
+            last = MUJOCO_WARNINGS[-1] if MUJOCO_WARNINGS else "state not finite"
+            raise SimulationDiverged(f"MuJoCo diverged by t={self.t:.6f} s: {last}")
+
+    def truth(self) -> PlantTruth:
+        """Mean contact torque of the last step; contacts of the current ``data``."""
+        contacts = self.contacts()
+        if not contacts:
+            return PlantTruth(self.tau_c_last_step.copy(), 0, np.full(3, math.nan), np.zeros(3), 0)
+        forces = np.array([c.force for c in contacts])
+        weights = np.linalg.norm(forces, axis=1)
+        points = np.array([c.point for c in contacts])
+        point = weights @ points / weights.sum() if weights.sum() > 0 else np.full(3, math.nan)
+        return PlantTruth(
+            self.tau_c_last_step.copy(),
+            max(c.link for c in contacts),
+            point,
+            forces.sum(axis=0),
+            len(contacts),
+        )

@@ -1,32 +1,101 @@
-"""Planar 2R plant: rigid-body dynamics (eq. 1) plus compliant contact, fixed-step RK4.
+"""The plant protocol every simulator implements, and the planar 2R plant (fixed-step RK4).
 
-The control torque is held constant over each control period (zero-order hold) and the
-plant takes ``substeps`` RK4 steps of ``h = T_s / substeps`` inside it; the control period
-is an integer multiple of the integration step by construction.
+A plant holds the true state, advances under a joint torque held constant over a control
+period (zero-order hold), and reports ground truth the observer never sees
+(:class:`PlantTruth`): the *mean* contact joint torque over the last step — the quantity
+whose eq. (7) response the residual must equal —, and the contacted link, point and force at
+the current state. World frame: the robot's URDF frame (see :mod:`sensorless.sim.obstacles`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Protocol
 
-from sensorless.core.model import FloatArray, check_vector
+import numpy as np
+
+from sensorless.core.model import FloatArray, check_scalar, check_vector
 from sensorless.core.planar2r import Planar2R
-from sensorless.sim.contact import CircleObstacle, ContactState, contact_state, contact_torque
+from sensorless.sim.contact import ContactState, contact_state, contact_torque
+from sensorless.sim.obstacles import CircleObstacle
 
 
 class SimulationDiverged(RuntimeError):
-    """The plant state became non-finite."""
+    """The plant state became non-finite (or the engine flagged it)."""
+
+
+@dataclass(frozen=True)
+class PlantTruth:
+    """Ground truth after a step.
+
+    Attributes
+    ----------
+    tau_c : (n,) — mean contact joint torque over the last step [N·m] (0 before any step)
+    link : int — highest robot link in contact at the current state (1-based, 0 none)
+    point : (3,) — contact point, force-weighted over contacts, world [m] (nan if none)
+    force : (3,) — total contact force on the robot, world [N]
+    n_contacts : int — number of contacts
+    """
+
+    tau_c: FloatArray
+    link: int
+    point: FloatArray
+    force: FloatArray
+    n_contacts: int
+
+
+class Plant(Protocol):
+    """A simulated robot: true state, a zero-order-hold step, ground truth."""
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def q(self) -> FloatArray:
+        """True joint positions (n,) [rad] (a copy)."""
+        ...
+
+    @property
+    def qd(self) -> FloatArray:
+        """True joint velocities (n,) [rad/s] (a copy)."""
+        ...
+
+    def step(self, tau: FloatArray, duration: float) -> None:
+        """Advance ``duration`` [s] (a whole number of internal steps) under ``tau`` (n,)."""
+        ...
+
+    def truth(self) -> PlantTruth: ...
+
+
+def check_duration(duration: float, h: float) -> int:
+    """Number of internal steps of ``h`` [s] in ``duration`` [s]; ``ValueError`` unless it is
+    a whole number >= 1."""
+    check_scalar("duration", duration, "s")
+    steps = round(duration / h)
+    if steps < 1 or abs(duration - steps * h) > 1e-9 * duration:
+        raise ValueError(f"duration {duration} s must be a whole number of plant steps of {h} s")
+    return steps
+
+
+_NO_POINT = np.full(3, math.nan)
 
 
 class Planar2RPlant:
-    """Ground-truth 2R arm in contact with circular obstacles.
+    """Ground-truth 2R arm in contact with compliant circles, fixed-step RK4.
 
     Parameters
     ----------
     model : Planar2R — the true robot (may differ from the controller's model)
     obstacles : tuple of CircleObstacle
     q0, qd0 : (2,) array_like — initial state [rad], [rad/s]
+    h : float — RK4 step [s]
     """
+
+    n = 2
 
     def __init__(
         self,
@@ -34,47 +103,90 @@ class Planar2RPlant:
         obstacles: tuple[CircleObstacle, ...],
         q0: FloatArray,
         qd0: FloatArray,
+        h: float = 5e-4,
     ) -> None:
         self.model = model
         self.obstacles = tuple(obstacles)
-        self.q = check_vector("q0", q0, 2).copy()
-        self.qd = check_vector("qd0", qd0, 2).copy()
-        self.t = 0.0
+        for k, o in enumerate(self.obstacles):
+            if not isinstance(o, CircleObstacle):
+                raise TypeError(f"obstacle {k}: the 2R plant takes circles, got {o!r}")
+        self._q = check_vector("q0", q0, 2).copy()
+        self._qd = check_vector("qd0", qd0, 2).copy()
+        self.h = check_scalar("h", h, "s")
+        self._t = 0.0
+        self._tau_c_mean = np.zeros(2)
+        self._checked: tuple[float, int] | None = None
 
-    def _rhs(self, q: FloatArray, qd: FloatArray, tau: FloatArray) -> FloatArray:
+    @property
+    def t(self) -> float:
+        """Simulation time [s]."""
+        return self._t
+
+    @property
+    def q(self) -> FloatArray:
+        """Joint positions (2,) [rad] (a copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> FloatArray:
+        """Joint velocities (2,) [rad/s] (a copy)."""
+        return self._qd.copy()
+
+    def _rhs(
+        self, q: FloatArray, qd: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, float, float]:
         t1, t2 = contact_torque(self.model, self.obstacles, q, qd)
-        return self.model.forward_dynamics(q, qd, (tau[0] + t1, tau[1] + t2))
+        return self.model.forward_dynamics(q, qd, np.array([tau[0] + t1, tau[1] + t2])), t1, t2
 
-    def step(self, tau: FloatArray, period: float, substeps: int) -> None:
-        """Advance by ``period`` [s] under constant torque ``tau`` (2,) [N·m] with RK4.
-
-        ``substeps`` (int >= 1) RK4 steps of ``period / substeps`` each.
-        """
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        h = period / substeps
-        q, qd = self.q, self.qd
+    def step(self, tau: FloatArray, duration: float) -> None:
+        """Advance ``duration`` [s] under constant torque ``tau`` (2,) [N·m] with RK4 steps
+        of ``h``; the mean contact torque over the interval is the RK4 quadrature of the
+        stage torques (weights 1, 2, 2, 1 over 6)."""
+        if self._checked is None or self._checked[0] != duration:
+            self._checked = (duration, check_duration(duration, self.h))
+        substeps = self._checked[1]
+        h = duration / substeps
+        q, qd = self._q, self._qd
+        c1 = c2 = 0.0
         for _ in range(substeps):
-            a1 = self._rhs(q, qd, tau)
+            a1, u1, w1 = self._rhs(q, qd, tau)
             q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
-            a2 = self._rhs(q2, v2, tau)
+            a2, u2, w2 = self._rhs(q2, v2, tau)
             q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2
-            a3 = self._rhs(q3, v3, tau)
+            a3, u3, w3 = self._rhs(q3, v3, tau)
             q4, v4 = q + h * v3, qd + h * a3
-            a4 = self._rhs(q4, v4, tau)
+            a4, u4, w4 = self._rhs(q4, v4, tau)
             q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
             qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            c1 += (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0
+            c2 += (w1 + 2.0 * w2 + 2.0 * w3 + w4) / 6.0
         if not (math.isfinite(q[0] + q[1] + qd[0] + qd[1])):
-            raise SimulationDiverged(f"plant state not finite at t={self.t + period:.6f} s")
-        self.q, self.qd = q, qd
-        self.t += period
+            raise SimulationDiverged(f"plant state not finite at t={self._t + duration:.6f} s")
+        self._q, self._qd = q, qd
+        self._tau_c_mean = np.array([c1, c2]) / substeps
+        self._t += duration
 
     def contact(self) -> ContactState:
-        """Contact state at the current plant state."""
-        return contact_state(self.model, self.obstacles, self.q, self.qd)
+        """Contact state at the current plant state (planar terms)."""
+        return contact_state(self.model, self.obstacles, self._q, self._qd)
+
+    def truth(self) -> PlantTruth:
+        """Mean contact torque of the last step; the strongest contact now, in the world."""
+        c = self.contact()
+        if not c.link:
+            return PlantTruth(self._tau_c_mean.copy(), 0, _NO_POINT.copy(), np.zeros(3), 0)
+        px, py = c.point
+        nx, ny = math.cos(c.angle), math.sin(c.angle)  # outward obstacle normal
+        return PlantTruth(
+            self._tau_c_mean.copy(),
+            c.link,
+            np.array([px, 0.0, py]),  # the paper's plane is the world x–z plane
+            np.array([c.normal_force * nx, 0.0, c.normal_force * ny]),
+            c.n_contacts,
+        )
 
     def energy(self) -> float:
         """Kinetic + gravity + contact-spring energy [J] (conserved for τ = 0, D_c = 0)."""
         m = self.model
-        spring = contact_state(m, self.obstacles, self.q, self.qd).spring_energy
-        return m.kinetic_energy(self.q, self.qd) + m.potential_energy(self.q) + spring
+        spring = contact_state(m, self.obstacles, self._q, self._qd).spring_energy
+        return m.kinetic_energy(self._q, self._qd) + m.potential_energy(self._q) + spring

@@ -1,30 +1,119 @@
-"""Closed loop of the paper's experiment: plant → sensors → observer → detector → supervisor
-→ controller → plant, one control period at a time.
+"""The one closed loop of every scenario: plant → sensors → monitor → plant.
 
-At sample ``k`` (time ``t_k = k T_s``) the loop reads the encoders, differentiates, updates
-the residual with the torque applied over ``[t_{k−1}, t_k]``, classifies, switches phase and
-computes ``τ_k``, which the plant then holds over ``[t_k, t_{k+1}]``.
+At sample ``k`` (``t_k = k T_s``) the sensors read the plant, the
+:class:`~sensorless.core.monitor.CollisionMonitor` updates the residual with the torque
+applied over ``[t_{k−1}, t_k]``, classifies, switches phase and returns ``τ_k``, which the
+plant holds over ``[t_k, t_{k+1}]``. The reference residual ``r_ref`` is eq. (7) applied to
+the plant's mean contact torque over ``[t_{k−1}, t_k]`` (exact ZOH), what ``r`` must equal.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
+import time
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from sensorless.core.control import ComputedTorqueController, HybridForceMotionController
+from sensorless.core.control import ComputedTorqueController
 from sensorless.core.detection import ThresholdDetector
-from sensorless.core.filters import LowPass
-from sensorless.core.model import FloatArray
-from sensorless.core.observer import MomentumObserver
-from sensorless.core.planar2r import Planar2R, Planar2RParams
-from sensorless.core.supervisor import Phase, Supervisor
-from sensorless.sim.mujoco_2r import Mujoco2RPlant
-from sensorless.sim.plant import Planar2RPlant
+from sensorless.core.events import CollisionEvent
+from sensorless.core.model import FloatArray, RobotModel
+from sensorless.core.monitor import CollisionMonitor, CollisionRecord, MonitorRecord, TaskController
+from sensorless.core.planar2r import Planar2R
+from sensorless.core.supervisor import Supervisor
+from sensorless.core.trajectory import StraightPath
+from sensorless.sim.obstacles import CircleObstacle
+from sensorless.sim.plant import Planar2RPlant, Plant, PlantTruth
 from sensorless.sim.scenario import Scenario
-from sensorless.sim.sensors import DifferentiatedVelocity, Encoder
+from sensorless.sim.sensors import DifferentiatedVelocity, Encoder, JointSensors
+
+LINK_RADIUS_2R = 0.005  # m, collision cylinders of robots/planar_2r.urdf
+
+
+def build_model(scenario: Scenario) -> RobotModel:
+    """The observer's and controller's model of the scenario's robot."""
+    rob = scenario.robot
+    if rob.model == "planar2r":
+        return Planar2R(rob.planar2r)
+    from sensorless.core.pinocchio_model import PinocchioModel
+
+    return PinocchioModel(scenario.urdf, rob.locked_joints, gravity=rob.gravity)  # type: ignore[arg-type]
+
+
+def build_plant(scenario: Scenario) -> Plant:
+    """The scenario's plant at ``simulation.q0``, ``qd0``."""
+    sim = scenario.simulation
+    q0 = np.array(sim.q0)
+    qd0 = np.array(sim.qd0) if sim.qd0 else np.zeros(scenario.n)
+    if scenario.plant.kind == "rk4":
+        circles = tuple(o for o in scenario.obstacles if isinstance(o, CircleObstacle))
+        return Planar2RPlant(
+            Planar2R(scenario.robot.planar2r), circles, q0, qd0, scenario.plant.step
+        )
+    from sensorless.sim.mujoco_plant import MujocoPlant
+
+    rob = scenario.robot
+    planar = rob.model == "planar2r"
+    mounted = [
+        o.as_sphere(LINK_RADIUS_2R) if isinstance(o, CircleObstacle) else o
+        for o in scenario.obstacles
+    ]
+    gravity = (0.0, 0.0, -rob.planar2r.g0) if planar else rob.gravity
+    return MujocoPlant(
+        scenario.urdf,  # type: ignore[arg-type]
+        mounted,
+        q0,
+        qd0,
+        timestep=scenario.plant.step,
+        gravity=gravity,
+        locked_joints=None if planar else rob.locked_joints,
+    )
+
+
+def build_sensors(scenario: Scenario, rng: np.random.Generator) -> JointSensors:
+    """Encoders (seeded grid offsets) and the velocity estimate of ``[sensors]``."""
+    sen, Ts = scenario.sensors, scenario.simulation.control_period
+    encoder = None
+    if sen.counts_per_turn:
+        res = np.array(sen.resolution)
+        encoder = (
+            Encoder.with_random_offset(res, rng)
+            if sen.random_offsets
+            else Encoder(res, np.zeros(res.size))
+        )
+    velocity = (
+        DifferentiatedVelocity(Ts, sen.velocity_filter)
+        if sen.velocity == "differentiated"
+        else None
+    )
+    return JointSensors(encoder, velocity)
+
+
+def build_monitor(scenario: Scenario, model: RobotModel) -> CollisionMonitor:
+    """The core loop the scenario asks for: observer, thresholds, supervisor, controller."""
+    n, Ts = model.n, scenario.simulation.control_period
+    det, fm = scenario.detection, scenario.free_motion
+    path = StraightPath(
+        np.array(scenario.simulation.q0),
+        np.array(scenario.motion.q_goal),
+        scenario.motion.t_start,
+        scenario.motion.move_time,
+    )
+    ct = ComputedTorqueController(model, np.array(fm.Kp), np.array(fm.Kd), path.q_goal)
+    task = scenario.hybrid.task() if scenario.hybrid is not None else None
+    controller = TaskController(model, ct, path, Ts, fm.on_collision, fm.stop_time, task)
+    supervisor = Supervisor(scenario.supervisor, n, Ts) if scenario.supervisor is not None else None
+    return CollisionMonitor(
+        model,
+        np.array(scenario.observer.K),
+        ThresholdDetector(np.array(det.thresholds), n, det.collision_factor),
+        Ts,
+        residual_filter=scenario.observer.residual_filter,
+        arming_delay=det.arming_delay,
+        supervisor=supervisor,
+        controller=controller,
+    )
 
 
 def log_columns(log: object) -> dict[str, np.ndarray]:
@@ -43,23 +132,24 @@ def log_columns(log: object) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class RunLog:
-    """Every signal of a run, time on axis 0 (``N`` control samples).
+    """Every signal of a run, ``N`` control samples on axis 0, ``n`` joints.
 
     Attributes
     ----------
-    t : (N,) — sample time [s]
-    q, qd : (N, 2) — true joint position [rad] and velocity [rad/s]
-    q_meas, qd_meas : (N, 2) — encoder reading [rad] and differentiated velocity [rad/s]
-    tau : (N, 2) — commanded torque applied over ``[t_k, t_{k+1}]`` [N·m]
-    tau_c : (N, 2) — true contact joint torque at ``t_k`` [N·m]
-    r : (N, 2) — residual [N·m]
+    t : (N,) [s];  q, qd : (N, n) — true state [rad], [rad/s]
+    q_meas, qd_meas : (N, n) — sensor reading [rad] and velocity estimate [rad/s]
+    q_ref : (N, n) — free-motion reference [rad] (nan in hybrid)
+    tau : (N, n) — torque applied over ``[t_k, t_{k+1}]`` [N·m]
+    tau_c : (N, n) — plant's mean contact joint torque over ``[t_{k−1}, t_k]`` [N·m]
+    r : (N, n) — residual [N·m];  r_ref : (N, n) — eq. (7) applied to ``tau_c`` [N·m]
+    level : (N, n) — contact level θ [N·m]
     phase : (N,) int — :class:`~sensorless.core.supervisor.Phase` used for ``τ_k``
-    f : (N,) — ``‖r‖`` [N·m];  f_d : (N,) — force set point [N·m] (nan outside hybrid)
-    s, s_d : (N,) — ``Tᵀ q̇_meas`` and its reference [rad/s] (nan outside hybrid)
-    contact_link : (N,) int — link in contact (0 none);  contact_d : (N,) — distance [m]
-    contact_point : (N, 2) — contact point in the base frame [m] (nan if none)
-    normal_force : (N,) — Cartesian normal force [N];  penetration : (N,) [m]
-    contact_angle : (N,) — polar angle of the contact point on the obstacle [rad] (nan)
+    collision : (N,) int — 1 while a collision is latched;  link : (N,) int — its eq. (8) link
+    contact_link : (N,) int — highest robot link in contact at ``t_k`` (plant truth, 0 none)
+    contact_point : (N, 3) — contact point, world [m] (nan if none)
+    contact_force : (N, 3) — total contact force on the robot, world [N]
+    f : (N,) — ‖r‖ the controller reads [N·m];  f_d : (N,) — its set point (nan outside hybrid)
+    s, s_d : (N,) — tangent velocity component ``s_component`` and its reference [rad/s]
     """
 
     t: FloatArray
@@ -67,146 +157,140 @@ class RunLog:
     qd: FloatArray
     q_meas: FloatArray
     qd_meas: FloatArray
+    q_ref: FloatArray
     tau: FloatArray
     tau_c: FloatArray
     r: FloatArray
+    r_ref: FloatArray
+    level: FloatArray
     phase: np.ndarray
+    collision: np.ndarray
+    link: np.ndarray
+    contact_link: np.ndarray
+    contact_point: FloatArray
+    contact_force: FloatArray
     f: FloatArray
     f_d: FloatArray
     s: FloatArray
     s_d: FloatArray
-    contact_link: np.ndarray
-    contact_d: FloatArray
-    contact_point: FloatArray
-    normal_force: FloatArray
-    penetration: FloatArray
-    contact_angle: FloatArray
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Flat columns ``name`` or ``name_1, name_2`` (1-based joint/axis index)."""
+        """Flat columns ``name`` or ``name_1 … name_n`` (1-based joint/axis index)."""
         return log_columns(self)
+
+
+class _Recorder:
+    """Preallocated columns of a :class:`RunLog`, filled sample by sample."""
+
+    def __init__(self, N: int, n: int, hybrid_component: int) -> None:
+        self.cols: dict[str, np.ndarray] = {
+            k: np.zeros((N, n))
+            for k in (
+                "q",
+                "qd",
+                "q_meas",
+                "qd_meas",
+                "q_ref",
+                "tau",
+                "tau_c",
+                "r",
+                "r_ref",
+                "level",
+            )
+        }
+        self.cols["contact_point"] = np.full((N, 3), np.nan)
+        self.cols["contact_force"] = np.zeros((N, 3))
+        self.cols.update({k: np.full(N, np.nan) for k in ("f", "f_d", "s", "s_d")})
+        self.cols.update(
+            {k: np.zeros(N, dtype=np.int64) for k in ("phase", "collision", "link", "contact_link")}
+        )
+        self.component = hybrid_component
+
+    def record(
+        self,
+        k: int,
+        q: FloatArray,
+        qd: FloatArray,
+        q_m: FloatArray,
+        qd_m: FloatArray,
+        rec: MonitorRecord,
+        r_ref: FloatArray,
+        truth: PlantTruth,
+        f_d: float,
+    ) -> None:
+        c = self.cols
+        ctl = rec.control
+        assert ctl is not None  # the runner's monitor always drives a controller
+        c["q"][k], c["qd"][k], c["q_meas"][k], c["qd_meas"][k] = q, qd, q_m, qd_m
+        c["q_ref"][k], c["tau"][k], c["r"][k], c["r_ref"][k] = ctl.q_ref, ctl.tau, rec.r, r_ref
+        c["level"][k], c["tau_c"][k] = rec.level, truth.tau_c
+        c["phase"][k], c["collision"][k], c["link"][k] = int(rec.phase), rec.collision, rec.link
+        c["contact_link"][k] = truth.link
+        c["contact_point"][k], c["contact_force"][k] = truth.point, truth.force
+        c["f"][k] = ctl.f
+        if ctl.s is not None and ctl.s_d is not None:
+            c["s"][k], c["s_d"][k], c["f_d"][k] = (
+                ctl.s[self.component],
+                ctl.s_d[self.component],
+                f_d,
+            )
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """A run's log and the supervisor's event times [s] (``None`` if not reached)."""
+    """A run's log, the monitor's collision records and contact events, the seed and the
+    wall time of the loop [s]."""
 
     log: RunLog
-    detection_time: float | None
-    switch_time: float | None
-    isolated_link: int
+    collisions: tuple[CollisionRecord, ...]
+    events: tuple[CollisionEvent, ...]
+    seed: int
+    wall_time: float
+
+    @property
+    def detection_time(self) -> float | None:
+        """First collision latch [s] (None: none)."""
+        return self.collisions[0].t_s if self.collisions else None
+
+    @property
+    def switch_time(self) -> float | None:
+        """First sample in the hybrid phase [s] (None: never)."""
+        k = np.flatnonzero(self.log.phase == 2)
+        return float(self.log.t[k[0]]) if k.size else None
 
 
 def run(scenario: Scenario, seed: int | None = None) -> RunResult:
-    """Simulate ``scenario``; ``seed`` overrides ``scenario.sensors.seed``."""
-    sim, sen = scenario.simulation, scenario.sensors
-    rng = np.random.default_rng(sen.seed if seed is None else seed)
-    model = Planar2R(scenario.robot)
-    plant: Planar2RPlant | Mujoco2RPlant
-    if sim.plant == "mujoco":
-        if dataclasses.replace(scenario.robot, g0=Planar2RParams().g0) != Planar2RParams():
-            raise ValueError(
-                "simulation.plant = 'mujoco' simulates robots/planar_2r.urdf: [robot] must keep"
-                " the paper's parameters (only g0 may change)"
-            )
-        plant = Mujoco2RPlant(
-            scenario.obstacles,
-            np.array(sim.q0),
-            np.array(sim.qd0),
-            sim.plant_step,
-            scenario.robot.g0,
-            sim.obstacle_mass,
-        )
-    else:
-        plant = Planar2RPlant(model, scenario.obstacles, np.array(sim.q0), np.array(sim.qd0))
-    res = np.array(sen.resolution)
-    encoder = (
-        Encoder.with_random_offset(res, rng) if sen.random_offsets else Encoder(res, np.zeros(2))
-    )
-    Ts = sim.control_period
-    velocity = DifferentiatedVelocity(Ts, sen.velocity_filter)
-    observer = MomentumObserver(model, np.array(scenario.observer.K))
-    residual_lp = LowPass(Ts, scenario.observer.residual_filter)
-    raw_velocity_to_observer = scenario.observer.velocity == "raw"
-    detector = ThresholdDetector(
-        np.array(scenario.detection.thresholds), 2, scenario.detection.arming_delay
-    )
-    supervisor = Supervisor(scenario.supervisor)
-    ct = ComputedTorqueController(
-        model,
-        np.array(scenario.free_motion.Kp),
-        np.array(scenario.free_motion.Kd),
-        np.array(scenario.free_motion.q_d),
-    )
-    hyb_cfg = scenario.hybrid
-    hybrid = HybridForceMotionController(model, hyb_cfg.gains())
-    omega = 2.0 * math.pi * hyb_cfg.s_frequency
-
-    N = round(sim.duration / Ts) + 1
-    L = {name: np.zeros((N, 2)) for name in ("q", "qd", "q_meas", "qd_meas", "tau", "tau_c", "r")}
-    L["contact_point"] = np.full((N, 2), np.nan)
-    L1 = {name: np.full(N, np.nan) for name in ("f", "f_d", "s", "s_d", "contact_angle")}
-    L1.update({name: np.zeros(N) for name in ("contact_d", "normal_force", "penetration")})
-    phase_log = np.zeros(N, dtype=np.int64)
-    link_log = np.zeros(N, dtype=np.int64)
-
-    tau = np.zeros(2)
-    t = 0.0
+    """Simulate ``scenario``; ``seed`` overrides ``sensors.seed``."""
+    seed = scenario.sensors.seed if seed is None else seed
+    model = build_model(scenario)
+    plant = build_plant(scenario)
+    sensors = build_sensors(scenario, np.random.default_rng(seed))
+    monitor = build_monitor(scenario, model)
+    Ts, N = scenario.simulation.control_period, scenario.simulation.samples
+    phi = np.exp(-np.array(scenario.observer.K) * Ts)
+    f_d = scenario.hybrid.f_d if scenario.hybrid is not None else math.nan
+    log = _Recorder(N, model.n, scenario.hybrid.s_component if scenario.hybrid else 0)
+    tau, r_ref = np.zeros(model.n), np.zeros(model.n)
+    wall0 = time.perf_counter()
     for k in range(N):
         t = k * Ts
-        q_m = encoder.measure(plant.q)
-        if k == 0:
-            velocity.reset(q_m, np.zeros(2))
-            qd_m = np.zeros(2)
-            observer.reset(t, q_m, qd_m)
-            residual_lp.reset(np.zeros(2))
-            detector.reset(t)
-            r = np.zeros(2)
-        else:
-            qd_raw = velocity.update(q_m)
-            qd_m = velocity.filtered
-            r_obs = observer.update(t, q_m, qd_raw if raw_velocity_to_observer else qd_m, tau)
-            r = residual_lp.update(r_obs)
-        detection = detector.update(t, r)
-        before = supervisor.phase
-        phase = supervisor.update(t, q_m, qd_m, detection)
-        if phase is Phase.HYBRID:
-            if before is not Phase.HYBRID:
-                hybrid.reset(r)
-                dt_int = 0.0
-            else:
-                dt_int = Ts
-            t_rel = t - (supervisor.switch_time or 0.0)
-            s_d = hyb_cfg.s_amplitude * math.sin(omega * t_rel)
-            sd_dot = hyb_cfg.s_amplitude * omega * math.cos(omega * t_rel)
-            cmd = hybrid.update(
-                dt_int, q_m, qd_m, r, np.array([s_d]), np.array([sd_dot]), hyb_cfg.f_d
-            )
-            tau = cmd.tau
-            L1["f"][k], L1["f_d"][k], L1["s"][k], L1["s_d"][k] = cmd.f, hyb_cfg.f_d, cmd.s[0], s_d
-        else:
-            tau = ct.update(q_m, qd_m)
-            L1["f"][k] = float(np.hypot(r[0], r[1]))
-
-        contact = plant.contact()
-        L["q"][k], L["qd"][k], L["q_meas"][k], L["qd_meas"][k] = plant.q, plant.qd, q_m, qd_m
-        L["tau"][k], L["tau_c"][k], L["r"][k] = tau, contact.tau_c, r
-        L["contact_point"][k] = contact.point
-        phase_log[k], link_log[k] = int(phase), contact.link
-        L1["contact_d"][k] = contact.d if contact.link else np.nan
-        L1["normal_force"][k] = contact.normal_force
-        L1["penetration"][k] = contact.penetration
-        L1["contact_angle"][k] = contact.angle
+        q, qd = plant.q, plant.qd
+        q_m, qd_m = sensors.read(q, qd)
+        rec = monitor.step(t, q_m, qd_m, tau)
+        tau = rec.control.tau  # type: ignore[union-attr]
+        truth = plant.truth()
+        if k:
+            r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
+        log.record(k, q, qd, q_m, qd_m, rec, r_ref, truth, f_d)
         if k < N - 1:
-            plant.step(tau, Ts, sim.substeps)
-
-    log = RunLog(
-        t=np.arange(N) * Ts,
-        phase=phase_log,
-        contact_link=link_log,
-        **L,
-        **L1,
-    )
+            plant.step(tau, Ts)
+    wall = time.perf_counter() - wall0
+    monitor.finish()
+    cols = log.cols
     return RunResult(
-        log, supervisor.detection_time, supervisor.switch_time, supervisor.isolated_link
+        RunLog(t=np.arange(N) * Ts, **cols),
+        tuple(monitor.collisions),
+        tuple(monitor.events),
+        seed,
+        wall,
     )

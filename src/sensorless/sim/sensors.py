@@ -72,6 +72,12 @@ class DifferentiatedVelocity:
         self._lowpass.reset(qd)
         self.filtered = self._lowpass.y
 
+    def filtered_now(self) -> FloatArray:
+        """The filtered velocity of the last reading ``(n,)`` [rad/s]."""
+        if self.filtered is None:
+            raise RuntimeError("DifferentiatedVelocity read before reset(q, qd)")
+        return self.filtered
+
     def update(self, q: FloatArray) -> FloatArray:
         """Raw differenced velocity ``(n,)`` [rad/s] from the new reading ``q`` ``(n,)`` [rad]."""
         if self._q_prev is None:
@@ -80,3 +86,29 @@ class DifferentiatedVelocity:
         self._q_prev = np.array(q, dtype=float)
         self.filtered = self._lowpass.update(raw)
         return raw
+
+
+class JointSensors:
+    """What the controller reads each sample: encoder positions (``encoder`` None: exact)
+    and the velocity, differentiated through :class:`DifferentiatedVelocity` or exact.
+
+    The first :meth:`read` starts the differentiator at rest (no earlier reading exists).
+    """
+
+    def __init__(self, encoder: Encoder | None, velocity: DifferentiatedVelocity | None) -> None:
+        self.encoder = encoder
+        self.velocity = velocity
+        self._started = False
+
+    def read(self, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Measured ``(q, q̇)`` (n,) [rad, rad/s] from the true state ``q``, ``qd`` (n,)."""
+        q_m = self.encoder.measure(q) if self.encoder is not None else q
+        if self.velocity is None:
+            self._started = True
+            return q_m, qd
+        if not self._started:
+            self._started = True
+            self.velocity.reset(q_m, np.zeros_like(q_m))
+            return q_m, np.zeros_like(q_m)
+        self.velocity.update(q_m)
+        return q_m, self.velocity.filtered_now()

@@ -1,0 +1,306 @@
+"""The closed loop a robot runs every sample, as one object.
+
+``CollisionMonitor.step(t, q, qd, tau_applied)``::
+
+    observer (eq. 5) → residual filter → thresholds (contact level θ, collision level) →
+    arming, latch, isolation (eq. 8), events → supervisor → controller (CT / stop / eq. 15)
+
+Vocabulary (as libfranka and ros2_control use it): *contact* is ``|r_i| > θ_i`` now and
+clears by itself; *collision* is ``|r_i| > collision_factor · θ_i`` and stays latched until an
+explicit :meth:`CollisionMonitor.recover`. Every latch and recovery is kept in
+:attr:`CollisionMonitor.collisions`, every contact event in :attr:`CollisionMonitor.events`:
+nothing is erased.
+
+Everything is validated once at construction; a sample costs the same whatever the window
+lengths (ring buffers, :mod:`sensorless.core.filters`), and the record a step returns holds
+copies, never the monitor's own state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sensorless.core.control import (
+    ComputedTorqueController,
+    HybridForceMotionController,
+    HybridTask,
+)
+from sensorless.core.detection import Detector
+from sensorless.core.events import MERGE_GAP, CollisionEvent, EventTracker
+from sensorless.core.filters import LowPass
+from sensorless.core.model import FloatArray, RobotModel, as_vector, check_scalar
+from sensorless.core.observer import MomentumObserver
+from sensorless.core.supervisor import Phase, Supervisor
+from sensorless.core.trajectory import ControlledStop, JointReference, StraightPath
+
+ON_COLLISION = ("continue", "stop")
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One sample of :class:`TaskController`: torque ``tau`` (n,) [N·m], free-motion
+    reference ``q_ref`` (n,) [rad] (nan in hybrid), ``f`` = ‖r‖ the controller reads [N·m],
+    ``s``, ``s_d`` (n−1,) [rad/s] measured and desired tangent velocity (hybrid only)."""
+
+    tau: FloatArray
+    q_ref: FloatArray
+    f: float
+    s: FloatArray | None
+    s_d: FloatArray | None
+
+
+class TaskController:
+    """What the arm is asked to do, per phase: computed-torque tracking of ``reference`` in
+    FREE and COLLISION (``on_collision = "stop"``: a controlled stop along the path from the
+    latch, :class:`~sensorless.core.trajectory.ControlledStop`), the hybrid law (eqs. 15–17)
+    in HYBRID.
+
+    Parameters
+    ----------
+    model : RobotModel
+    ct : ComputedTorqueController — free-motion law
+    reference : StraightPath — free-motion reference
+    period : float — control period [s] (the force filter's sample time)
+    on_collision : ``"continue"`` or ``"stop"``;  stop_time : float [s]
+    hybrid : HybridTask, optional — the task after the switch (needs a supervisor)
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        ct: ComputedTorqueController,
+        reference: StraightPath,
+        period: float,
+        on_collision: str = "continue",
+        stop_time: float = 0.1,
+        hybrid: HybridTask | None = None,
+    ) -> None:
+        if on_collision not in ON_COLLISION:
+            raise ValueError(f"on_collision must be one of {ON_COLLISION}, got {on_collision!r}")
+        if on_collision == "stop" and reference.move_time == 0.0:
+            raise ValueError("on_collision = 'stop' needs a trajectory (move_time > 0)")
+        check_scalar("stop_time", stop_time, "s")
+        n = model.n
+        if hybrid is not None and not 0 <= hybrid.s_component < n - 1:
+            raise ValueError(f"hybrid s_component must be in 0..{n - 2}, got {hybrid.s_component}")
+        self.model, self.ct, self.path = model, ct, reference
+        self.period = check_scalar("period", period, "s")
+        self.on_collision, self.stop_time = on_collision, float(stop_time)
+        self.task = hybrid
+        self.hybrid = HybridForceMotionController(model, hybrid.gains) if hybrid else None
+        self._force_lp = LowPass(period, hybrid.force_filter if hybrid else 0.0)
+        self._force_lp.reset(np.zeros(n))
+        self._reference: JointReference = reference
+        self._t_switch: float | None = None
+        self._t_prev = math.nan
+        self._nan = np.full(n, math.nan)
+
+    def collided(self, t: float) -> None:
+        """A collision latched at ``t`` [s]: apply the reaction."""
+        if self.on_collision == "stop" and self._reference is self.path:
+            self._reference = ControlledStop(self.path, t, self.stop_time)
+
+    def update(
+        self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray, phase: Phase
+    ) -> ControlOutput:
+        """Torque for this sample from measured ``q``, ``qd`` and residual ``r`` (n,)."""
+        r_ctrl = self._force_lp.update(r)
+        if phase is Phase.HYBRID and self.hybrid is not None and self.task is not None:
+            task = self.task
+            if self._t_switch is None:
+                self._t_switch, dt = t, 0.0
+                self.hybrid.reset(r_ctrl)
+            else:  # time stamps k·T_s differ by T_s only to rounding: then use T_s itself
+                dt = t - self._t_prev
+                if abs(dt - self.period) <= 1e-9 * self.period:
+                    dt = self.period
+            self._t_prev = t
+            w = 2.0 * math.pi * task.s_frequency
+            t_rel = t - self._t_switch
+            s_d = np.zeros(self.model.n - 1)
+            sd_dot = np.zeros(self.model.n - 1)
+            s_d[task.s_component] = task.s_amplitude * math.sin(w * t_rel)
+            sd_dot[task.s_component] = task.s_amplitude * w * math.cos(w * t_rel)
+            cmd = self.hybrid.update(dt, q, qd, r_ctrl, s_d, sd_dot, task.f_d)
+            return ControlOutput(cmd.tau, self._nan.copy(), cmd.f, cmd.s, s_d)
+        self._t_prev = t
+        q_ref, qd_ref, qdd_ref = self._reference.sample(t)
+        tau = self.ct.update(q, qd, (q_ref, qd_ref, qdd_ref))
+        return ControlOutput(tau, q_ref, float(np.linalg.norm(r)), None, None)
+
+
+@dataclass(frozen=True)
+class CollisionRecord:
+    """A latched collision: when [s], the joints over the collision level then and the
+    eq. (8) link; when and why it was recovered (None while latched)."""
+
+    t_s: float
+    joints: tuple[int, ...]
+    link: int
+    recovered_s: float | None = None
+    recovered_by: str | None = None
+
+
+@dataclass(frozen=True)
+class MonitorRecord:
+    """What one :meth:`CollisionMonitor.step` found (arrays are copies).
+
+    Attributes
+    ----------
+    t : float — sample time [s]
+    r : (n,) — residual after the residual filter [N·m]
+    level : (n,) — contact level θ [N·m] (the collision level is ``collision_factor · θ``)
+    contact : (n,) bool — ``|r_i| > θ_i`` now (False before the arming delay)
+    collision : bool — a collision is latched
+    link : int — eq. (8) link of the latched collision (last joint over its contact level
+        at some sample since the latch), 0 when none is latched
+    phase : Phase — supervisor phase used for this sample's control
+    event : CollisionEvent or None — the contact event that closed at this sample
+    control : ControlOutput or None — when the monitor drives a controller
+    """
+
+    t: float
+    r: FloatArray
+    level: FloatArray
+    contact: np.ndarray
+    collision: bool
+    link: int
+    phase: Phase
+    event: CollisionEvent | None
+    control: ControlOutput | None
+
+    @property
+    def tau(self) -> FloatArray | None:
+        """Torque command (n,) [N·m], or None without a controller."""
+        return None if self.control is None else self.control.tau
+
+
+class CollisionMonitor:
+    """Observer → residual filter → detector → supervisor → controller, one call per sample.
+
+    Parameters
+    ----------
+    model : RobotModel
+    K : float or (n,) — observer gains [1/s], eq. (5)
+    detector : Detector — threshold model (constant, or state-dependent two-level)
+    period : float — nominal sample period [s] (residual filter, quasi-static window)
+    residual_filter : float — first-order low-pass [s] on the residual before detection and
+        control (0 = none)
+    arming_delay : float — no contact or collision is flagged for this long after the first
+        sample [s] (start-up transients, e.g. a velocity filter settling)
+    supervisor : Supervisor, optional — phase machine (without it: FREE, then COLLISION
+        from the latch until :meth:`recover`)
+    controller : TaskController, optional — then each record carries the torque command
+    merge_gap : float — contact events closer than this [s] are one
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        K: float | FloatArray,
+        detector: Detector,
+        period: float,
+        residual_filter: float = 0.0,
+        arming_delay: float = 0.0,
+        supervisor: Supervisor | None = None,
+        controller: TaskController | None = None,
+        merge_gap: float = MERGE_GAP,
+    ) -> None:
+        n = model.n
+        if detector.n != n:
+            raise ValueError(f"detector has {detector.n} joints, the model {n}")
+        if controller is not None and controller.model.n != n:
+            raise ValueError(f"controller has {controller.model.n} joints, the model {n}")
+        if controller is not None and controller.task is not None and supervisor is None:
+            raise ValueError("a hybrid task needs a supervisor (when to switch)")
+        self.model = model
+        self.n = n
+        self.observer = MomentumObserver(model, K)
+        self.detector = detector
+        self.period = check_scalar("period", period, "s")
+        self.arming_delay = check_scalar("arming_delay", arming_delay, "s", allow_zero=True)
+        self._residual_lp = LowPass(self.period, residual_filter)
+        self.supervisor = supervisor
+        self.controller = controller
+        self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))
+        self.events: list[CollisionEvent] = []
+        self.collisions: list[CollisionRecord] = []
+        self._t0: float | None = None
+        self._latched = False
+        self._link = 0
+        self._zeros = np.zeros(n)
+
+    # ------------------------------------------------------------------ latch
+    @property
+    def collision(self) -> bool:
+        """Whether a collision is latched."""
+        return self._latched
+
+    def recover(self, t: float, reason: str = "recover() called") -> None:
+        """Clear the latched collision at ``t`` [s] (recorded with ``reason``)."""
+        if not self._latched:
+            return
+        self.collisions[-1] = replace(self.collisions[-1], recovered_s=t, recovered_by=reason)
+        self._latched = False
+        self._link = 0
+
+    # ------------------------------------------------------------------- step
+    def step(
+        self, t: float, q: FloatArray, qd: FloatArray, tau_applied: FloatArray
+    ) -> MonitorRecord:
+        """One sample at time ``t`` [s]: measured ``q`` (n,) [rad], ``qd`` (n,) [rad/s] and
+        the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (ignored at
+        the first sample, which starts the observer with ``r = 0``)."""
+        n = self.n
+        q, qd = as_vector("q", q, n), as_vector("qd", qd, n)
+        if self._t0 is None:
+            if not math.isfinite(t):
+                raise ValueError(f"t must be finite, got {t!r}")
+            self._t0 = float(t)
+            self.observer.reset(t, q, qd)
+            self._residual_lp.reset(self._zeros)
+            r = self._zeros.copy()
+        else:
+            tau_applied = as_vector("tau_applied", tau_applied, n)
+            r = self._residual_lp.update(self.observer.update(t, q, qd, tau_applied)).copy()
+        level = self.detector.level(t, qd)
+        abs_r = np.abs(r)
+        if t - self._t0 >= self.arming_delay:
+            contact = abs_r > level
+            over = abs_r > self.detector.collision_factor * level
+        else:
+            contact = over = np.zeros(n, dtype=bool)
+        if over.any() and not self._latched:
+            self._latched = True
+            joints = tuple(int(j) + 1 for j in np.flatnonzero(over))
+            self._link = 0
+            self.collisions.append(CollisionRecord(float(t), joints, joints[-1]))
+            if self.controller is not None:
+                self.controller.collided(t)
+        if self._latched and contact.any():
+            self._link = max(self._link, int(np.flatnonzero(contact)[-1]) + 1)  # eq. (8)
+        event = self.tracker.update(t, r, contact, bool(over.any()))
+        if event is not None:
+            self.events.append(event)
+        if self.supervisor is not None:
+            phase = self.supervisor.update(t, q, qd, self._latched, bool(contact.any()))
+            if self.supervisor.cleared:
+                self.recover(t, "supervisor: quasi-static with no residual over its level")
+        else:
+            phase = Phase.COLLISION if self._latched else Phase.FREE
+        control = (
+            self.controller.update(t, q, qd, r, phase) if self.controller is not None else None
+        )
+        return MonitorRecord(
+            float(t), r, level.copy(), contact, self._latched, self._link, phase, event, control
+        )
+
+    def finish(self) -> CollisionEvent | None:
+        """End of a log or session: close the open contact event (also kept in :attr:`events`)."""
+        event = self.tracker.flush()
+        if event is not None:
+            self.events.append(event)
+        return event
