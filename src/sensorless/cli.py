@@ -1,37 +1,21 @@
-"""Command line: ``sensorless run SCENARIO.toml --out DIR``, ``sensorless calibrate --robot
-ROBOT.toml LOG... --out THRESHOLDS.toml``, ``sensorless analyze --robot ROBOT.toml
---thresholds THRESHOLDS.toml LOG --out DIR``. Parses, loads, calls the library."""
+"""Command line, one thin function per command (parse, load, call the library, write):
+
+* ``sensorless run SCENARIO.toml --out DIR`` — simulate any scenario;
+* ``sensorless calibrate --robot ROBOT.toml LOG... --out THRESHOLDS.toml`` — thresholds;
+* ``sensorless analyze --robot ROBOT.toml --thresholds THRESHOLDS.toml LOG --out DIR``;
+* ``sensorless monitor --robot ROBOT.toml --thresholds THRESHOLDS.toml LOG`` — replay a log
+  sample by sample through the live-robot monitor, one JSON line per event.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
-from sensorless.config import ConfigError, read_toml
-from sensorless.offline.analysis import (
-    CalibrationSettings,
-    calibrate,
-    find_events,
-    load_thresholds,
-    roc,
-    signals,
-    summarize_log,
-    write_thresholds,
-)
-from sensorless.offline.figures import analysis_figures, roc_figure
-from sensorless.offline.logfile import LogError
-from sensorless.offline.robot import load_robot
-from sensorless.report.arm_figures import write_arm_figures
-from sensorless.report.arm_summary import summarize_arm
-from sensorless.report.figures import write_figures
-from sensorless.report.files import write_columns_csv, write_log_csv, write_summary
-from sensorless.report.summary import summarize
-from sensorless.sim.arm_runner import build_model, run_arm
-from sensorless.sim.arm_scenario import is_arm_scenario, load_arm_scenario
-from sensorless.sim.plant import SimulationDiverged
-from sensorless.sim.runner import run
-from sensorless.sim.scenario import load_scenario
+from sensorless import __version__
+from sensorless.config import ConfigError
 
 
 def _prepare_out(path: str) -> Path:
@@ -43,39 +27,46 @@ def _prepare_out(path: str) -> Path:
 
 
 def _run(args: argparse.Namespace) -> int:
-    path = Path(args.scenario)
-    if is_arm_scenario(read_toml(path)):
-        return _run_arm(args)
-    scenario = load_scenario(path)
+    from sensorless.report.figures import write_figures
+    from sensorless.report.files import write_log_csv, write_summary
+    from sensorless.report.summary import summarize
+    from sensorless.sim.runner import build_model, run
+    from sensorless.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
     out = _prepare_out(args.out)
     result = run(scenario, seed=args.seed)
     write_log_csv(result.log, out / "log.csv")
-    write_figures(scenario, result, out)
-    summary = summarize(scenario, result)
+    figs = write_figures(scenario, result, out)
+    summary = summarize(scenario, result, build_model(scenario))
     write_summary(summary, out / "summary.json")  # last: its presence means complete
-    print(f"wrote {out}/summary.json, log.csv and 8 figures")
-    for key in ("detection_s", "isolated_link", "switch_s", "f_mean", "s_rms_error"):
-        print(f"  {key} = {summary[key]}")
-    return 0
-
-
-def _run_arm(args: argparse.Namespace) -> int:
-    scenario = load_arm_scenario(args.scenario)
-    out = _prepare_out(args.out)
-    result = run_arm(scenario, seed=args.seed)
-    write_log_csv(result.log, out / "log.csv")
-    write_arm_figures(scenario, result, out)
-    summary = summarize_arm(scenario, result, build_model(scenario))
-    write_summary(summary, out / "summary.json")
     duration = float(result.log.t[-1])
-    print(f"wrote {out}/summary.json, log.csv and figures")
-    print(f"  closed loop with MuJoCo: {duration / result.wall_time:.1f}x real time")
-    for key in ("contact_onset_s", "detection_s", "true_link", "isolated_link", "f_mean"):
+    print(f"wrote {out}/summary.json, log.csv and {len(figs)} figures")
+    print(f"  closed loop: {duration / result.wall_time:.1f}x real time")
+    for key in (
+        "contact_onset_s",
+        "detection_s",
+        "true_link",
+        "isolated_link",
+        "switch_s",
+        "f_mean",
+    ):
         print(f"  {key} = {summary[key]}")
     return 0
 
 
 def _calibrate(args: argparse.Namespace) -> int:
+    from sensorless.offline.analysis import (
+        CalibrationSettings,
+        calibrate,
+        roc,
+        signals,
+        write_thresholds,
+    )
+    from sensorless.offline.figures import roc_figure
+    from sensorless.offline.robot import load_robot
+    from sensorless.report.files import write_summary
+
     cfg = load_robot(args.robot)
     model = cfg.build_model()
     runs = [signals(cfg, model, p) for p in args.logs]
@@ -106,21 +97,26 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
+    from sensorless.offline.analysis import find_events, load_thresholds, signals, summarize_log
+    from sensorless.offline.figures import analysis_figures
+    from sensorless.offline.robot import load_robot
+    from sensorless.report.files import write_columns_csv, write_summary
+
     cfg = load_robot(args.robot)
     th = load_thresholds(args.thresholds, cfg)
     model = cfg.build_model()
     out = _prepare_out(args.out)
-    run = signals(cfg, model, args.log)
-    level = th.levels(run.qd, run.qdd)
-    events = find_events(run, level, th.collision_factor)
-    cols = {"t": run.t}
-    for name, arr in (("r", run.r), ("level", level), ("tau", run.tau), ("qd", run.qd)):
+    sig = signals(cfg, model, args.log)
+    level = th.levels(sig.qd, sig.qdd)
+    events = find_events(sig, level, th.collision_factor)
+    cols = {"t": sig.t}
+    for name, arr in (("r", sig.r), ("level", level), ("tau", sig.tau), ("qd", sig.qd)):
         cols.update({f"{name}_{j + 1}": arr[:, j] for j in range(arr.shape[1])})
     write_columns_csv(cols, out / "residuals.csv")
     analysis_figures(
-        run.t, run.r, level, th.collision_factor, run.tau, events, run.log.path.name, out
+        sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, out
     )
-    summary = summarize_log(run, th, events)
+    summary = summarize_log(sig, th, events)
     write_summary(summary, out / "summary.json")
     print(f"wrote {out}/summary.json, residuals.csv, residuals.png, torques.png")
     for e in events:
@@ -129,9 +125,34 @@ def _analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``sensorless`` console script."""
+def _monitor(args: argparse.Namespace) -> int:
+    from sensorless.offline.analysis import load_thresholds
+    from sensorless.offline.replay import cost_of, replay
+    from sensorless.offline.robot import load_robot
+
+    cfg = load_robot(args.robot)
+    th = load_thresholds(args.thresholds, cfg)
+    costs: list[float] = []
+    for line in replay(cfg, th, args.log, costs):
+        print(json.dumps(line, ensure_ascii=False), flush=True)
+    c = cost_of(costs)
+    print(
+        json.dumps(
+            {
+                "type": "cost",
+                "samples": c.samples,
+                "median_us": round(c.median_us, 2),
+                "p99_us": round(c.p99_us, 2),
+                "max_us": round(c.max_us, 2),
+            }
+        )
+    )
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sensorless", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"sensorless {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p_run = sub.add_parser("run", help="simulate a scenario file, write log, figures, summary")
     p_run.add_argument("scenario", help="scenario TOML file (see scenarios/)")
@@ -154,7 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     p_an.add_argument("log", help="CSV log")
     p_an.add_argument("--out", required=True, help="output folder")
     p_an.set_defaults(func=_analyze)
-    args = parser.parse_args(argv)
+    p_mon = sub.add_parser("monitor", help="replay a log through the live monitor (JSON lines)")
+    p_mon.add_argument("--robot", required=True, help="robot TOML")
+    p_mon.add_argument("--thresholds", required=True, help="thresholds TOML from calibrate")
+    p_mon.add_argument("log", help="CSV log")
+    p_mon.set_defaults(func=_monitor)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sensorless`` console script and of ``python -m sensorless``."""
+    from sensorless.offline.logfile import LogError
+    from sensorless.sim.plant import SimulationDiverged
+
+    args = _parser().parse_args(argv)
     try:
         return int(args.func(args))
     except (ConfigError, SimulationDiverged, LogError) as exc:

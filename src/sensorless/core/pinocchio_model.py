@@ -218,6 +218,13 @@ class PinocchioModel:
             raise ValueError(f"frame {frame!r} is not in the model")
         return int(self.model.getFrameId(frame))
 
+    def joint_placement(self, q: FloatArray, joint: str) -> pin.SE3:
+        """World placement ``oMi`` of joint ``joint`` at ``q`` (n,) [rad] (a copy)."""
+        if joint not in self.joint_names:
+            raise ValueError(f"unknown joint {joint!r}; joints: {', '.join(self.joint_names)}")
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMi[self.model.getJointId(joint)])
+
     def point_jacobian(self, q: FloatArray, frame: str, point: FloatArray) -> FloatArray:
         """Linear Jacobian ``(3, n)`` [m/rad] of a point fixed to ``frame``.
 

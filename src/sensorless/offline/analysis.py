@@ -16,6 +16,7 @@ import numpy as np
 
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.batch import residual_batch
+from sensorless.core.events import MERGE_GAP, CollisionEvent
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
@@ -159,7 +160,7 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
 
 # --------------------------------------------------------------------------- events
 def find_events(
-    run: Signals, level: FloatArray, collision_factor: float, merge_gap: float = 0.1
+    run: Signals, level: FloatArray, collision_factor: float, merge_gap: float = MERGE_GAP
 ) -> list[dict[str, Any]]:
     """Intervals where some residual is over its lower ``level`` ((N, n) or (n,) [N·m]),
     gaps shorter than ``merge_gap`` [s] merged: start/end [s], per-joint peak residual [N·m]
@@ -181,13 +182,13 @@ def find_events(
         joints_over = np.flatnonzero(np.any(over[k0 : k1 + 1], axis=0))
         collided = bool(np.any(np.abs(seg) > collision_factor * level[k0 : k1 + 1]))
         events.append(
-            {
-                "start_s": round(float(run.t[k0]), 4),
-                "end_s": round(float(run.t[k1]), 4),
-                "peak_residual_nm": [round(float(v), 3) for v in peak],
-                "link": int(joints_over[-1]) + 1,
-                "collision": collided,
-            }
+            CollisionEvent(
+                start_s=float(run.t[k0]),
+                end_s=float(run.t[k1]),
+                peak_residual=tuple(float(v) for v in peak),
+                link=int(joints_over[-1]) + 1,
+                collision=collided,
+            ).to_dict()
         )
     return events
 

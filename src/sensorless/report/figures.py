@@ -1,54 +1,79 @@
-"""Figures equivalent to the paper's Figs. 2–9, written as PNG files."""
+"""One figure set for every run, plus the paper's extra figures where the plant provides
+their data (planar arm: stroboscopic view, Fig. 2, and contact angle, Fig. 8).
+
+Built with matplotlib's object-oriented API (``Figure``, no pyplot, no backend forced):
+importing this module changes nothing in the user's matplotlib session.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
 from sensorless.core.planar2r import Planar2R
+from sensorless.core.supervisor import Phase
 from sensorless.report.files import save_figures
+from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunResult
 from sensorless.sim.scenario import Scenario
 
 
-def _phase_lines(ax: plt.Axes, result: RunResult) -> None:
+def _events(ax: Axes, result: RunResult) -> None:
     for t in (result.detection_time, result.switch_time):
         if t is not None:
             ax.axvline(t, color="k", linestyle="-.", linewidth=0.8)
 
 
-def _timeplot(result: RunResult, ylabel: str, title: str) -> tuple[Figure, plt.Axes]:
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
+def _timeplot(result: RunResult, ylabel: str, title: str) -> tuple[Figure, Axes]:
+    fig = Figure(figsize=(7, 3.6), layout="constrained")
+    ax = fig.subplots()
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    _phase_lines(ax, result)
+    _events(ax, result)
     return fig, ax
 
 
-def stroboscopic(scenario: Scenario, result: RunResult, every: float = 0.25) -> Figure:
-    """Fig. 2: the arm every ``every`` seconds, obstacles, contact points as stars."""
+def residual_figure(scenario: Scenario, result: RunResult) -> Figure:
+    """Per joint: residual, eq. (7) of the plant's contact torque, contact level."""
     L = result.log
-    model = Planar2R(scenario.robot)
-    fig, ax = plt.subplots(figsize=(6, 6), layout="constrained")
+    n = L.r.shape[1]
+    fig = Figure(figsize=(8, 1.3 * n + 1.2), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    for j, ax in enumerate(axes):
+        ax.plot(L.t, L.r[:, j], label="residual r")
+        ax.plot(L.t, L.r_ref[:, j], "--", linewidth=0.9, label="eq. (7) of the true τ_c")
+        ax.plot(L.t, L.level[:, j], color="r", linewidth=0.6, label="contact level")
+        ax.plot(L.t, -L.level[:, j], color="r", linewidth=0.6)
+        ax.set_ylabel(f"r{j + 1} [N·m]")
+        _events(ax, result)
+    axes[0].legend(fontsize=7, loc="upper left")
+    axes[0].set_title(f"{scenario.name}: residuals (paper Fig. 3); detection, switch dash-dotted")
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def stroboscopic(scenario: Scenario, result: RunResult, every: float = 0.25) -> Figure:
+    """Paper Fig. 2: the planar arm every ``every`` seconds, obstacles, contact points."""
+    L = result.log
+    model = Planar2R(scenario.robot.planar2r)
+    fig = Figure(figsize=(6, 6), layout="constrained")
+    ax = fig.subplots()
     for obs in scenario.obstacles:
-        ax.add_patch(plt.Circle(obs.center, obs.radius, color="0.8", zorder=0))
+        if isinstance(obs, CircleObstacle):
+            ax.add_patch(Circle(obs.center, obs.radius, color="0.8", zorder=0))
+    colors = {Phase.FREE: "tab:blue", Phase.COLLISION: "tab:orange", Phase.HYBRID: "tab:green"}
     step = max(1, round(every / scenario.simulation.control_period))
     for k in range(0, L.t.size, step):
         pts = np.array([model.joint_position(L.q[k], j) for j in (1, 2, 3)])
-        color = (
-            "tab:blue" if L.phase[k] == 0 else ("tab:orange" if L.phase[k] == 1 else "tab:green")
-        )
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color=color, markersize=2, linewidth=1, alpha=0.7)
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=colors[Phase(int(L.phase[k]))], markersize=2)
         if L.contact_link[k]:
-            ax.plot(*L.contact_point[k], "*", color="tab:red", markersize=8)
+            ax.plot(L.contact_point[k, 0], L.contact_point[k, 2], "*", color="tab:red")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -57,52 +82,53 @@ def stroboscopic(scenario: Scenario, result: RunResult, every: float = 0.25) -> 
     return fig
 
 
-def write_figures(scenario: Scenario, result: RunResult, out: Path) -> list[Path]:
-    """Write Figs. 2–9 into ``out``; returns the paths written."""
+def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
+    """The figure set of a run, by file name."""
     L = result.log
-    thr = scenario.detection.thresholds
-    figs: dict[str, Figure] = {"fig2_stroboscopic.png": stroboscopic(scenario, result)}
+    n = L.q.shape[1]
+    figs: dict[str, Figure] = {"residuals.png": residual_figure(scenario, result)}
 
-    fig, ax = _timeplot(result, "r [N·m]", "Residuals (thresholds dashed)")
-    for j in range(2):
-        ax.plot(L.t, L.r[:, j], label=f"r{j + 1}")
-        ax.plot(L.t, L.tau_c[:, j], ":", linewidth=0.8, label=f"true τc{j + 1}")
-        ax.axhline(thr[j], color=f"C{j}", linestyle="--", linewidth=0.7)
-        ax.axhline(-thr[j], color=f"C{j}", linestyle="--", linewidth=0.7)
-    ax.legend(fontsize=8)
-    figs["fig3_residuals.png"] = fig
-
-    fig, ax = _timeplot(result, "q̇ [rad/s]", "Joint velocities (measured; true dotted)")
-    for j in range(2):
-        ax.plot(L.t, L.qd_meas[:, j], label=f"q̇{j + 1} measured")
+    fig, ax = _timeplot(result, "q̇ [rad/s]", "Joint velocities, measured (true dotted) — Fig. 4")
+    for j in range(n):
+        ax.plot(L.t, L.qd_meas[:, j], label=f"q̇{j + 1}")
         ax.plot(L.t, L.qd[:, j], ":", color="k", linewidth=0.7)
-    ax.legend(fontsize=8)
-    figs["fig4_joint_velocities.png"] = fig
+    ax.legend(fontsize=7, ncol=min(n, 7))
+    figs["joint_velocities.png"] = fig
 
-    fig, ax = _timeplot(result, "f [N·m]", "f = ‖r‖ (solid) and f_d (dashed)")
-    ax.plot(L.t, L.f, label="f")
-    ax.plot(L.t, L.f_d, "r--", label="f_d")
-    ax.legend(fontsize=8)
-    figs["fig5_force_norm.png"] = fig
-
-    fig, ax = _timeplot(result, "s [rad/s]", "s (solid) and s_d (dashed)")
-    ax.plot(L.t, L.s, label="s")
-    ax.plot(L.t, L.s_d, "r--", label="s_d")
-    ax.legend(fontsize=8)
-    figs["fig6_s.png"] = fig
-
-    fig, ax = _timeplot(result, "F_n [N]", "Cartesian normal contact force (plant truth)")
-    ax.plot(L.t, L.normal_force)
-    figs["fig7_normal_force.png"] = fig
-
-    fig, ax = _timeplot(result, "angle [deg]", "Contact point angle on the obstacle contour")
-    ax.plot(L.t, np.degrees(L.contact_angle))
-    figs["fig8_contact_angle.png"] = fig
-
-    fig, ax = _timeplot(result, "τ [N·m]", "Control torques")
-    for j in range(2):
+    fig, ax = _timeplot(result, "τ [N·m]", "Commanded joint torques — Fig. 9")
+    for j in range(n):
         ax.plot(L.t, L.tau[:, j], label=f"τ{j + 1}")
-    ax.legend(fontsize=8)
-    figs["fig9_torques.png"] = fig
+    ax.legend(fontsize=7, ncol=min(n, 7))
+    figs["torques.png"] = fig
 
-    return save_figures(figs, out)
+    fig, ax = _timeplot(result, "F [N]", "Contact force on the robot, plant truth — Fig. 7")
+    ax.plot(L.t, np.linalg.norm(L.contact_force, axis=1))
+    figs["contact_force.png"] = fig
+
+    if result.switch_time is not None:
+        fig, ax = _timeplot(result, "f [N·m]", "f = ‖r‖ (solid), f_d (dashed) — Fig. 5")
+        ax.plot(L.t, L.f, label="f")
+        ax.plot(L.t, L.f_d, "r--", label="f_d")
+        ax.plot(L.t, np.linalg.norm(L.tau_c, axis=1), ":", linewidth=0.8, label="‖τ_c‖ (true)")
+        ax.legend(fontsize=8)
+        figs["force_norm.png"] = fig
+        fig, ax = _timeplot(result, "s [rad/s]", "s (solid) and s_d (dashed) — Fig. 6")
+        ax.plot(L.t, L.s, label="s")
+        ax.plot(L.t, L.s_d, "r--", label="s_d")
+        ax.legend(fontsize=8)
+        figs["s.png"] = fig
+
+    circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
+    if scenario.robot.model == "planar2r" and circles:
+        figs["stroboscopic.png"] = stroboscopic(scenario, result)
+        c = circles[0].center
+        fig, ax = _timeplot(result, "angle [deg]", "Contact point angle on the obstacle — Fig. 8")
+        p = L.contact_point
+        ax.plot(L.t, np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0])))
+        figs["contact_angle.png"] = fig
+    return figs
+
+
+def write_figures(scenario: Scenario, result: RunResult, out: Path) -> list[Path]:
+    """Write the figure set into ``out``; returns the paths written."""
+    return save_figures(figures(scenario, result), out)

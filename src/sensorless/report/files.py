@@ -7,18 +7,16 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
-import matplotlib
 import numpy as np
 
-matplotlib.use("Agg")  # files only, never a window
-import matplotlib.pyplot as plt
-from matplotlib.figure import Figure
+if TYPE_CHECKING:  # matplotlib is an extra: needed only by who writes figures
+    from matplotlib.figure import Figure
 
 
 class ColumnLog(Protocol):
-    """A run log that flattens to named columns (``RunLog``, ``ArmRunLog``)."""
+    """A run log that flattens to named columns (``RunLog``)."""
 
     def columns(self) -> dict[str, np.ndarray]: ...
 
@@ -53,8 +51,7 @@ def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
     for name, f in figs.items():
         path = out / name
         tmp = path.with_suffix(".partial.png")
-        f.savefig(tmp, dpi=110)
-        plt.close(f)
+        f.savefig(tmp, dpi=110)  # a pyplot-free Figure: nothing to close
         tmp.replace(path)
         paths.append(path)
     return paths

@@ -1,16 +1,30 @@
-"""Scalar results of a 2R run, as written to ``summary.json``.
+"""The numbers of a run (``summary.json``): one name and one meaning per quantity, for the
+paper's 2R and for URDF arms. Every reference is the plant's truth, never the observer.
 
-Definitions (all times [s] from the start of the run):
+Definitions (times [s] from the start of the run):
 
-* ``contact_onset_s`` — first sample at which the plant is in contact;
-* ``detection_s`` — first armed sample with some ``|r_i|`` over its threshold (the
-  supervisor's switch to the collision phase); ``false_alarms`` counts separate
-  over-threshold episodes, armed, before ``contact_onset_s``;
-* ``switch_s`` — switch to hybrid control;
-* hybrid statistics over ``hybrid_window_s = [switch_s + settle, end]``;
-* identification (eqs. 9–10, tangential assumption) from the mean residual and measured
-  ``q`` over the quasi-static window ``[switch_s − dwell, switch_s)``, against the plant's
-  mean contact distance and normal force over the same samples.
+* ``contact_onset_s`` — first sample with the plant in contact; ``true_link`` — highest link
+  in contact over the first 10 ms (the link hit, not later rolling);
+* ``detection_s`` — first latched collision; ``detection_delay_s`` after the onset;
+  ``false_alarms`` — separate episodes, armed, with some ``|r_i|`` over its contact level
+  before the onset (or in the whole run without contact);
+* ``isolated_link`` — eq. (8) over the first latched collision (last joint over its level at
+  some sample of it); ``isolation_note`` — why an earlier link is named;
+* ``residual_free_max_nm`` (per joint) over armed free-motion samples;
+  ``residual_free_bound_nm`` — with exact sensing on MuJoCo, the first-order bound of
+  :func:`free_motion_bound` (null otherwise); ``residual_error_max_nm`` — in contact,
+  ``max |r − r_ref|`` against eq. (7) of the plant's mean contact torque;
+* ``switch_s`` and the hybrid statistics over ``hybrid_window_s = [switch + settle, end]``:
+  ``f_mean`` [N·m], ``f_error_rel``, ``f_peak_to_peak_rel`` (÷ f_d), ``s_rms_error`` [rad/s],
+  ``normal_force_mean`` [N] and ``normal_force_peak_to_peak_rel`` (÷ mean) of the plant's
+  contact force, ``contact_angle_excursion_deg`` (planar arm: polar angle of the contact
+  point about the obstacle's centre); ``contact_lost`` — contact broken after the switch (or
+  after the detection, without one);
+* identification over ``identification_window_s``: the quasi-static window before the
+  switch ``[switch − dwell, switch)``, or without a switch the last ``identify_window`` of
+  the run, if the plant stayed in contact over it (``quasi_static_contact``); model-specific
+  keys from :mod:`sensorless.report.identify`;
+* ``max_abs_tau_nm`` — largest commanded torque.
 """
 
 from __future__ import annotations
@@ -20,14 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from sensorless.core.identification import NotIdentifiable, identify_link2_tangential
+from sensorless.core.model import RobotModel
 from sensorless.core.planar2r import Planar2R
-from sensorless.sim.runner import RunResult
+from sensorless.report.identify import identify_planar2r, identify_urdf, rounded
+from sensorless.sim.obstacles import CircleObstacle
+from sensorless.sim.runner import RunLog, RunResult
 from sensorless.sim.scenario import Scenario
 
-
-def _f(x: float | np.floating | None) -> float | None:
-    return None if x is None or not math.isfinite(float(x)) else float(x)
+TRUE_LINK_WINDOW = 0.01  # s
 
 
 def count_episodes(mask: np.ndarray) -> int:
@@ -36,88 +50,176 @@ def count_episodes(mask: np.ndarray) -> int:
     return int(np.count_nonzero(m[1:] & ~m[:-1]) + (1 if m.size and m[0] else 0))
 
 
-def summarize(scenario: Scenario, result: RunResult) -> dict[str, Any]:
-    """All summary metrics of one run (JSON-serializable; ``None`` where undefined)."""
-    L = result.log
-    thr = np.array(scenario.detection.thresholds)
-    in_contact = L.contact_link > 0
-    onset = float(L.t[np.argmax(in_contact)]) if in_contact.any() else None
-    armed = L.t >= scenario.detection.arming_delay
-    over = armed & np.any(np.abs(L.r) > thr, axis=1)
-    before = L.t < onset if onset is not None else np.ones_like(L.t, dtype=bool)
-    out: dict[str, Any] = {
-        "scenario": scenario.name,
-        "contact_onset_s": onset,
-        "true_link": int(L.contact_link[np.argmax(in_contact)]) if onset is not None else 0,
-        "detection_s": _f(result.detection_time),
-        "detection_delay_s": (
-            _f(result.detection_time - onset)
-            if result.detection_time is not None and onset is not None
-            else None
-        ),
-        "false_alarms": count_episodes(over & before),
-        "max_abs_residual_free_nm": [float(v) for v in np.abs(L.r[armed & before]).max(axis=0)]
-        if np.any(armed & before)
-        else None,
-        "isolated_link": int(result.isolated_link),
-        "switch_s": _f(result.switch_time),
-        "max_abs_tau": float(np.abs(L.tau).max()),
-    }
-    keys_hybrid = (
-        "hybrid_window_s",
-        "f_mean",
-        "f_peak_to_peak",
-        "s_rms_error",
-        "normal_force_mean",
-        "normal_force_peak_to_peak",
-        "normal_force_peak_to_peak_rel",
-        "contact_angle_excursion_deg",
-        "contact_lost",
+def first_latch(L: RunLog) -> slice | None:
+    """Samples of the first latched collision (from the latch to its recovery or the end)."""
+    on = np.flatnonzero(L.collision)
+    if not on.size:
+        return None
+    k0 = int(on[0])
+    off = np.flatnonzero(L.collision[k0:] == 0)
+    return slice(k0, k0 + int(off[0]) if off.size else len(L.t))
+
+
+def free_motion_bound(model: RobotModel, scenario: Scenario, L: RunLog) -> float:
+    """Stated bound [N·m] on the model-exact free-motion residual over MuJoCo.
+
+    Semi-implicit Euler with step ``h`` integrates ``ṗ = τ − α`` with a one-sided rule while
+    the observer uses the trapezoid (:mod:`sensorless.core.observer`): per step the two
+    differ by ``(h²/2) d(τ − α)/dt``, plus terms of the same order from ``M(q)`` moving within
+    the step. The residual's error is therefore first order in ``h``; the bound taken is
+    ``2 h max_k ‖Δ(τ − α)_k / T_s‖_∞`` over the free-motion samples.
+    """
+    touching = np.flatnonzero(L.contact_link > 0)
+    end = touching[0] if touching.size else len(L.t)
+    idx = np.arange(1, end)
+    if idx.size < 3:
+        return math.nan
+    a = np.array([model.alpha(L.q[k], L.qd[k]) for k in idx])
+    pdot = L.tau[idx - 1] - a  # torque held over [t_{k−1}, t_k]
+    rate = np.abs(np.diff(pdot, axis=0)) / scenario.simulation.control_period
+    return 2.0 * scenario.plant.step * float(rate.max())
+
+
+def isolation_note(scenario: Scenario, L: RunLog, true_link: int, iso: int, k: int) -> str:
+    """Why eq. (8) names ``iso`` for a hit on ``true_link`` (sample ``k``: the detection)."""
+    if iso == true_link:
+        return "isolated link is the contacted link"
+    if iso > true_link:
+        return f"ERROR: isolation names link {iso}, beyond the contacted link {true_link}"
+    F, p = L.contact_force[k], L.contact_point[k]
+    parts = []
+    for j in range(iso + 1, true_link + 1):
+        peak = float(np.abs(L.r_ref[:, j - 1]).max())
+        arm = float(abs(L.tau_c[k, j - 1]) / np.linalg.norm(F)) if np.any(F) else math.nan
+        parts.append(
+            f"joint {j}: {peak:.3g} N·m peak (contact level {L.level[k, j - 1]:.3g} N·m),"
+            f" moment arm {arm * 1000:.1f} mm"
+        )
+    return (
+        f"eq. (8) names link {iso}, the last joint whose residual crosses its level: the"
+        f" contact torque on the joints after it stays under it because the contact normal"
+        f" passes close to their axes (peak of eq. 7 of the true torque, and |τ_c,j| / ‖F‖"
+        f" at detection, contact point {np.round(p, 3).tolist()} m): " + "; ".join(parts)
     )
-    keys_ident = (
-        "identified_contact_distance_m",
-        "true_contact_distance_m",
-        "identified_normal_force_n",
-        "true_normal_force_n",
-    )
-    out.update(dict.fromkeys(keys_hybrid + keys_ident))
-    t_sw = result.switch_time
-    if t_sw is None:
+
+
+def _hybrid(scenario: Scenario, L: RunLog, t_sw: float) -> dict[str, Any]:
+    hyb = scenario.hybrid
+    out: dict[str, Any] = {}
+    if hyb is None:
         return out
     start = t_sw + scenario.report.settle_after_switch
     w = L.t >= start
-    after = L.t >= t_sw
-    out["contact_lost"] = bool(np.any(L.contact_link[after] == 0))
-    if np.any(w):
-        fn = L.normal_force[w]
-        ang = np.degrees(L.contact_angle[w])
-        out.update(
-            hybrid_window_s=[float(start), float(L.t[-1])],
-            f_mean=float(np.mean(L.f[w])),
-            f_peak_to_peak=float(np.ptp(L.f[w])),
-            s_rms_error=float(np.sqrt(np.mean((L.s[w] - L.s_d[w]) ** 2))),
-            normal_force_mean=float(np.mean(fn)),
-            normal_force_peak_to_peak=float(np.ptp(fn)),
-            normal_force_peak_to_peak_rel=float(np.ptp(fn) / np.mean(fn))
-            if np.mean(fn) > 0
-            else None,
-            contact_angle_excursion_deg=_f(np.nanmax(ang) - np.nanmin(ang))
-            if np.any(np.isfinite(ang))
-            else None,
-        )
-    qs = (L.t >= t_sw - scenario.supervisor.dwell) & (L.t < t_sw)
-    if np.any(qs) and result.isolated_link == 2:
-        model = Planar2R(scenario.robot)
-        try:
-            ident = identify_link2_tangential(
-                model, L.q_meas[qs].mean(axis=0), L.r[qs].mean(axis=0)
+    if not np.any(w):
+        return out
+    fn = np.linalg.norm(L.contact_force[w], axis=1)
+    f_mean = float(np.mean(L.f[w]))
+    out.update(
+        hybrid_window_s=[rounded(start), rounded(float(L.t[-1]))],
+        f_mean=rounded(f_mean, 9),
+        f_error_rel=rounded(abs(f_mean - hyb.f_d) / hyb.f_d),
+        f_peak_to_peak_rel=rounded(float(np.ptp(L.f[w])) / hyb.f_d),
+        s_rms_error=rounded(float(np.sqrt(np.mean((L.s[w] - L.s_d[w]) ** 2))), 9),
+        normal_force_mean=rounded(float(np.mean(fn)), 9),
+        normal_force_peak_to_peak_rel=rounded(float(np.ptp(fn) / np.mean(fn)))
+        if np.mean(fn) > 0
+        else None,
+    )
+    circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
+    if scenario.robot.model == "planar2r" and circles:
+        c = circles[0].center
+        p = L.contact_point[w]
+        ang = np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0]))
+        if np.any(np.isfinite(ang)):
+            out["contact_angle_excursion_deg"] = rounded(float(np.nanmax(ang) - np.nanmin(ang)))
+    return out
+
+
+def identification_window(scenario: Scenario, L: RunLog, t_sw: float | None) -> np.ndarray:
+    """Sample indices of the identification window (module docstring)."""
+    Ts = scenario.simulation.control_period
+    if t_sw is not None and scenario.supervisor is not None:
+        return np.flatnonzero((L.t >= t_sw - scenario.supervisor.dwell) & (L.t < t_sw))
+    return np.arange(len(L.t) - round(scenario.report.identify_window / Ts), len(L.t))
+
+
+def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[str, Any]:
+    """All summary metrics of one run (JSON-serializable; ``None`` where undefined)."""
+    L = result.log
+    Ts = scenario.simulation.control_period
+    touching = np.flatnonzero(L.contact_link > 0)
+    onset = float(L.t[touching[0]]) if touching.size else None
+    true_link = int(L.contact_link[touching[: round(TRUE_LINK_WINDOW / Ts) + 1]].max(initial=0))
+    det = result.detection_time
+    latch = first_latch(L)
+    iso = int(L.link[latch].max()) if latch is not None else 0
+    armed = L.t >= scenario.detection.arming_delay
+    before = L.t < onset if onset is not None else np.ones(len(L.t), dtype=bool)
+    over = armed & np.any(np.abs(L.r) > L.level, axis=1)
+    sensing_exact = not scenario.sensors.counts_per_turn and scenario.sensors.velocity == "exact"
+    out: dict[str, Any] = {
+        "scenario": scenario.name,
+        "seed": result.seed,
+        "plant": scenario.plant.kind,
+        "contact_onset_s": rounded(onset),
+        "true_link": true_link,
+        "detection_s": rounded(det),
+        "detection_delay_s": rounded(det - onset)
+        if det is not None and onset is not None
+        else None,
+        "false_alarms": count_episodes(over & before),
+        "isolated_link": iso,
+        "isolation_note": isolation_note(scenario, L, true_link, iso, latch.start)
+        if latch is not None and true_link
+        else None,
+        "residual_free_max_nm": [
+            rounded(float(v), 9) for v in np.abs(L.r[armed & before]).max(axis=0)
+        ]
+        if np.any(armed & before)
+        else None,
+        "residual_free_bound_nm": rounded(free_motion_bound(model, scenario, L))
+        if sensing_exact and scenario.plant.kind == "mujoco"
+        else None,
+    }
+    in_contact = touching[touching > 0]
+    out["residual_error_max_nm"] = (
+        rounded(float(np.abs(L.r[in_contact] - L.r_ref[in_contact]).max()))
+        if in_contact.size
+        else None
+    )
+    t_sw = result.switch_time
+    out["switch_s"] = rounded(t_sw)
+    out.update(
+        dict.fromkeys(
+            (
+                "hybrid_window_s",
+                "f_mean",
+                "f_error_rel",
+                "f_peak_to_peak_rel",
+                "s_rms_error",
+                "normal_force_mean",
+                "normal_force_peak_to_peak_rel",
+                "contact_angle_excursion_deg",
             )
-        except NotIdentifiable:
-            ident = None
-        if ident is not None:
-            out["identified_contact_distance_m"] = ident.d2
-            out["identified_normal_force_n"] = abs(ident.Fy)
-        if np.all(L.contact_link[qs] == 2):
-            out["true_contact_distance_m"] = float(np.mean(L.contact_d[qs]))
-            out["true_normal_force_n"] = float(np.mean(L.normal_force[qs]))
+        )
+    )
+    if t_sw is not None:
+        out.update(_hybrid(scenario, L, t_sw))
+        out["contact_lost"] = bool(np.any(L.contact_link[L.t >= t_sw] == 0))
+    else:
+        out["contact_lost"] = bool(np.any(L.contact_link[latch.start :] == 0)) if latch else None
+    w = identification_window(scenario, L, t_sw)
+    held = bool(w.size and np.all(L.contact_link[w] > 0))
+    out["identification_window_s"] = (
+        [rounded(float(L.t[w[0]])), rounded(float(L.t[w[-1]]))] if w.size else None
+    )
+    out["quasi_static_contact"] = held
+    link = int(L.contact_link[w].max()) if held else 0
+    if not held:
+        out["identification_note"] = "no quasi-static contact in the identification window"
+    elif isinstance(model, Planar2R):
+        out.update(identify_planar2r(model, L, w, iso))
+    else:
+        out.update(identify_urdf(scenario, model, L, w, link))
+    out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))
     return out
