@@ -34,23 +34,21 @@ def test_envelope_recovers_a_known_bound_and_covers_every_sample() -> None:
     assert (a[0], b[0], c[0]) == pytest.approx((0.5, 2.0, 3.0), abs=0.15)
 
 
-def test_per_sample_detector_matches_batch_levels_and_latches() -> None:
+def test_per_sample_detector_matches_batch_levels() -> None:
     th = StateThresholds(
         a=(1.0, 0.5), b=(2.0, 0.1), c=(0.5, 0.2), coulomb=(3.0, 1.0), hold_samples=5
     )
     rng = np.random.default_rng(4)
-    qd, qdd = rng.normal(0, 0.2, (100, 2)), rng.normal(0, 1, (100, 2))
-    r = np.zeros((100, 2))
-    r[40:45, 1] = 10.0  # a collision on joint 2, then it goes away
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 100))  # non-uniform sample times
+    qd = rng.normal(0, 0.2, (100, 2))
+    qdd = np.zeros_like(qd)  # backward difference over the actual steps, 0 first
+    qdd[1:] = np.diff(qd, axis=0) / np.diff(t)[:, None]
     levels = th.levels(qd, qdd)
     det = TwoLevelDetector(th)
     for k in range(100):
-        contact, collision = det.update(r[k], qd[k], qdd[k])
-        np.testing.assert_allclose(det.level, levels[k], rtol=1e-12)
-        assert contact[1] == (k in range(40, 45))
-        assert collision[1] == (k >= 40)  # latched until reset
-    det.reset()
-    assert not det.update(np.zeros(2), qd[0], qdd[0])[1].any()
+        np.testing.assert_allclose(det.level(t[k], qd[k]), levels[k], rtol=1e-12)
+    det.reset()  # forgets the hold and the previous sample: the first level again
+    np.testing.assert_allclose(det.level(t[0], qd[0]), levels[0], rtol=1e-12)
 
 
 def test_thresholds_validate() -> None:

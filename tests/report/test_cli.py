@@ -13,21 +13,20 @@ from conftest import PAPER_SCENARIO
 
 REQUIRED = [
     "contact_onset_s", "detection_s", "false_alarms", "isolated_link", "switch_s", "f_mean",
-    "f_peak_to_peak", "s_rms_error", "normal_force_mean", "normal_force_peak_to_peak",
-    "contact_angle_excursion_deg", "contact_lost", "max_abs_tau",
+    "f_peak_to_peak_rel", "s_rms_error", "normal_force_mean", "normal_force_peak_to_peak_rel",
+    "contact_angle_excursion_deg", "contact_lost", "max_abs_tau_nm",
     "identified_contact_distance_m", "true_contact_distance_m", "identified_normal_force_n",
     "true_normal_force_n", "hybrid_window_s",
 ]  # fmt: skip
 FIGURES = [
-    "fig2_stroboscopic.png", "fig3_residuals.png", "fig4_joint_velocities.png",
-    "fig5_force_norm.png", "fig6_s.png", "fig7_normal_force.png", "fig8_contact_angle.png",
-    "fig9_torques.png",
+    "stroboscopic.png", "residuals.png", "joint_velocities.png", "force_norm.png", "s.png",
+    "contact_force.png", "contact_angle.png", "torques.png",
 ]  # fmt: skip
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "sensorless.cli", *args], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "sensorless", *args], capture_output=True, text=True, check=False
     )
 
 
@@ -46,7 +45,9 @@ def test_run_writes_log_figures_and_summary(tmp_path: Path) -> None:
     for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     header = (out / "log.csv").read_text().splitlines()[0].split(",")
-    assert {"t", "q_1", "q_meas_2", "tau_c_1", "r_2", "phase", "normal_force"} <= set(header)
+    assert {"t", "q_1", "q_meas_2", "tau_c_1", "r_2", "r_ref_1", "phase", "contact_force_3"} <= set(
+        header
+    )
     data = np.loadtxt(out / "log.csv", delimiter=",", skiprows=1)
     assert data.shape == (6001, len(header))
     assert not list(out.glob("*.partial*"))
@@ -60,3 +61,10 @@ def test_bad_scenario_is_a_named_error_and_writes_nothing(tmp_path: Path) -> Non
     assert proc.returncode == 2
     assert "observer.K must be > 0" in proc.stderr
     assert not (out / "summary.json").exists()
+
+
+def test_version() -> None:
+    from sensorless import __version__
+
+    proc = _cli("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"sensorless {__version__}"

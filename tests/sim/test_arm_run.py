@@ -14,18 +14,31 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.report.arm_summary import summarize_arm
-from sensorless.sim.arm_runner import build_model, run_arm
-from sensorless.sim.arm_scenario import load_arm_scenario
-from sensorless.sim.scenario import ConfigError
+from sensorless.config import ConfigError
+from sensorless.report.summary import summarize
+from sensorless.sim.runner import build_model, run
+from sensorless.sim.scenario import load_scenario
 
 PANDA = Path(__file__).resolve().parents[2] / "scenarios" / "panda"
 LINKS = (4, 5, 6, 7)  # generate.py finds no fast, clean hit for links 1–3 in this motion
+THRESHOLD = 0.5  # N·m, detection.thresholds of every Panda scenario
+# eq. (8) names the last joint whose residual crosses its threshold. For these hits the
+# contact normal passes close to the axes of the joints between that one and the link hit
+# (the peak of eq. 7 of MuJoCo's contact torque, per joint, is in the comment):
+ISOLATED = {
+    4: 2,  # joints 3, 4: 0.21, 0.00 N·m (the normal meets joint 4's axis)
+    5: 4,  # joint 5: 0.04 N·m
+    6: 4,  # joints 5, 6: 0.07, 0.00 N·m
+    7: 6,  # joint 7: 0.32 N·m (moment arm 15 mm)
+}
 
 
 def _summary(path: Path) -> dict:
-    sc = load_arm_scenario(path)
-    return summarize_arm(sc, run_arm(sc), build_model(sc))
+    sc = load_scenario(path)
+    res = run(sc)
+    s = summarize(sc, res, build_model(sc))
+    s["peak_r_ref_nm"] = np.abs(res.log.r_ref).max(axis=0).tolist()
+    return s
 
 
 @pytest.fixture(scope="module")
@@ -39,17 +52,23 @@ def summaries() -> dict[str, dict]:
 @pytest.mark.parametrize("link", LINKS)
 def test_detection_and_isolation(summaries, link: int) -> None:
     s = summaries[f"panda_link{link}"]
-    assert s["true_link"] == link and s["false_alarm"] is False
+    assert s["true_link"] == link and s["false_alarms"] == 0
     assert 0.0 <= s["detection_delay_s"] <= 0.005  # issue: ≤ 5 ms at 0.5 N·m
-    assert 1 <= s["isolated_link"] <= link  # never beyond the contacted link
-    if s["isolated_link"] < link:  # and an earlier one is explained
+    iso = ISOLATED[link]
+    assert s["isolated_link"] == iso
+    # the numeric reason: the true torque of every joint after iso stays under threshold,
+    # that of joint iso crosses it
+    peaks = s["peak_r_ref_nm"]
+    assert peaks[iso - 1] > THRESHOLD
+    assert all(p < THRESHOLD for p in peaks[iso:link])
+    if iso < link:
         assert "moment arm" in s["isolation_note"]
 
 
 @pytest.mark.parametrize("link", LINKS)
 def test_residual_accuracy(summaries, link: int) -> None:
     s = summaries[f"panda_link{link}"]
-    assert s["residual_free_max_nm"] <= s["residual_free_bound_nm"]
+    assert max(s["residual_free_max_nm"]) <= s["residual_free_bound_nm"]
     assert s["residual_error_max_nm"] <= 0.02  # against eq. (7) of MuJoCo's contact torque
 
 
@@ -72,7 +91,7 @@ def test_location_identified_where_the_normal_misses_the_axes(summaries) -> None
 def test_free_motion_has_no_contact_and_no_alarm(summaries) -> None:
     s = summaries["free_motion"]
     assert s["contact_onset_s"] is None and s["detection_s"] is None
-    assert s["residual_free_max_nm"] <= s["residual_free_bound_nm"] < 0.5
+    assert max(s["residual_free_max_nm"]) <= s["residual_free_bound_nm"] < 0.5
 
 
 def test_hybrid_holds_contact_and_regulates_force(summaries) -> None:
@@ -83,11 +102,12 @@ def test_hybrid_holds_contact_and_regulates_force(summaries) -> None:
 
 
 def test_free_motion_error_is_first_order_in_the_mujoco_step() -> None:
-    sc = load_arm_scenario(PANDA / "free_motion.toml")
+    sc = load_scenario(PANDA / "free_motion.toml")
     errs = []
     for h in (1e-3, 2.5e-4):
-        sim = dataclasses.replace(sc.simulation, plant_step=h, duration=1.2)
-        errs.append(np.abs(run_arm(dataclasses.replace(sc, simulation=sim)).log.r).max())
+        sim = dataclasses.replace(sc.simulation, duration=1.2)
+        plant = dataclasses.replace(sc.plant, step=h)
+        errs.append(np.abs(run(dataclasses.replace(sc, simulation=sim, plant=plant)).log.r).max())
     assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.25)
 
 
@@ -98,18 +118,20 @@ def test_bad_arm_scenarios(tmp_path: Path) -> None:
         text.replace("K = [500.0, 500.0, 500.0, 500.0, 500.0, 500.0, 500.0]", "K = [500.0]")
     )
     with pytest.raises(ConfigError, match=r"observer\.K must have 7 entries"):
-        build_model(load_arm_scenario(bad))
+        load_scenario(bad)
     bad.write_text(text.replace('type = "sphere"', 'type = "cone"'))
-    with pytest.raises(ConfigError, match=r"obstacles\[0\].type must be 'sphere' or 'box'"):
-        load_arm_scenario(bad)
+    with pytest.raises(
+        ConfigError, match=r"obstacles\[0\].type must be 'circle', 'sphere' or 'box'"
+    ):
+        load_scenario(bad)
     bad.write_text(text.replace("example-robot-data:panda_description", "nowhere"))
     with pytest.raises(ConfigError, match=r"robot\.urdf: no file"):
-        load_arm_scenario(bad)
+        load_scenario(bad)
     bad.write_text(text.replace("radius = 0.05", "radius = inf"))
     with pytest.raises(ConfigError, match=r"obstacles\[0\]\.radius must be finite"):
-        load_arm_scenario(bad)
+        load_scenario(bad)
     bad.write_text(text.replace("stiffness = 1000.0", "stiffness = inf"))  # inf: a fixed sphere
-    assert load_arm_scenario(bad).obstacles[0].stiffness == float("inf")
-    bad.write_text(text.replace('on_detection = "stop"', 'on_detection = "panic"'))
-    with pytest.raises(ConfigError, match=r"free_motion\.on_detection must be one of"):
-        load_arm_scenario(bad)
+    assert load_scenario(bad).obstacles[0].stiffness == float("inf")
+    bad.write_text(text.replace('on_collision = "stop"', 'on_collision = "panic"'))
+    with pytest.raises(ConfigError, match=r"free_motion\.on_collision must be one of"):
+        load_scenario(bad)

@@ -1,10 +1,10 @@
-"""``simulation.plant = "mujoco"`` runs the paper's 2R scenario; its summary agrees with the
+"""``plant.kind = "mujoco"`` runs the paper's 2R scenario; its summary agrees with the
 own RK4 plant within tolerances stated (and explained) here.
 
 Why they differ at all: MuJoCo's obstacle is a sphere of 10 g on a spring mount of the
 paper's K_c (a massless spring cannot be built from MuJoCo's contact, which is a soft
 constraint, not a spring), it integrates with semi-implicit Euler at 0.1 ms instead of RK4,
-and its contact torque is logged as the mean over a control period. The impact therefore
+and both plants log the contact torque as its mean over the control period. The impact therefore
 differs in its first milliseconds (momentum goes into the obstacle's mass), which moves the
 detection by a few samples and the time the arm needs to settle, while every quasi-static
 quantity (set by K_c, the gains and the geometry) must agree closely.
@@ -18,19 +18,23 @@ from concurrent.futures import ProcessPoolExecutor
 import pytest
 
 from sensorless.report.summary import summarize
-from sensorless.sim.runner import run
-from sensorless.sim.scenario import Scenario
+from sensorless.sim.runner import build_model, run
+from sensorless.sim.scenario import PlantConfig, load_scenario
+
+from conftest import PAPER_SCENARIO
 
 
-def _summary(scenario: Scenario) -> dict:
-    return summarize(scenario, run(scenario))
+def _summary(kind: str) -> dict:
+    paper = load_scenario(PAPER_SCENARIO)
+    step = 1e-4 if kind == "mujoco" else paper.plant.step
+    sc = dataclasses.replace(paper, plant=PlantConfig(kind, step))
+    return summarize(sc, run(sc), build_model(sc))
 
 
 @pytest.fixture(scope="module")
-def both(paper: Scenario) -> tuple[dict, dict]:
-    sim = dataclasses.replace(paper.simulation, plant="mujoco", plant_step=1e-4)
+def both() -> tuple[dict, dict]:
     with ProcessPoolExecutor(2) as pool:
-        own, mj = pool.map(_summary, [paper, dataclasses.replace(paper, simulation=sim)])
+        own, mj = pool.map(_summary, ["rk4", "mujoco"])
     return own, mj
 
 
@@ -57,5 +61,5 @@ def test_same_quasi_static_contact(both) -> None:
 
 def test_free_motion_residual_same_noise_level(both) -> None:
     own, mj = both  # the same encoders and filter dominate; the plant changes it by < 10 %
-    for a, b in zip(own["max_abs_residual_free_nm"], mj["max_abs_residual_free_nm"], strict=True):
+    for a, b in zip(own["residual_free_max_nm"], mj["residual_free_max_nm"], strict=True):
         assert b == pytest.approx(a, rel=0.1)

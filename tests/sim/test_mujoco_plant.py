@@ -9,7 +9,8 @@ from sensorless.core.control import ComputedTorqueController
 from sensorless.core.observer import MomentumObserver
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.robots import PLANAR_2R_URDF
-from sensorless.sim.mujoco_plant import BoxObstacle, MujocoPlant, SphereObstacle
+from sensorless.sim.mujoco_plant import MujocoPlant
+from sensorless.sim.obstacles import BoxObstacle, SphereObstacle
 
 PAPER_SPHERE = SphereObstacle(center=(0.4, 0.0, 0.0), radius=0.2, stiffness=50.0)
 
@@ -41,7 +42,7 @@ def _paper_motion(pmodel, timestep: float, seconds: float = 4.0):
     rows = []
     for _ in range(round(seconds / Ts)):
         tau = ct.update(plant.q, plant.qd)
-        plant.step(tau, Ts, round(Ts / timestep))
+        plant.step(tau, Ts)
         r_ref = phi * r_ref + (1 - phi) * plant.tau_c_last_step  # eq. (7) of the truth
         r = obs.update(plant.t, plant.q, plant.qd, tau)
         rows.append((plant.t, *r, *r_ref, *plant.tau_c_last_step))
@@ -71,7 +72,7 @@ def test_residual_is_filtered_contact_torque_in_contact(pmodel) -> None:
 def test_joint_limit_forces_are_not_contacts() -> None:
     # URDF limits kept and the arm driven past them: qfrc_constraint is non-zero, τ_c is zero
     plant = MujocoPlant(PLANAR_2R_URDF, [], np.array([6.35, 0.0]), np.zeros(2), joint_limits=True)
-    plant.step(np.array([0.5, 0.0]), 1e-3, 10)
+    plant.step(np.array([0.5, 0.0]), 1e-3)
     assert np.abs(plant.data.qfrc_constraint).max() > 1e-3
     np.testing.assert_array_equal(plant.tau_c_last_step, 0.0)
 
@@ -79,9 +80,9 @@ def test_joint_limit_forces_are_not_contacts() -> None:
 def test_box_obstacle_contact_and_bad_input() -> None:
     box = BoxObstacle(center=(0.35, 0.0, -0.1), half_size=(0.05, 0.05, 0.1), stiffness=100.0)
     plant = MujocoPlant(PLANAR_2R_URDF, [box], np.array([np.pi / 2, 0.0]), np.zeros(2))
-    plant.step(np.zeros(2), 1e-3, 10)
+    plant.step(np.zeros(2), 1e-3)
     assert plant.tau_c_last_step[1] != 0.0  # link 2 rests on the box
     with pytest.raises(ValueError, match="sphere radius must be > 0"):
         SphereObstacle(center=(0, 0, 0), radius=0.0, stiffness=1.0)
-    with pytest.raises(ValueError, match="must be 10 MuJoCo steps"):
-        plant.step(np.zeros(2), 1e-3 + 1e-5, 10)
+    with pytest.raises(ValueError, match="whole number of plant steps"):
+        plant.step(np.zeros(2), 1e-3 + 1e-5)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sensorless.report.summary import summarize
-from sensorless.sim.runner import run
+from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import Scenario, load_scenario
 
 from conftest import PAPER_SCENARIO
@@ -21,7 +21,7 @@ from conftest import PAPER_SCENARIO
 
 @pytest.fixture(scope="module")
 def summary(paper: Scenario) -> dict:
-    return summarize(paper, run(paper))
+    return summarize(paper, run(paper), build_model(paper))
 
 
 def test_detection_isolation(summary: dict) -> None:
@@ -41,9 +41,9 @@ def test_hybrid_phase_performance(summary: dict) -> None:
     assert summary["f_mean"] == pytest.approx(0.1, rel=0.05)
     assert summary["s_rms_error"] <= 0.04
     # the paper's claim: normal-force peak-to-peak below 40 % of its mean
-    assert summary["normal_force_peak_to_peak"] <= 0.4 * summary["normal_force_mean"]
+    assert summary["normal_force_peak_to_peak_rel"] <= 0.4
     assert summary["contact_angle_excursion_deg"] > 0.5  # it slides along the obstacle
-    assert summary["max_abs_tau"] < 1.0  # smooth transitions, no torque spike (Fig. 9)
+    assert summary["max_abs_tau_nm"] < 1.0  # smooth transitions, no torque spike (Fig. 9)
 
 
 def test_identification_against_plant_truth(summary: dict) -> None:
@@ -57,7 +57,7 @@ def test_identification_against_plant_truth(summary: dict) -> None:
 
 def _seed_summary(seed: int) -> dict:
     sc = load_scenario(PAPER_SCENARIO)
-    return summarize(sc, run(sc, seed=seed))
+    return summarize(sc, run(sc, seed=seed), build_model(sc))
 
 
 def test_twenty_encoder_offset_seeds() -> None:

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from sensorless.core.planar2r import Planar2R
-from sensorless.sim.contact import CircleObstacle, contact_state
+from sensorless.sim.contact import contact_state
+from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.plant import Planar2RPlant
 
 
@@ -16,7 +17,8 @@ def _energy_drift(plant: Planar2RPlant, seconds: float, h: float = 1e-4) -> floa
     e0 = plant.energy()
     worst = 0.0
     for _ in range(round(seconds / 1e-3)):
-        plant.step(np.zeros(2), 1e-3, round(1e-3 / h))
+        plant.h = h
+        plant.step(np.zeros(2), 1e-3)
         worst = max(worst, abs(plant.energy() - e0))
     return worst / abs(e0)
 
@@ -31,12 +33,12 @@ def test_energy_conserved_with_elastic_contact(model: Planar2R) -> None:
     # the swing hits a stiff-ish disc: kinetic + gravity + spring energy is conserved; the
     # kink of the force at first contact costs O(h²) once, hence the looser bound
     disc = CircleObstacle(center=(0.19, -0.33), radius=0.1, stiffness=200.0)
-    plant = Planar2RPlant(model, (disc,), np.array([0.0, 0.0]), np.array([4.0, 0.0]))
+    plant = Planar2RPlant(model, (disc,), np.array([0.0, 0.0]), np.array([4.0, 0.0]), 1e-4)
     touched = False
     e0 = plant.energy()
     worst = 0.0
     for _ in range(1500):
-        plant.step(np.zeros(2), 1e-3, 10)
+        plant.step(np.zeros(2), 1e-3)
         touched |= plant.contact().n_contacts > 0
         worst = max(worst, abs(plant.energy() - e0))
     assert touched
@@ -74,5 +76,5 @@ def test_bad_obstacle_and_substeps(model: Planar2R) -> None:
     with pytest.raises(ValueError, match="radius"):
         CircleObstacle(center=(0.0, 0.0), radius=-0.1, stiffness=1.0)
     plant = Planar2RPlant(model, (), np.zeros(2), np.zeros(2))
-    with pytest.raises(ValueError, match="substeps must be an integer >= 1"):
-        plant.step(np.zeros(2), 1e-3, 0)
+    with pytest.raises(ValueError, match="whole number of plant steps"):
+        plant.step(np.zeros(2), 1.2e-3)  # h = 0.5 ms

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import tomllib
 
 import pytest
@@ -35,7 +36,7 @@ def test_paper_scenario_loads_with_paper_values() -> None:
     assert sc.observer.K == (50.0, 50.0)
     assert sc.detection.thresholds == (0.02, 0.02)
     assert sc.sensors.resolution == pytest.approx((3.14159265 / 4096, 3.14159265 / 2048))
-    assert sc.simulation.substeps == 2
+    assert sc.plant.kind == "rk4" and sc.plant.step == 0.0005 and sc.n == 2
     assert sc.obstacles[0].center == (0.4, 0.0) and sc.obstacles[0].stiffness == 50.0
 
 
@@ -49,33 +50,59 @@ def test_paper_scenario_loads_with_paper_values() -> None:
         ("observer.K", "fifty", "observer.K must be an array"),
         ("hybrid.K_Pf", 0.0, "hybrid.K_Pf must be > 0"),
         ("hybrid.f_d", True, "hybrid.f_d must be a number"),
-        ("simulation.plant_step", 0.0003, "integer multiple"),
-        ("simulation.plant_step", 0.002, "must not exceed"),
+        ("plant.step", 0.0003, "whole number of plant.step"),
+        ("plant.step", 0.002, "whole number of plant.step"),
+        ("plant.kind", "ode45", "plant.kind must be one of"),
+        ("robot.model", "puma", "robot.model must be one of"),
+        ("robot.gravity", [0.0, 0.0, -9.81], "robot.gravity and robot.locked_joints are for URDF"),
+        ("motion.q_goal", [1.0], "motion.q_goal must have 2 entries"),
+        ("free_motion.on_collision", "stop", "needs a motion"),
+        ("detection.collision_factor", 0.5, "collision_factor must be >= 1"),
         ("simulation.duration", _DELETE, "missing key simulation.duration"),
         ("supervisor.test", "psychic", r"SupervisorConfig\.test"),
         ("sensors.seed", 1.5, "sensors.seed must be an integer"),
-        ("robot.m2", -0.1, r"Planar2RParams\.m2"),
+        ("robot.planar2r.m2", -0.1, r"Planar2RParams\.m2"),
         ("detection.arming_delay", float("nan"), "detection.arming_delay must be finite"),
     ],
 )
 def test_bad_values_are_named(path: str, value, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        scenario_from_dict(_with(path, value))
+        scenario_from_dict(_with(path, value), PAPER_SCENARIO.parent)
 
 
 def test_bad_obstacle_and_missing_table() -> None:
     data = copy.deepcopy(BASE)
-    data["obstacles"][0]["type"] = "box"
+    data["obstacles"][0]["type"] = "cone"
     with pytest.raises(ConfigError, match=r"obstacles\[0\]\.type must be 'circle'"):
-        scenario_from_dict(data)
+        scenario_from_dict(data, PAPER_SCENARIO.parent)
+    data["obstacles"][0].update(type="sphere", center=[0.4, 0.0, 0.0])
+    with pytest.raises(ConfigError, match=r"the rk4 plant takes type = 'circle'"):
+        scenario_from_dict(data, PAPER_SCENARIO.parent)
     data = copy.deepcopy(BASE)
     data["obstacles"][0]["radius"] = 0.0
     with pytest.raises(ConfigError, match=r"obstacles\[0\].*radius must be > 0"):
-        scenario_from_dict(data)
+        scenario_from_dict(data, PAPER_SCENARIO.parent)
     data = copy.deepcopy(BASE)
     del data["hybrid"]
-    with pytest.raises(ConfigError, match=r"missing table \[hybrid\]"):
-        scenario_from_dict(data)
+    with pytest.raises(ConfigError, match=r"\[hybrid\] and \[supervisor\] go together"):
+        scenario_from_dict(data, PAPER_SCENARIO.parent)
+    data = copy.deepcopy(BASE)
+    del data["motion"]
+    with pytest.raises(ConfigError, match=r"missing table \[motion\]"):
+        scenario_from_dict(data, PAPER_SCENARIO.parent)
+
+
+def test_replace_revalidates() -> None:
+    sc = load_scenario(PAPER_SCENARIO)
+    with pytest.raises(ConfigError, match=r"observer\.K must have 2 entries"):
+        dataclasses.replace(sc, observer=dataclasses.replace(sc.observer, K=(1.0, 2.0, 3.0)))
+    with pytest.raises(ConfigError, match="the paper's parameters"):
+        heavy = dataclasses.replace(sc.robot.planar2r, m2=1.0)
+        dataclasses.replace(
+            sc,
+            plant=dataclasses.replace(sc.plant, kind="mujoco"),
+            robot=dataclasses.replace(sc.robot, planar2r=heavy),
+        )
 
 
 def test_unreadable_and_malformed_files(tmp_path) -> None:

@@ -230,6 +230,10 @@ class HybridConfig:
         )
 
     def __post_init__(self) -> None:
+        for name in ("f_d", "K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
+            _pos(f"hybrid.{name}", getattr(self, name))
+        for name in ("s_amplitude", "s_frequency", "force_filter"):
+            _nonneg(f"hybrid.{name}", getattr(self, name))
         try:
             self.task()
         except ValueError as exc:
