@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[all,test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -18,6 +18,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks scenarios
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios
+	$(VENV)/bin/mypy
 	$(PY) -m pytest
 
 bench: $(STAMP)
@@ -25,6 +26,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_observer_panda.py
 	$(PY) benchmarks/bench_mujoco_panda.py
 	$(PY) benchmarks/bench_offline_ur10e.py
+	$(PY) benchmarks/bench_monitor_ur10e.py
 
 clean:
 	rm -rf $(VENV) out

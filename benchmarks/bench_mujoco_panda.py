@@ -12,23 +12,23 @@ from pathlib import Path
 
 import mujoco
 
-from sensorless.sim.arm_runner import build_plant, run_arm
-from sensorless.sim.arm_scenario import load_arm_scenario
+from sensorless.sim.mujoco_plant import MujocoPlant
+from sensorless.sim.runner import build_plant, run
+from sensorless.sim.scenario import load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "panda" / "panda_link7.toml"
 
 
 def main() -> None:
-    base = load_arm_scenario(SCENARIO)
+    base = load_scenario(SCENARIO)
     print("plant step  closed loop (RTF)  MuJoCo alone (RTF)  loop cost / MuJoCo cost")
     for h in (2.5e-4, 5e-4, 1e-3):
-        sc = dataclasses.replace(
-            base, simulation=dataclasses.replace(base.simulation, plant_step=h)
-        )
-        res = run_arm(sc)
+        sc = dataclasses.replace(base, plant=dataclasses.replace(base.plant, step=h))
+        res = run(sc)
         duration = float(res.log.t[-1])
         rtf_loop = duration / res.wall_time
         plant = build_plant(sc)
+        assert isinstance(plant, MujocoPlant)
         steps = round(duration / h)
         t0 = time.perf_counter()
         for _ in range(steps):

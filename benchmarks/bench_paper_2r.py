@@ -28,12 +28,12 @@ SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_2r.toml"
 
 
 def _plant_rtf(seconds: float, h: float, scenario) -> float:
-    model = Planar2R(scenario.robot)
-    plant = Planar2RPlant(model, scenario.obstacles, np.zeros(2), np.zeros(2))
+    model = Planar2R(scenario.robot.planar2r)
+    plant = Planar2RPlant(model, scenario.obstacles, np.zeros(2), np.zeros(2), h)
     period = scenario.simulation.control_period
     t0 = time.perf_counter()
     for _ in range(round(seconds / period)):
-        plant.step(np.zeros(2), period, round(period / h))
+        plant.step(np.zeros(2), period)
     return seconds / (time.perf_counter() - t0)
 
 
@@ -50,15 +50,15 @@ def main() -> None:
     run(sc)
     wall = time.perf_counter() - t0
     loop_rtf = sc.simulation.duration / wall
-    plant_rtf = _plant_rtf(5.0, sc.simulation.plant_step, sc)
+    plant_rtf = _plant_rtf(5.0, sc.plant.step, sc)
     baseline_rtf = _plant_rtf(2.0, 1e-4, sc)
     print(f"closed loop, 20 s paper run     : {wall:6.2f} s wall, {loop_rtf:7.1f}x real time")
-    h_ms = sc.simulation.plant_step * 1e3
+    h_ms = sc.plant.step * 1e3
     print(f"plant only, RK4 h={h_ms:.2f} ms       : {plant_rtf:7.1f}x real time")
     print(f"baseline plant, RK4 h=0.10 ms   : {baseline_rtf:7.1f}x real time")
     print(f"ratio closed loop / baseline    : {loop_rtf / baseline_rtf:7.2f}")
 
-    model = Planar2R(sc.robot)
+    model = Planar2R(sc.robot.planar2r)
     q, qd, tau = np.array([1.2, -0.5]), np.array([0.3, -0.2]), np.array([0.1, 0.02])
     obs = MomentumObserver(model, 50.0)
     obs.reset(0.0, q, qd)

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from sensorless.core.pinocchio_model import candidate_jacobians, surface_candidates
-from sensorless.sim.arm_runner import build_model, run_arm
-from sensorless.sim.arm_scenario import load_arm_scenario
-from sensorless.sim.mujoco_plant import SphereObstacle
+from sensorless.sim.obstacles import SphereObstacle
+from sensorless.sim.runner import build_model, run
+from sensorless.sim.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
 RADIUS, STIFFNESS, DAMPING, MASS = 0.05, 1000.0, 20.0, 0.5
@@ -31,7 +31,7 @@ FRACTIONS = (0.5, 0.35, 0.65, 0.2, 0.8)  # of the move: when the hit is sought
 
 def _place(free, model, log, link: int, fraction: float, surfaces):
     """Sphere center for ``link`` hit at ``fraction`` of the move, or None."""
-    traj = free.trajectory
+    traj = free.motion
     t_hit = traj.t_start + fraction * traj.move_time
     k = round(t_hit / free.simulation.control_period)
     q, qd = log.q[k], log.qd[k]
@@ -51,7 +51,7 @@ def _place(free, model, log, link: int, fraction: float, surfaces):
         if any(np.linalg.norm(w - center, axis=2).min() <= RADIUS + 0.005 for w in world.values()):
             continue  # another link passes through the sphere
         sphere = SphereObstacle(tuple(center), RADIUS, STIFFNESS, DAMPING, MASS)
-        L = run_arm(dataclasses.replace(free, obstacles=(sphere,))).log
+        L = run(dataclasses.replace(free, obstacles=(sphere,))).log
         hit = np.flatnonzero(L.contact_link)
         if hit.size and L.contact_link[hit[0]] == link:
             return center, float(v_out[idx]), float(L.t[hit[0]]), t_hit
@@ -60,9 +60,9 @@ def _place(free, model, log, link: int, fraction: float, surfaces):
 
 def main() -> None:
     base_text = (HERE / "free_motion.toml").read_text(encoding="utf-8")
-    free = load_arm_scenario(HERE / "free_motion.toml")
+    free = load_scenario(HERE / "free_motion.toml")
     model = build_model(free)
-    log = run_arm(free).log
+    log = run(free).log
     head = base_text.split("[[obstacles]]")[0]
     surfaces = {j: surface_candidates(model, free.urdf, j, spacing=0.01) for j in range(1, 8)}
     for link in range(1, model.n + 1):

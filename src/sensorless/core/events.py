@@ -75,16 +75,21 @@ class EventTracker:
             end_s=self._last,
             peak_residual=tuple(float(v) for v in self._peak),
             link=int(over[-1]) + 1 if over.size else 0,
-            collision=self._collision,
+            collision=bool(self._collision),
         )
 
     def update(
-        self, t: float, r: FloatArray, contact: np.ndarray, over_collision: bool
+        self,
+        t: float,
+        r: FloatArray,
+        contact: np.ndarray,
+        flagged: bool,
+        over_collision: bool,
     ) -> CollisionEvent | None:
         """Sample at ``t`` [s]: residual ``r`` (n,) [N·m], ``contact`` (n,) bool (over the
-        contact level), ``over_collision`` (some joint over the collision level now)."""
+        contact level), ``flagged`` = ``contact.any()``, ``over_collision`` (some joint over
+        the collision level now)."""
         closed = None
-        flagged = bool(contact.any())
         if self._open and t - self._last > self.merge_gap + 1e-9:
             closed = self._close()
         if flagged:

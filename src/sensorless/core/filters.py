@@ -41,7 +41,10 @@ class LowPass:
         """Filter one sample ``x``; returns the new output (a fresh array)."""
         if self.y is None:
             raise RuntimeError("LowPass.update called before reset(y0)")
-        self.y = self.beta * self.y + (1.0 - self.beta) * x
+        if self.beta == 0.0:  # tau = 0: y = x exactly (0·y + 1·x), three array operations saved
+            self.y = np.array(x, dtype=float)
+        else:
+            self.y = self.beta * self.y + (1.0 - self.beta) * x
         return self.y
 
 

@@ -265,28 +265,33 @@ class CollisionMonitor:
             r = self._zeros.copy()
         else:
             tau_applied = as_vector("tau_applied", tau_applied, n)
-            r = self._residual_lp.update(self.observer.update(t, q, qd, tau_applied)).copy()
+            r = self._residual_lp.update(self.observer.step(t, q, qd, tau_applied)).copy()
         level = self.detector.level(t, qd)
         abs_r = np.abs(r)
         if t - self._t0 >= self.arming_delay:
             contact = abs_r > level
-            over = abs_r > self.detector.collision_factor * level
+            factor = self.detector.collision_factor
+            over = contact if factor == 1.0 else abs_r > factor * level
         else:
             contact = over = np.zeros(n, dtype=bool)
-        if over.any() and not self._latched:
+        # np.count_nonzero: a fifth of the cost of ndarray.any() on a few joints
+        any_contact, any_over = bool(np.count_nonzero(contact)), bool(np.count_nonzero(over))
+        if any_over and not self._latched:
             self._latched = True
             joints = tuple(int(j) + 1 for j in np.flatnonzero(over))
             self._link = 0
             self.collisions.append(CollisionRecord(float(t), joints, joints[-1]))
             if self.controller is not None:
                 self.controller.collided(t)
-        if self._latched and contact.any():
-            self._link = max(self._link, int(np.flatnonzero(contact)[-1]) + 1)  # eq. (8)
-        event = self.tracker.update(t, r, contact, bool(over.any()))
+        if self._latched and any_contact:
+            last = n - int(contact[::-1].argmax())  # eq. (8): the last joint over its level
+            if last > self._link:
+                self._link = last
+        event = self.tracker.update(t, r, contact, any_contact, any_over)
         if event is not None:
             self.events.append(event)
         if self.supervisor is not None:
-            phase = self.supervisor.update(t, q, qd, self._latched, bool(contact.any()))
+            phase = self.supervisor.update(t, q, qd, self._latched, any_contact)
             if self.supervisor.cleared:
                 self.recover(t, "supervisor: quasi-static with no residual over its level")
         else:

@@ -28,7 +28,7 @@ forgotten with time constant ``1/K``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,8 +41,7 @@ from sensorless.core.model import (
 )
 
 
-@dataclass(frozen=True)
-class ObserverState:
+class ObserverState(NamedTuple):
     """State carried between samples.
 
     Attributes
@@ -126,14 +125,16 @@ class MomentumObserver:
 
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
+        n = self.model.n
+        return self.step(
+            t, as_vector("q", q, n), as_vector("qd", qd, n), as_vector("tau_prev", tau_prev, n)
+        )
+
+    def step(self, t: float, q: FloatArray, qd: FloatArray, tau_prev: FloatArray) -> FloatArray:
+        """:meth:`update` for inputs the caller has validated (each a finite float64 array of
+        shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once."""
         if self.state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
-        n = self.model.n
-        q, qd, tau_prev = (
-            as_vector("q", q, n),
-            as_vector("qd", qd, n),
-            as_vector("tau_prev", tau_prev, n),
-        )
         dt = t - self.state.t
         if dt != self._phi_dt:  # exp(−K Δt) is recomputed only when the sample time changes
             self._phi_dt, self._phi = dt, np.exp(-self.K * dt)

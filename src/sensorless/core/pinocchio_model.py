@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +44,9 @@ class JointFriction:
     coulomb: tuple[float, ...]
     offset: tuple[float, ...]
     smooth_velocity: float = 0.01
+    _fv: FloatArray = field(init=False, repr=False, compare=False)
+    _fc: FloatArray = field(init=False, repr=False, compare=False)
+    _off: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = len(self.viscous)
@@ -53,14 +56,14 @@ class JointFriction:
         if any(not (v >= 0) for v in self.viscous + self.coulomb):
             raise ValueError("JointFriction.viscous and .coulomb must be >= 0")
         check_scalar("JointFriction.smooth_velocity", self.smooth_velocity, "rad/s")
+        # the coefficient arrays, built once (the torque is evaluated every sample)
+        object.__setattr__(self, "_fv", np.asarray(self.viscous, dtype=float))
+        object.__setattr__(self, "_fc", np.asarray(self.coulomb, dtype=float))
+        object.__setattr__(self, "_off", np.asarray(self.offset, dtype=float))
 
     def torque(self, qd: FloatArray) -> FloatArray:
         """Friction torque ``(n,)`` [N·m] at joint velocity ``qd`` ``(n,)`` [rad/s]."""
-        return (
-            np.asarray(self.viscous) * qd
-            + np.asarray(self.coulomb) * np.tanh(qd / self.smooth_velocity)
-            + np.asarray(self.offset)
-        )
+        return self._fv * qd + self._fc * np.tanh(qd / self.smooth_velocity) + self._off
 
 
 class PinocchioModel:

@@ -82,11 +82,22 @@ class StateThresholds:
         acc = np.broadcast_to(np.linalg.norm(qdd, axis=-1, keepdims=True), shape)
         return np.stack([v, acc, np.exp(-((qd / self.v_band) ** 2))], axis=-1)
 
+    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(m a, m b, m c, β F_c)``, each ``(n,)``: the level is
+        ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w)``, evaluated in this order by both the
+        batch and the per-sample code, so that they agree bit for bit."""
+        m = self.margin
+        return (
+            m * np.asarray(self.a, dtype=float),
+            m * np.asarray(self.b, dtype=float),
+            m * np.asarray(self.c, dtype=float),
+            self.beta * np.asarray(self.coulomb, dtype=float),
+        )
+
     def from_held(self, held: FloatArray) -> FloatArray:
         """Lower level ``(…, n)`` [N·m] from held features ``(…, n, 3)``."""
-        a, b, c = np.asarray(self.a), np.asarray(self.b), np.asarray(self.c)
-        model = a + b * held[..., 0] + c * held[..., 1]
-        return self.margin * model + self.beta * np.asarray(self.coulomb) * held[..., 2]
+        ma, mb, mc, band = self.coefficients()
+        return ma + mb * held[..., 0] + mc * held[..., 1] + band * held[..., 2]
 
     def levels(self, qd: FloatArray, qdd: FloatArray) -> FloatArray:
         """Lower (contact) level ``(N, n)`` [N·m] over a log: ``qd`` [rad/s], ``qdd``
@@ -127,12 +138,15 @@ def fit_envelope(
         b_max = top / float(x1.mean()) if x1.mean() > 0 else 0.0
         c_max = top / float(x2.mean()) if x2.mean() > 0 else 0.0
 
-        def best_c(bi: float, cost=cost, c_max=c_max) -> float:
+        def best_c(bi: float, cost: Callable[..., float] = cost, c_max: float = c_max) -> float:
             return _golden(lambda ci: cost(bi, ci), 0.0, max(c_max, 0.0))
 
-        b[i] = _golden(
-            lambda bi, cost=cost, best_c=best_c: cost(bi, best_c(bi)), 0.0, max(b_max, 0.0)
-        )
+        def cost_b(
+            bi: float, cost: Callable[..., float] = cost, best_c: Callable[[float], float] = best_c
+        ) -> float:
+            return cost(bi, best_c(bi))
+
+        b[i] = _golden(cost_b, 0.0, max(b_max, 0.0))
         c[i] = best_c(b[i])
         a[i] = max(0.0, float(np.max(y - b[i] * x1 - c[i] * x2)))
     return a, b, c
@@ -179,10 +193,7 @@ class TwoLevelDetector:
     def __init__(self, thresholds: StateThresholds) -> None:
         self.thresholds = thresholds
         th = thresholds
-        self._a = np.asarray(th.a, dtype=float)
-        self._b = np.asarray(th.b, dtype=float)
-        self._c = np.asarray(th.c, dtype=float)
-        self._band = th.beta * np.asarray(th.coulomb, dtype=float)
+        self._ma, self._mb, self._mc, self._band = th.coefficients()
         self._hold = SlidingMax(th.hold_samples, (th.n + 2,))
         self._features = np.empty(th.n + 2)
         self._prev: tuple[float, FloatArray] | None = None
@@ -206,14 +217,21 @@ class TwoLevelDetector:
         """Lower (contact) level ``(n,)`` [N·m] (module docstring)."""
         th = self.thresholds
         f = self._features
-        f[0] = np.linalg.norm(qd)
+        f[0] = math.sqrt(qd.dot(qd))  # ‖q̇‖, as np.linalg.norm computes it for a vector
         if self._prev is None:
             f[1] = 0.0
         else:
             t_prev, qd_prev = self._prev
-            f[1] = np.linalg.norm((qd - qd_prev) / (t - t_prev))
-        np.exp(-((qd / th.v_band) ** 2), out=f[2:])
+            qdd = (qd - qd_prev) / (t - t_prev)
+            f[1] = math.sqrt(qdd.dot(qdd))
+        w = f[2:]
+        np.divide(qd, th.v_band, out=w)
+        np.square(w, out=w)
+        np.negative(w, out=w)
+        np.exp(w, out=w)
         self._prev = (t, qd.copy())
         held = self._hold.update(f)
-        model = self._a + self._b * held[0] + self._c * held[1]
-        return th.margin * model + self._band * held[2:]
+        level = self._ma + self._mb * held[0]  # the order of StateThresholds.from_held
+        level += self._mc * held[1]
+        level += self._band * held[2:]
+        return level

@@ -60,8 +60,16 @@ def build_plant(scenario: Scenario) -> Plant:
         for o in scenario.obstacles
     ]
     gravity = (0.0, 0.0, -rob.planar2r.g0) if planar else rob.gravity
+    if planar:
+        from sensorless.robots import PLANAR_2R_URDF
+
+        urdf = PLANAR_2R_URDF  # the analytic arm's URDF twin (agrees to 1e-10)
+    elif scenario.urdf is None:
+        raise ValueError("a URDF robot needs its resolved URDF (load_scenario sets it)")
+    else:
+        urdf = scenario.urdf
     return MujocoPlant(
-        scenario.urdf,  # type: ignore[arg-type]
+        urdf,
         mounted,
         q0,
         qd0,
@@ -288,7 +296,7 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     monitor.finish()
     cols = log.cols
     return RunResult(
-        RunLog(t=np.arange(N) * Ts, **cols),
+        RunLog(t=np.arange(N, dtype=float) * Ts, **cols),
         tuple(monitor.collisions),
         tuple(monitor.events),
         seed,

@@ -293,8 +293,8 @@ PAPER_2R = Planar2RParams()
 class Scenario:
     """A complete closed-loop experiment, valid by construction (module docstring).
 
-    ``n`` is the robot's number of (unlocked) joints and ``urdf`` the resolved URDF path
-    (for ``model = "planar2r"`` under MuJoCo, the shipped ``robots/planar_2r.urdf``).
+    ``n`` is the robot's number of (unlocked) joints and ``urdf`` the resolved URDF path of
+    a URDF robot (None for an analytic model).
     """
 
     name: str
@@ -414,7 +414,8 @@ def count_joints(robot: RobotConfig, urdf: Path | None) -> int:
         return 2
     from sensorless.core.pinocchio_model import PinocchioModel
 
-    assert urdf is not None  # resolved by scenario_from_dict for every URDF robot
+    if urdf is None:
+        raise ConfigError("robot.urdf: not resolved")
     try:
         return PinocchioModel(urdf, robot.locked_joints, gravity=robot.gravity).n
     except ValueError as exc:
@@ -451,16 +452,9 @@ def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
         build_table(_ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
         for i, o in enumerate(obstacles)
     )
-    if robot.urdf:
-        urdf: Path | None = resolve_urdf(robot.urdf, base)
-    elif kwargs["plant"].kind == "mujoco":
-        from sensorless.robots import PLANAR_2R_URDF
-
-        urdf = PLANAR_2R_URDF
-    else:
-        urdf = None
+    urdf = resolve_urdf(robot.urdf, base) if robot.urdf else None
     kwargs["urdf"] = urdf
-    kwargs["n"] = count_joints(robot, urdf if robot.urdf else None)
+    kwargs["n"] = count_joints(robot, urdf)
     return Scenario(**kwargs)
 
 

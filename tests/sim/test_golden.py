@@ -1,0 +1,77 @@
+"""The one runner reproduces the outputs of the two parallel paths it replaced (frozen in
+``tests/golden/`` before the redesign; see its README), bit for bit where the arithmetic is
+unchanged, and names every quantity whose meaning was unified on purpose."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorless.report.summary import summarize
+from sensorless.sim.runner import build_model, run
+from sensorless.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN = ROOT / "tests" / "golden"
+CASES = {
+    "paper_2r_seed0": (ROOT / "scenarios" / "paper_2r.toml", 10),
+    "panda_link7": (ROOT / "scenarios" / "panda" / "panda_link7.toml", 5),
+}
+# f = ‖r‖: the 2R path used math.hypot, the arm path and now both np.linalg.norm (last bit)
+LAST_BIT = {"f"}
+# renamed summary keys (one name per quantity) and what replaced them
+RENAMED = {
+    "max_abs_tau": "max_abs_tau_nm",
+    "max_abs_residual_free_nm": "residual_free_max_nm",
+    "false_alarm": "false_alarms",
+}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def case(request) -> tuple[str, dict, dict[str, np.ndarray]]:
+    name = request.param
+    path, _ = CASES[name]
+    sc = load_scenario(path)
+    res = run(sc)
+    return name, summarize(sc, res, build_model(sc)), res.log.columns()
+
+
+def test_log_reproduced(case) -> None:
+    name, _, cols = case
+    every = CASES[name][1]
+    golden = np.load(GOLDEN / f"{name}_log.npz")
+    for key in golden.files:
+        new = cols[key][::every]
+        if key in LAST_BIT:
+            np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
+        else:
+            np.testing.assert_array_equal(new, golden[key], err_msg=key)
+
+
+def test_summary_reproduced(case) -> None:
+    name, summary, _ = case
+    golden = json.loads((GOLDEN / f"{name}_summary.json").read_text())
+    for key, old in golden.items():
+        new = summary.get(RENAMED.get(key, key))
+        if key == "false_alarm":  # a bool became a count of episodes
+            assert new == int(old), key
+        elif key == "max_abs_residual_free_nm" or (
+            key == "residual_free_max_nm" and not isinstance(old, list)
+        ):
+            np.testing.assert_allclose(np.max(new), np.max(old), atol=1e-6, err_msg=key)  # 6 digits
+        elif key == "f_peak_to_peak":  # now relative to f_d
+            assert summary["f_peak_to_peak_rel"] == pytest.approx(old / 0.1, rel=1e-5)
+        elif key == "normal_force_peak_to_peak":  # now relative to the mean
+            rel = summary["normal_force_peak_to_peak_rel"]
+            assert rel == pytest.approx(old / golden["normal_force_mean"], rel=1e-5)
+        elif key == "isolation_note" and old is not None:
+            assert ("moment arm 15.0 mm" in old) == ("moment arm 15.0 mm" in new)
+        elif isinstance(old, float):
+            assert new == pytest.approx(old, rel=1e-5, abs=1e-9), key
+        elif isinstance(old, list):
+            np.testing.assert_allclose(new, old, rtol=1e-6, err_msg=key)
+        else:
+            assert new == old, key
