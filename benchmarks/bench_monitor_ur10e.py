@@ -49,9 +49,8 @@ def main() -> None:
         base.append(time.perf_counter() - t0)
     us, b = np.asarray(costs) * 1e6, np.asarray(base) * 1e6
     print(f"CollisionMonitor.step, 6 joints, two-level thresholds, {len(log.t)} samples x 3")
-    print(
-        f"  median {np.median(us):6.1f} µs   p99 {np.percentile(us, 99):6.1f} µs   max {us.max():7.1f} µs"
-    )
+    p99 = np.percentile(us, 99)
+    print(f"  median {np.median(us):6.1f} µs   p99 {p99:6.1f} µs   max {us.max():7.1f} µs")
     print(f"baseline (Pinocchio calls of one observer update): median {np.median(b):6.1f} µs")
     print(f"ratio monitor / baseline (median): {np.median(us) / np.median(b):5.2f}")
 

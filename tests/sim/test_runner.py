@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -124,7 +123,7 @@ def scripted(paper: Scenario) -> tuple[Scenario, ScriptedPlant, runner.RunResult
 
 
 def test_scripted_plant_detection_at_the_expected_sample(scripted) -> None:
-    sc, _, res = scripted
+    _, _, res = scripted
     L = res.log
     # r2 = 0.1 (1 − e^{−50 j 1e-3}) j samples after the onset: 0.0181 at j = 4, 0.0221 at
     # j = 5 against θ = 0.02 → latch at k = 300 + 5; joint 1 has no contact torque: link 2
@@ -178,13 +177,6 @@ def test_scripted_plant_received_the_logged_torques(scripted) -> None:
 
 
 # ------------------------------------------------------------------------ divergence
-@pytest.mark.xfail(
-    raises=RuntimeWarning,
-    strict=True,
-    reason="Planar2RPlant.step (sim/plant.py, the RK4 loop) lets numpy overflow/invalid"
-    " RuntimeWarnings escape before its finiteness check: under warnings-as-errors (this"
-    " project's pytest setting) a torque of 1e200 raises RuntimeWarning, not SimulationDiverged",
-)
 def test_planar2r_plant_diverges_with_simulation_diverged() -> None:
     plant = Planar2RPlant(Planar2R(), (), np.zeros(2), np.zeros(2))
     with pytest.raises(SimulationDiverged, match="not finite"):
@@ -194,10 +186,8 @@ def test_planar2r_plant_diverges_with_simulation_diverged() -> None:
 def test_planar2r_plant_diverges_and_keeps_its_last_finite_state() -> None:
     plant = Planar2RPlant(Planar2R(), (), np.zeros(2), np.zeros(2))
     plant.step(np.zeros(2), 1e-3)  # at rest at the downward equilibrium: stays there
-    with warnings.catch_warnings():  # see the xfail above: the overflow warnings leak
-        warnings.simplefilter("ignore", RuntimeWarning)
-        with pytest.raises(SimulationDiverged, match=r"not finite at t=0\.002000 s"):
-            plant.step(np.array([1e200, 1e200]), 1e-3)
+    with pytest.raises(SimulationDiverged, match=r"not finite at t=0\.002000 s"):
+        plant.step(np.array([1e200, 1e200]), 1e-3)
     assert plant.t == pytest.approx(1e-3, abs=1e-15)
     np.testing.assert_array_equal(plant.q, [0.0, 0.0])
     np.testing.assert_array_equal(plant.qd, [0.0, 0.0])

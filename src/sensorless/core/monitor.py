@@ -134,8 +134,9 @@ class TaskController:
 
 @dataclass(frozen=True)
 class CollisionRecord:
-    """A latched collision: when [s], the joints over the collision level then and the
-    eq. (8) link; when and why it was recovered (None while latched)."""
+    """A latched collision: when [s], the joints over the *collision* level at that sample
+    and the last of them (eq. 8 at the latch; :attr:`MonitorRecord.link` goes on over the
+    contact level while latched); when and why it was recovered (None while latched)."""
 
     t_s: float
     joints: tuple[int, ...]

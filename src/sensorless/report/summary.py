@@ -138,9 +138,11 @@ def _hybrid(scenario: Scenario, L: RunLog, t_sw: float) -> dict[str, Any]:
 def identification_window(scenario: Scenario, L: RunLog, t_sw: float | None) -> np.ndarray:
     """Sample indices of the identification window (module docstring)."""
     Ts = scenario.simulation.control_period
-    if t_sw is not None and scenario.supervisor is not None:
-        return np.flatnonzero((L.t >= t_sw - scenario.supervisor.dwell) & (L.t < t_sw))
-    return np.arange(len(L.t) - round(scenario.report.identify_window / Ts), len(L.t))
+    if t_sw is not None and scenario.supervisor is not None:  # in samples, as the supervisor
+        k_sw = int(np.searchsorted(L.t, t_sw - 0.5 * Ts))
+        return np.arange(max(0, k_sw - round(scenario.supervisor.dwell / Ts)), k_sw)
+    start = max(0, len(L.t) - round(scenario.report.identify_window / Ts))
+    return np.arange(start, len(L.t))
 
 
 def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[str, Any]:

@@ -147,6 +147,18 @@ class Planar2RPlant:
         substeps = self._checked[1]
         h = duration / substeps
         q, qd = self._q, self._qd
+        # a diverging state overflows on the way: the check below says so, as an error
+        with np.errstate(over="ignore", invalid="ignore"):
+            q, qd, c1, c2 = self._rk4(q, qd, tau, h, substeps)
+        if not (math.isfinite(q[0] + q[1] + qd[0] + qd[1])):
+            raise SimulationDiverged(f"plant state not finite at t={self._t + duration:.6f} s")
+        self._q, self._qd = q, qd
+        self._tau_c_mean = np.array([c1, c2]) / substeps
+        self._t += duration
+
+    def _rk4(
+        self, q: FloatArray, qd: FloatArray, tau: FloatArray, h: float, substeps: int
+    ) -> tuple[FloatArray, FloatArray, float, float]:
         c1 = c2 = 0.0
         for _ in range(substeps):
             a1, u1, w1 = self._rhs(q, qd, tau)
@@ -160,11 +172,7 @@ class Planar2RPlant:
             qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             c1 += (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0
             c2 += (w1 + 2.0 * w2 + 2.0 * w3 + w4) / 6.0
-        if not (math.isfinite(q[0] + q[1] + qd[0] + qd[1])):
-            raise SimulationDiverged(f"plant state not finite at t={self._t + duration:.6f} s")
-        self._q, self._qd = q, qd
-        self._tau_c_mean = np.array([c1, c2]) / substeps
-        self._t += duration
+        return q, qd, c1, c2
 
     def contact(self) -> ContactState:
         """Contact state at the current plant state (planar terms)."""
