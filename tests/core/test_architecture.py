@@ -49,3 +49,38 @@ def test_offline_analysis_imports_without_simulator() -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert "ok" in proc.stdout
+
+
+def test_core_tests_import_no_simulator() -> None:
+    # tests/core holds the core to derivations alone; closed-loop checks live in tests/sim
+    import ast
+    from pathlib import Path
+
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            for name in names:
+                assert not name.startswith(("sensorless.sim", "sensorless.report", "helpers")), (
+                    f"{path.name} imports {name}"
+                )
+
+
+MATPLOTLIB_UNTOUCHED = """
+import sys
+import sensorless.report.figures, sensorless.offline.figures, sensorless.cli
+assert "matplotlib.pyplot" not in sys.modules, "pyplot imported"
+print("ok")
+"""
+
+
+def test_no_module_forces_a_matplotlib_backend() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-c", MATPLOTLIB_UNTOUCHED], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "ok" in proc.stdout

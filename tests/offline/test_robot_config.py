@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -39,9 +40,12 @@ def test_ur10e_model_uses_the_identified_links() -> None:
     np.testing.assert_allclose(ident.model.inertias[2].lever, np.array(link2[6:9]) / link2[9])
     assert urdf.model.inertias[2].mass == pytest.approx(12.93)  # the URDF's upper arm
     q = np.array([0.1, -1.2, 1.0, -0.5, 1.2, 0.3])
-    # armature (rotor inertia) on the diagonal of the identified model only
-    d = np.diag(ident.M(q)) - np.diag(cfg.build_model(friction=False).M(q))
-    np.testing.assert_allclose(d, 0.0, atol=1e-12)
+    # armature (rotor inertia): the identified model minus the same model without it is
+    # exactly diag(armature) (a reflected rotor inertia adds to M_ii and nowhere else)
+    no_armature = dataclasses.replace(cfg, robot=dataclasses.replace(cfg.robot, armature=()))
+    diff = ident.M(q) - no_armature.build_model().M(q)
+    np.testing.assert_allclose(diff, np.diag(cfg.robot.armature), atol=1e-12)
+    assert cfg.robot.armature[1] == pytest.approx(3.7434)  # robot.toml: the shoulder's rotor
     assert ident.M(q)[1, 1] - urdf.M(q)[1, 1] != pytest.approx(0.0)
 
 
