@@ -168,13 +168,13 @@ def test_contact_clears_by_itself_collision_latches_until_recover() -> None:
     assert [r.link for r in recs[5:]] == [1] * 296
     assert {r.phase for r in recs[:5]} == {Phase.FREE}
     assert {r.phase for r in recs[5:]} == {Phase.COLLISION}  # no supervisor: latch → COLLISION
-    assert mon.collisions == [CollisionRecord(0.005, (1,), 1)]
+    assert mon.collisions == (CollisionRecord(0.005, (1,), 1),)
 
     mon.recover(0.3, "operator reset")
     assert not mon.collision
-    assert mon.collisions == [CollisionRecord(0.005, (1,), 1, 0.3, "operator reset")]
+    assert mon.collisions == (CollisionRecord(0.005, (1,), 1, 0.3, "operator reset"),)
     mon.recover(0.3005, "a second call with nothing latched")  # no-op
-    assert mon.collisions == [CollisionRecord(0.005, (1,), 1, 0.3, "operator reset")]
+    assert mon.collisions == (CollisionRecord(0.005, (1,), 1, 0.3, "operator reset"),)
 
     quiet = drive_at_rest(mon, const(0.0, 0.0), range(301, 401))
     assert not any(r.collision or r.contact.any() for r in quiet)
@@ -183,10 +183,10 @@ def test_contact_clears_by_itself_collision_latches_until_recover() -> None:
     # a second push from sample 401 (r starts at ~0.5·e^{−17.5} ≈ 1e-8): latch at 400 + 5
     again = drive_at_rest(mon, const(0.5, 0.0, start=401), range(401, 420))
     assert [r.collision for r in again] == [False] * 4 + [True] * 15
-    assert mon.collisions == [
+    assert mon.collisions == (
         CollisionRecord(0.005, (1,), 1, 0.3, "operator reset"),  # kept as it was
         CollisionRecord(0.405, (1,), 1),
-    ]
+    )
     # the contact events: [0.005, 0.080] (closed 0.1 s later), and the open one
     mon.finish()
     assert [(e.start_s, e.end_s, e.link, e.collision) for e in mon.events] == [
@@ -202,7 +202,7 @@ def test_arming_delay_suppresses_contact_and_collision() -> None:
     assert all(abs(r.r[0]) > 0.1 for r in recs[5:])
     assert not any(r.contact.any() or r.collision for r in recs[:11])
     assert all(r.contact[0] and r.collision for r in recs[11:])
-    assert mon.collisions == [CollisionRecord(0.011, (1,), 1)]
+    assert mon.collisions == (CollisionRecord(0.011, (1,), 1),)
 
 
 def test_residual_between_the_two_levels_is_contact_without_collision() -> None:
@@ -216,7 +216,7 @@ def test_residual_between_the_two_levels_is_contact_without_collision() -> None:
     )
     np.testing.assert_allclose([r.r[0] for r in recs], 0.0, rtol=0, atol=1e-12)
     assert np.flatnonzero([r.contact[1] for r in recs]).tolist() == list(range(22, 400))
-    assert not any(r.collision for r in recs) and mon.collisions == []
+    assert not any(r.collision for r in recs) and mon.collisions == ()
     assert {r.link for r in recs} == {0} and {r.phase for r in recs} == {Phase.FREE}
     np.testing.assert_array_equal(recs[-1].level, [0.1, 0.1])  # the contact level θ
 
@@ -225,7 +225,7 @@ def test_residual_between_the_two_levels_is_contact_without_collision() -> None:
     # t = 0.399, i.e. k = 408
     more = drive_at_rest(mon, const(0.0, 0.3), range(400, 420))
     assert [r.collision for r in more] == [False] * 8 + [True] * 12
-    assert mon.collisions == [CollisionRecord(408 * DT, (2,), 2)]
+    assert mon.collisions == (CollisionRecord(408 * DT, (2,), 2),)
     mon.finish()
     assert len(mon.events) == 1 and mon.events[0].start_s == 0.022
     assert mon.events[0].collision and mon.events[0].link == 2
@@ -241,7 +241,7 @@ def test_constant_torque_on_one_joint_isolates_that_link(joint: int) -> None:
     recs = drive_at_rest(mon, const(*tau), range(60))
     other = 2 - joint
     assert max(abs(r.r[other]) for r in recs) <= 1e-12
-    assert mon.collisions == [CollisionRecord(0.005, (joint,), joint)]
+    assert mon.collisions == (CollisionRecord(0.005, (joint,), joint),)
     assert {r.link for r in recs[5:]} == {joint}
 
 
@@ -250,7 +250,7 @@ def test_isolation_keeps_the_last_link_seen_since_the_latch() -> None:
     # over the latched collision, not only over the current sample)
     mon = monitor_2r(thresholds=0.1)
     both = drive_at_rest(mon, const(0.5, 0.5), range(30))
-    assert mon.collisions == [CollisionRecord(0.005, (1, 2), 2)]
+    assert mon.collisions == (CollisionRecord(0.005, (1, 2), 2),)
     assert both[-1].link == 2
     one = drive_at_rest(mon, const(0.5, 0.0), range(30, 200))
     assert not one[-1].contact[1] and one[-1].contact[0]

@@ -16,6 +16,7 @@ import pytest
 from sensorless.core.monitor import CollisionRecord
 from sensorless.core.planar2r import Planar2R
 from sensorless.report.summary import (
+    HYBRID_KEYS,
     count_episodes,
     first_latch,
     identification_window,
@@ -25,16 +26,6 @@ from sensorless.sim.runner import RunLog, RunResult
 from sensorless.sim.scenario import Scenario
 
 TS = 1e-3
-HYBRID_KEYS = (
-    "hybrid_window_s",
-    "f_mean",
-    "f_error_rel",
-    "f_peak_to_peak_rel",
-    "s_rms_error",
-    "normal_force_mean",
-    "normal_force_peak_to_peak_rel",
-    "contact_angle_excursion_deg",
-)
 
 
 def columns(N: int, n: int = 2) -> dict[str, np.ndarray]:

@@ -227,12 +227,23 @@ class CollisionMonitor:
         self.supervisor = supervisor
         self.controller = controller
         self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))
-        self.events: list[CollisionEvent] = []
-        self.collisions: list[CollisionRecord] = []
+        self._events: list[CollisionEvent] = []
+        self._collisions: list[CollisionRecord] = []
         self._t0: float | None = None
         self._latched = False
         self._link = 0
         self._zeros = np.zeros(n)
+
+    # ---------------------------------------------------------------- history
+    @property
+    def events(self) -> tuple[CollisionEvent, ...]:
+        """Every contact event closed so far, in order."""
+        return tuple(self._events)
+
+    @property
+    def collisions(self) -> tuple[CollisionRecord, ...]:
+        """Every latched collision so far, with its recovery (None while latched)."""
+        return tuple(self._collisions)
 
     # ------------------------------------------------------------------ latch
     @property
@@ -244,7 +255,7 @@ class CollisionMonitor:
         """Clear the latched collision at ``t`` [s] (recorded with ``reason``)."""
         if not self._latched:
             return
-        self.collisions[-1] = replace(self.collisions[-1], recovered_s=t, recovered_by=reason)
+        self._collisions[-1] = replace(self._collisions[-1], recovered_s=t, recovered_by=reason)
         self._latched = False
         self._link = 0
 
@@ -281,7 +292,7 @@ class CollisionMonitor:
             self._latched = True
             joints = tuple(int(j) + 1 for j in np.flatnonzero(over))
             self._link = 0
-            self.collisions.append(CollisionRecord(float(t), joints, joints[-1]))
+            self._collisions.append(CollisionRecord(float(t), joints, joints[-1]))
             if self.controller is not None:
                 self.controller.collided(t)
         if self._latched and any_contact:
@@ -290,7 +301,7 @@ class CollisionMonitor:
                 self._link = last
         event = self.tracker.update(t, r, contact, any_contact, any_over)
         if event is not None:
-            self.events.append(event)
+            self._events.append(event)
         if self.supervisor is not None:
             phase = self.supervisor.update(t, q, qd, self._latched, any_contact)
             if self.supervisor.cleared:
@@ -308,5 +319,5 @@ class CollisionMonitor:
         """End of a log or session: close the open contact event (also kept in :attr:`events`)."""
         event = self.tracker.flush()
         if event is not None:
-            self.events.append(event)
+            self._events.append(event)
         return event

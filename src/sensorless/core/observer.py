@@ -126,13 +126,15 @@ class MomentumObserver:
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
         n = self.model.n
-        return self.step(
+        r = self.step(
             t, as_vector("q", q, n), as_vector("qd", qd, n), as_vector("tau_prev", tau_prev, n)
         )
+        return r.copy()  # the state's own array stays the observer's
 
     def step(self, t: float, q: FloatArray, qd: FloatArray, tau_prev: FloatArray) -> FloatArray:
         """:meth:`update` for inputs the caller has validated (each a finite float64 array of
-        shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once."""
+        shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once.
+        Returns the state's residual array itself: the caller must not modify it."""
         if self.state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
         dt = t - self.state.t

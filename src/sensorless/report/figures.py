@@ -71,9 +71,10 @@ def stroboscopic(scenario: Scenario, result: RunResult, every: float = 0.25) -> 
     step = max(1, round(every / scenario.simulation.control_period))
     for k in range(0, L.t.size, step):
         pts = np.array([model.joint_position(L.q[k], j) for j in (1, 2, 3)])
-        ax.plot(pts[:, 0], pts[:, 1], "-o", color=colors[Phase(int(L.phase[k]))], markersize=2)
-        if L.contact_link[k]:
-            ax.plot(L.contact_point[k, 0], L.contact_point[k, 2], "*", color="tab:red")
+        color = colors[Phase(int(L.phase[k]))]
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=color, markersize=2, linewidth=1, alpha=0.7)
+        if L.contact_link[k]:  # world x–z is the paper's plane
+            ax.plot(L.contact_point[k, 0], L.contact_point[k, 2], "*", color="tab:red", ms=8)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -42,6 +42,16 @@ from sensorless.sim.runner import RunLog, RunResult
 from sensorless.sim.scenario import Scenario
 
 TRUE_LINK_WINDOW = 0.01  # s
+HYBRID_KEYS = (  # null unless the hybrid phase ran long enough to settle
+    "hybrid_window_s",
+    "f_mean",
+    "f_error_rel",
+    "f_peak_to_peak_rel",
+    "s_rms_error",
+    "normal_force_mean",
+    "normal_force_peak_to_peak_rel",
+    "contact_angle_excursion_deg",
+)
 
 
 def count_episodes(mask: np.ndarray) -> int:
@@ -191,20 +201,7 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     )
     t_sw = result.switch_time
     out["switch_s"] = rounded(t_sw)
-    out.update(
-        dict.fromkeys(
-            (
-                "hybrid_window_s",
-                "f_mean",
-                "f_error_rel",
-                "f_peak_to_peak_rel",
-                "s_rms_error",
-                "normal_force_mean",
-                "normal_force_peak_to_peak_rel",
-                "contact_angle_excursion_deg",
-            )
-        )
-    )
+    out.update(dict.fromkeys(HYBRID_KEYS))
     if t_sw is not None:
         out.update(_hybrid(scenario, L, t_sw))
         out["contact_lost"] = bool(np.any(L.contact_link[L.t >= t_sw] == 0))
