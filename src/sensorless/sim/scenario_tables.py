@@ -1,0 +1,257 @@
+"""The tables of a scenario file (see :mod:`sensorless.sim.scenario`), each validated into a
+frozen dataclass on its own; an error names the key as ``table.key``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from sensorless.config import ALLOW_INF, ConfigError
+from sensorless.core.control import HybridGains, HybridTask
+from sensorless.core.monitor import ON_COLLISION
+from sensorless.core.planar2r import Planar2RParams
+from sensorless.sim.obstacles import BoxObstacle, CircleObstacle, Obstacle, SphereObstacle
+
+MODELS = ("planar2r",)
+PLANTS = ("rk4", "mujoco")
+VELOCITY = ("differentiated", "exact")
+
+
+def _pos(path: str, value: float) -> None:
+    if not value > 0:
+        raise ConfigError(f"{path} must be > 0, got {value!r}")
+
+
+def _nonneg(path: str, value: float) -> None:
+    if not value >= 0:
+        raise ConfigError(f"{path} must be >= 0, got {value!r}")
+
+
+def _choice(path: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(f"{path} must be one of {allowed}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """``[robot]``: exactly one of ``model`` (an analytic model: ``"planar2r"``, the paper's
+    arm, parameters in ``[robot.planar2r]``) or ``urdf``; ``locked_joints`` name → value
+    [rad or m] and ``gravity`` (3,) [m/s²] for URDF arms."""
+
+    model: str = ""
+    urdf: str = ""
+    planar2r: Planar2RParams = field(default_factory=Planar2RParams)
+    locked_joints: dict[str, float] = field(default_factory=dict)
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+
+    def __post_init__(self) -> None:
+        if bool(self.model) == bool(self.urdf):
+            raise ConfigError("robot: give exactly one of model (e.g. 'planar2r') or urdf")
+        if self.model:
+            _choice("robot.model", self.model, MODELS)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """``[plant]``: ``kind`` ``"rk4"`` (the planar 2R's own RK4 plant and compliant circles)
+    or ``"mujoco"`` (semi-implicit Euler); ``step`` [s], a divisor of the control period."""
+
+    kind: str
+    step: float
+
+    def __post_init__(self) -> None:
+        _choice("plant.kind", self.kind, PLANTS)
+        _pos("plant.step", self.step)
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """``[simulation]``: ``duration``, ``control_period`` [s]; initial state ``q0`` (n,)
+    [rad] and ``qd0`` (n,) [rad/s] (absent: at rest)."""
+
+    duration: float
+    control_period: float
+    q0: tuple[float, ...]
+    qd0: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        _pos("simulation.duration", self.duration)
+        _pos("simulation.control_period", self.control_period)
+        if self.duration < self.control_period:
+            raise ConfigError("simulation.duration must be at least one control_period")
+
+    @property
+    def samples(self) -> int:
+        """Control samples, ``t = 0 … duration``."""
+        return round(self.duration / self.control_period) + 1
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """``[motion]``: quintic move from ``simulation.q0`` to ``q_goal`` (n,) [rad] starting at
+    ``t_start`` [s], lasting ``move_time`` [s]; ``move_time = 0`` regulates to ``q_goal``."""
+
+    q_goal: tuple[float, ...]
+    t_start: float = 0.0
+    move_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        _nonneg("motion.t_start", self.t_start)
+        _nonneg("motion.move_time", self.move_time)
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """``[sensors]``: encoders of ``counts_per_turn`` (n,) (absent: exact positions), grid
+    offset within one count drawn from ``seed`` when ``random_offsets``; ``velocity``:
+    ``"differentiated"`` (backward difference through a first-order filter of
+    ``velocity_filter`` [s], 0 = none) or ``"exact"`` (the plant's)."""
+
+    counts_per_turn: tuple[float, ...] = ()
+    random_offsets: bool = True
+    seed: int = 0
+    velocity: str = "differentiated"
+    velocity_filter: float = 0.0
+
+    def __post_init__(self) -> None:
+        if any(not c > 0 for c in self.counts_per_turn):
+            raise ConfigError(
+                "sensors.counts_per_turn must be > 0 in every entry,"
+                f" got {list(self.counts_per_turn)}"
+            )
+        if self.seed < 0:
+            raise ConfigError(f"sensors.seed must be >= 0, got {self.seed!r}")
+        _choice("sensors.velocity", self.velocity, VELOCITY)
+        _nonneg("sensors.velocity_filter", self.velocity_filter)
+
+    @property
+    def resolution(self) -> tuple[float, ...]:
+        """Encoder count size per joint [rad] (empty: exact)."""
+        return tuple(2.0 * math.pi / c for c in self.counts_per_turn)
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """``[observer]``: diagonal gains ``K`` (n,) [1/s] of eq. (5); ``residual_filter`` [s]:
+    a first-order low-pass on the residual before detection, isolation and control."""
+
+    K: tuple[float, ...]
+    residual_filter: float = 0.0
+
+    def __post_init__(self) -> None:
+        _nonneg("observer.residual_filter", self.residual_filter)
+
+
+@dataclass(frozen=True)
+class DetectionConfig:
+    """``[detection]``: contact level per joint ``thresholds`` (n,) [N·m]; collision level
+    ``collision_factor`` × it (1: one level, the paper's); ``arming_delay`` [s]."""
+
+    thresholds: tuple[float, ...]
+    collision_factor: float = 1.0
+    arming_delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.collision_factor >= 1.0:
+            raise ConfigError(
+                f"detection.collision_factor must be >= 1, got {self.collision_factor!r}"
+            )
+        _nonneg("detection.arming_delay", self.arming_delay)
+
+
+@dataclass(frozen=True)
+class FreeMotionConfig:
+    """``[free_motion]``: computed-torque gains ``Kp`` (n,) [1/s²], ``Kd`` (n,) [1/s];
+    ``on_collision``: ``"continue"`` the motion or ``"stop"`` along the path, at constant
+    deceleration, in ``stop_time`` [s]."""
+
+    Kp: tuple[float, ...]
+    Kd: tuple[float, ...]
+    on_collision: str = "continue"
+    stop_time: float = 0.1
+
+    def __post_init__(self) -> None:
+        _choice("free_motion.on_collision", self.on_collision, ON_COLLISION)
+        _pos("free_motion.stop_time", self.stop_time)
+
+
+@dataclass(frozen=True)
+class HybridConfig:
+    """``[hybrid]``: see :class:`~sensorless.core.control.HybridTask` (``f_d`` [N·m], eq. 17
+    gains, direction floor ``r_min`` [N·m], ``s_d`` amplitude [rad/s] and frequency [Hz] in
+    tangent component ``s_component``, ``force_filter`` [s])."""
+
+    f_d: float
+    K_Ps: float
+    K_Is: float
+    K_Pf: float
+    K_If: float
+    r_min: float
+    s_amplitude: float = 0.0
+    s_frequency: float = 0.0
+    s_component: int = 0
+    force_filter: float = 0.0
+
+    def task(self) -> HybridTask:
+        """The core controller's task."""
+        gains = HybridGains(self.K_Ps, self.K_Is, self.K_Pf, self.K_If, self.r_min)
+        return HybridTask(
+            gains, self.f_d, self.s_amplitude, self.s_frequency, self.s_component, self.force_filter
+        )
+
+    def __post_init__(self) -> None:
+        for name in ("f_d", "K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
+            _pos(f"hybrid.{name}", getattr(self, name))
+        for name in ("s_amplitude", "s_frequency", "force_filter"):
+            _nonneg(f"hybrid.{name}", getattr(self, name))
+        try:
+            self.task()
+        except ValueError as exc:
+            raise ConfigError(f"[hybrid] {exc}") from exc
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """``[report]``: hybrid statistics from ``settle_after_switch`` [s] after the switch;
+    without a switch, identification over the last ``identify_window`` [s] of the run;
+    contact-location candidates every ``location_spacing`` [m], ambiguous when a candidate
+    farther than ``location_radius`` [m] explains ``r`` within ``location_tolerance`` ‖r‖."""
+
+    settle_after_switch: float = 2.0
+    identify_window: float = 0.3
+    location_spacing: float = 0.005
+    location_radius: float = 0.03
+    location_tolerance: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("identify_window", "location_spacing", "location_radius"):
+            _pos(f"report.{name}", getattr(self, name))
+        _nonneg("report.settle_after_switch", self.settle_after_switch)
+        _nonneg("report.location_tolerance", self.location_tolerance)
+
+
+@dataclass(frozen=True)
+class ObstacleTable:
+    type: str
+    center: tuple[float, ...]
+    stiffness: float = field(metadata=ALLOW_INF)  # N/m; inf: fixed (MuJoCo obstacles)
+    radius: float = 0.0
+    half_size: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    damping: float = 0.0
+    mass: float = 0.1
+
+    def build(self, path: str) -> Obstacle:
+        center: Any = self.center  # length checked by each obstacle type
+        try:
+            if self.type == "circle":
+                if not math.isfinite(self.stiffness):
+                    raise ValueError("circle stiffness must be finite (its contact is a spring)")
+                return CircleObstacle(center, self.radius, self.stiffness, self.damping, self.mass)
+            if self.type == "sphere":
+                return SphereObstacle(center, self.radius, self.stiffness, self.damping, self.mass)
+            if self.type == "box":
+                return BoxObstacle(center, self.half_size, self.stiffness, self.damping, self.mass)
+        except ValueError as exc:
+            raise ConfigError(f"{path}: {exc}") from exc
+        raise ConfigError(f"{path}.type must be 'circle', 'sphere' or 'box', got {self.type!r}")
