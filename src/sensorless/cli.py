@@ -183,6 +183,9 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXTRAS = {"matplotlib": "plot", "mujoco": "sim"}  # optional module → the extra that installs it
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sensorless`` console script and of ``python -m sensorless``."""
     from sensorless.offline.logfile import LogError
@@ -193,6 +196,16 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except (ConfigError, SimulationDiverged, LogError) as exc:
         print(f"sensorless: error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        extra = EXTRAS.get((exc.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(
+            f"sensorless: error: {args.command} needs {exc.name}, an optional dependency:"
+            f" pip install 'sensorless[{extra}]'",
+            file=sys.stderr,
+        )
         return 2
 
 

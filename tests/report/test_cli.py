@@ -68,3 +68,22 @@ def test_version() -> None:
 
     proc = _cli("--version")
     assert proc.returncode == 0 and proc.stdout.strip() == f"sensorless {__version__}"
+
+
+def test_missing_extra_is_named(tmp_path: Path) -> None:
+    # run the CLI with matplotlib unavailable: a one-line error naming the extra, no output
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] == 'matplotlib':\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from sensorless.cli import main\n"
+        f"args = ['run', {str(PAPER_SCENARIO)!r}, '--out', {str(tmp_path / 'o')!r}]\n"
+        "raise SystemExit(main(args))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode == 2
+    assert "pip install 'sensorless[plot]'" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "o").exists()

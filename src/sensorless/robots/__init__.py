@@ -16,7 +16,9 @@ def example_robot_data_urdf(relative: str) -> Path:
     try:
         dist = distribution("example-robot-data")
     except PackageNotFoundError as exc:
-        raise FileNotFoundError("package example-robot-data is not installed") from exc
+        raise FileNotFoundError(
+            "package example-robot-data is not installed: pip install 'sensorless[robots]'"
+        ) from exc
     suffix = "robots/" + relative.lstrip("/")
     for f in dist.files or ():
         if str(f).endswith(suffix):
