@@ -178,6 +178,12 @@ class MonitorRecord:
         """Torque command (n,) [N·m], or None without a controller."""
         return None if self.control is None else self.control.tau
 
+    def command(self) -> ControlOutput:
+        """The controller's output; ``RuntimeError`` if the monitor drives no controller."""
+        if self.control is None:
+            raise RuntimeError("this CollisionMonitor drives no controller: no torque command")
+        return self.control
+
 
 class CollisionMonitor:
     """Observer → residual filter → detector → supervisor → controller, one call per sample.

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, fields
+from pathlib import Path
 
 import numpy as np
 
@@ -38,7 +39,13 @@ def build_model(scenario: Scenario) -> RobotModel:
         return Planar2R(rob.planar2r)
     from sensorless.core.pinocchio_model import PinocchioModel
 
-    return PinocchioModel(scenario.urdf, rob.locked_joints, gravity=rob.gravity)  # type: ignore[arg-type]
+    return PinocchioModel(_urdf(scenario), rob.locked_joints, gravity=rob.gravity)
+
+
+def _urdf(scenario: Scenario) -> Path:
+    if scenario.urdf is None:
+        raise ValueError("a URDF robot needs its resolved URDF (load_scenario sets it)")
+    return scenario.urdf
 
 
 def build_plant(scenario: Scenario) -> Plant:
@@ -64,10 +71,8 @@ def build_plant(scenario: Scenario) -> Plant:
         from sensorless.robots import PLANAR_2R_URDF
 
         urdf = PLANAR_2R_URDF  # the analytic arm's URDF twin (agrees to 1e-10)
-    elif scenario.urdf is None:
-        raise ValueError("a URDF robot needs its resolved URDF (load_scenario sets it)")
     else:
-        urdf = scenario.urdf
+        urdf = _urdf(scenario)
     return MujocoPlant(
         urdf,
         mounted,
@@ -124,11 +129,11 @@ def build_monitor(scenario: Scenario, model: RobotModel) -> CollisionMonitor:
     )
 
 
-def log_columns(log: object) -> dict[str, np.ndarray]:
-    """A log dataclass's arrays as flat columns: ``name`` for (N,), ``name_1 … name_m``
-    (1-based joint/axis index) for (N, m)."""
+def log_columns(log: RunLog) -> dict[str, np.ndarray]:
+    """A log's arrays as flat columns: ``name`` for (N,), ``name_1 … name_m`` (1-based
+    joint/axis index) for (N, m)."""
     out: dict[str, np.ndarray] = {}
-    for f in fields(log):  # type: ignore[arg-type]
+    for f in fields(log):
         arr = getattr(log, f.name)
         if arr.ndim == 1:
             out[f.name] = arr
@@ -227,8 +232,7 @@ class _Recorder:
         f_d: float,
     ) -> None:
         c = self.cols
-        ctl = rec.control
-        assert ctl is not None  # the runner's monitor always drives a controller
+        ctl = rec.command()
         c["q"][k], c["qd"][k], c["q_meas"][k], c["qd_meas"][k] = q, qd, q_m, qd_m
         c["q_ref"][k], c["tau"][k], c["r"][k], c["r_ref"][k] = ctl.q_ref, ctl.tau, rec.r, r_ref
         c["level"][k], c["tau_c"][k] = rec.level, truth.tau_c
@@ -285,7 +289,7 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
         q, qd = plant.q, plant.qd
         q_m, qd_m = sensors.read(q, qd)
         rec = monitor.step(t, q_m, qd_m, tau)
-        tau = rec.control.tau  # type: ignore[union-attr]
+        tau = rec.command().tau
         truth = plant.truth()
         if k:
             r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
