@@ -270,10 +270,11 @@ class CollisionMonitor:
         self, t: float, q: FloatArray, qd: FloatArray, tau_applied: FloatArray
     ) -> MonitorRecord:
         """One sample at time ``t`` [s]: measured ``q`` (n,) [rad], ``qd`` (n,) [rad/s] and
-        the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (ignored at
-        the first sample, which starts the observer with ``r = 0``)."""
+        the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (checked but
+        not used at the first sample, which starts the observer with ``r = 0``)."""
         n = self.n
         q, qd = as_vector("q", q, n), as_vector("qd", qd, n)
+        tau_applied = as_vector("tau_applied", tau_applied, n)
         if self._t0 is None:
             if not math.isfinite(t):
                 raise ValueError(f"t must be finite, got {t!r}")
@@ -282,7 +283,6 @@ class CollisionMonitor:
             self._residual_lp.reset(self._zeros)
             r = self._zeros.copy()
         else:
-            tau_applied = as_vector("tau_applied", tau_applied, n)
             r = self._residual_lp.update(self.observer.step(t, q, qd, tau_applied)).copy()
         level = self.detector.level(t, qd)
         abs_r = np.abs(r)
