@@ -18,6 +18,7 @@ from sensorless.offline.analysis import (
     calibrate,
     find_events,
     signals,
+    summarize_log,
     write_thresholds,
 )
 from sensorless.offline.logfile import read_log
@@ -58,6 +59,9 @@ def test_replay_events_equal_analyze(calibrated, name: str) -> None:
         assert len(events) == 4  # the four hand pushes of the data set
     latches = [e for e in lines if e["type"] == "collision"]
     assert len(latches) == sum(e["collision"] for e in expected)  # one latch per collision event
+    # the first latch is analyze's collision_latched_at_s: one name, one meaning
+    first = summarize_log(sig, th, expected)["collision_latched_at_s"]
+    assert (latches[0]["t_s"] if latches else None) == first
 
 
 def test_replay_residual_is_the_batch_residual(calibrated) -> None:

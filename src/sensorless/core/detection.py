@@ -68,8 +68,8 @@ class ThresholdDetector:
     def __init__(
         self, thresholds: float | FloatArray, n: int, collision_factor: float = 1.0
     ) -> None:
-        self.thresholds = check_positive_vector("thresholds", thresholds, n)
-        self.thresholds.flags.writeable = False
+        self.thresholds = check_positive_vector("thresholds", thresholds, n).copy()
+        self.thresholds.flags.writeable = False  # our own copy, handed out read-only
         if not (math.isfinite(collision_factor) and collision_factor >= 1.0):
             raise ValueError(f"collision_factor must be finite and >= 1, got {collision_factor!r}")
         self._n = n

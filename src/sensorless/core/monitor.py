@@ -56,7 +56,8 @@ class TaskController:
     """What the arm is asked to do, per phase: computed-torque tracking of ``reference`` in
     FREE and COLLISION (``on_collision = "stop"``: a controlled stop along the path from the
     latch, :class:`~sensorless.core.trajectory.ControlledStop`), the hybrid law (eqs. 15–17)
-    in HYBRID.
+    in HYBRID, from the first HYBRID sample whose residual has ``‖r‖ >= r_min`` (computed
+    torque until then).
 
     Parameters
     ----------
@@ -103,12 +104,32 @@ class TaskController:
         if self.on_collision == "stop" and self._reference is self.path:
             self._reference = ControlledStop(self.path, t, self.stop_time)
 
+    def _can_start(self, r_ctrl: FloatArray, task: HybridTask) -> bool:
+        """The hybrid law needs a trusted direction, ``‖r‖ >= r_min``; until the residual it
+        reads has one, computed torque goes on (never an exception in the loop)."""
+        return float(np.sqrt(r_ctrl.dot(r_ctrl))) >= task.gains.r_min
+
+    def restart(self, reference: StraightPath) -> None:
+        """Resume free motion on a new ``reference`` (e.g. from the stopped pose after a
+        recovery); the hybrid task, if one ran, starts afresh at the next switch."""
+        if reference.q_goal.size != self.model.n:
+            raise ValueError(
+                f"reference has {reference.q_goal.size} joints, the model {self.model.n}"
+            )
+        self.path = self._reference = reference
+        self._t_switch = None
+
     def update(
         self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray, phase: Phase
     ) -> ControlOutput:
         """Torque for this sample from measured ``q``, ``qd`` and residual ``r`` (n,)."""
         r_ctrl = self._force_lp.update(r)
-        if phase is Phase.HYBRID and self.hybrid is not None and self.task is not None:
+        if (
+            phase is Phase.HYBRID
+            and self.hybrid is not None
+            and self.task is not None
+            and (self._t_switch is not None or self._can_start(r_ctrl, self.task))
+        ):
             task = self.task
             if self._t_switch is None:
                 self._t_switch, dt = t, 0.0
@@ -217,17 +238,25 @@ class CollisionMonitor:
         merge_gap: float = MERGE_GAP,
     ) -> None:
         n = model.n
+        period = check_scalar("period", period, "s")
         if detector.n != n:
             raise ValueError(f"detector has {detector.n} joints, the model {n}")
-        if controller is not None and controller.model.n != n:
-            raise ValueError(f"controller has {controller.model.n} joints, the model {n}")
+        for name, part in (("supervisor", supervisor), ("controller", controller)):
+            if part is None:
+                continue
+            part_n = part.n if isinstance(part, Supervisor) else part.model.n
+            if part_n != n:
+                raise ValueError(f"{name} has {part_n} joints, the model {n}")
+            if abs(part.period - period) > 1e-12 * period:
+                raise ValueError(f"{name} period is {part.period} s, the monitor's {period} s")
         if controller is not None and controller.task is not None and supervisor is None:
             raise ValueError("a hybrid task needs a supervisor (when to switch)")
+        detector.reset()  # a detector from an earlier session must not hold its peaks
         self.model = model
         self.n = n
         self.observer = MomentumObserver(model, K)
         self.detector = detector
-        self.period = check_scalar("period", period, "s")
+        self.period = period
         self.arming_delay = check_scalar("arming_delay", arming_delay, "s", allow_zero=True)
         self._residual_lp = LowPass(self.period, residual_filter)
         self.supervisor = supervisor
@@ -258,12 +287,17 @@ class CollisionMonitor:
         return self._latched
 
     def recover(self, t: float, reason: str = "recover() called") -> None:
-        """Clear the latched collision at ``t`` [s] (recorded with ``reason``)."""
+        """Clear the latched collision at ``t`` [s] (recorded with ``reason``) and put the
+        supervisor back to FREE, so that phase and latch agree. A reaction the controller
+        has applied stays applied (a stopped arm stays stopped: restart the task with
+        :meth:`TaskController.restart`)."""
         if not self._latched:
             return
         self._collisions[-1] = replace(self._collisions[-1], recovered_s=t, recovered_by=reason)
         self._latched = False
         self._link = 0
+        if self.supervisor is not None and self.supervisor.phase is not Phase.FREE:
+            self.supervisor.reset()
 
     # ------------------------------------------------------------------- step
     def step(

@@ -108,7 +108,8 @@ class MomentumObserver:
 
     def __init__(self, model: RobotModel, K: float | FloatArray) -> None:
         self.model = model
-        self.K = check_positive_vector("K", K, model.n)
+        self.K = check_positive_vector("K", K, model.n).copy()
+        self.K.flags.writeable = False  # exp(−K Δt) is cached: K must not change under it
         self.state: ObserverState | None = None
         self._phi_dt = math.nan
         self._phi = np.ones(model.n)

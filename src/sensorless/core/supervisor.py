@@ -84,7 +84,8 @@ class Supervisor:
 
     def __init__(self, config: SupervisorConfig, n: int, period: float) -> None:
         self.config = config
-        check_scalar("Supervisor period", period, "s")
+        self.n = n
+        self.period = check_scalar("Supervisor period", period, "s")
         self.window = round(config.dwell / period) + 1
         self._q_max = SlidingMax(self.window, (n,))
         self._q_neg_max = SlidingMax(self.window, (n,))

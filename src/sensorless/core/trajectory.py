@@ -56,8 +56,10 @@ class StraightPath:
 
     def __post_init__(self) -> None:
         n = np.asarray(self.q_goal).size
-        object.__setattr__(self, "q0", check_vector("q0", self.q0, n))
-        object.__setattr__(self, "q_goal", check_vector("q_goal", self.q_goal, n))
+        for name in ("q0", "q_goal"):  # own read-only copies: the caller's arrays may change
+            arr = check_vector(name, getattr(self, name), n).copy()
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
         check_scalar("t_start", self.t_start, "s", allow_zero=True)
         check_scalar("move_time", self.move_time, "s", allow_zero=True)
         object.__setattr__(self, "_dq", self.q_goal - self.q0)
@@ -84,20 +86,35 @@ class StraightPath:
 class ControlledStop:
     """Stop along ``path`` from time ``t_stop`` [s]: constant path deceleration to rest in
     ``stop_time`` [s] (IEC 60204-1 stop category 1/2 along the path, as industrial arms
-    brake); the arm travels ``ṡ(t_stop) · stop_time / 2`` of path after ``t_stop``."""
+    brake); the arm travels ``ṡ(t_stop) · stop_time / 2`` of path after ``t_stop``. A stop
+    never runs past the end of the path: if that distance exceeds what is left, the stop is
+    shortened to ``2 (1 − s) / ṡ`` (a harder deceleration that ends at the goal)."""
 
     path: StraightPath
     t_stop: float
     stop_time: float
     _start: PathPoint = field(init=False, repr=False, compare=False)
+    _T: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_scalar("stop_time", self.stop_time, "s")
-        object.__setattr__(self, "_start", self.path.point(self.t_stop))
+        start = self.path.point(self.t_stop)
+        object.__setattr__(self, "_start", start)
+        T = self.stop_time
+        if start.sd > 0.0 and start.sd * T / 2.0 > 1.0 - start.s:
+            T = 2.0 * (1.0 - start.s) / start.sd
+        object.__setattr__(self, "_T", T)
+
+    @property
+    def duration(self) -> float:
+        """The stop's actual duration [s] (``stop_time`` or shorter, see above)."""
+        return self._T
 
     def sample(self, t: float) -> Reference:
         """``(q_d, q̇_d, q̈_d)`` at ``t`` [s] (``t >= t_stop``)."""
-        s_b, sd_b, T = self._start.s, self._start.sd, self.stop_time
+        s_b, sd_b, T = self._start.s, self._start.sd, self._T
+        if T == 0.0:  # stopped at the goal already
+            return self.path.at(PathPoint(s_b, 0.0, 0.0))
         u = min(t - self.t_stop, T)
         s = s_b + sd_b * (u - 0.5 * u * u / T)
         sd = sd_b * (1.0 - u / T)

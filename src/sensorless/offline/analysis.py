@@ -142,20 +142,36 @@ def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: st
 
 
 def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
-    """Read a thresholds file; it must match the robot's observer gains."""
+    """Read a thresholds file; it must be for this robot (its name, joint count and observer
+    gains), else a :class:`ConfigError` naming the key."""
+    name = Path(path).name
     data = read_toml(path)
     unknown = sorted(set(data) - {"robot", "observer_K", "thresholds"})
     if unknown:
-        raise ConfigError(f"unknown key {unknown[0]} in {Path(path).name}")
+        raise ConfigError(f"unknown key {unknown[0]} in {name}")
     if "thresholds" not in data:
-        raise ConfigError(f"missing table [thresholds] in {Path(path).name}")
-    K = data.get("observer_K")
-    if K is None or not np.allclose(K, cfg.observer.K, rtol=1e-6):
+        raise ConfigError(f"missing table [thresholds] in {name}")
+    if data.get("robot") != cfg.name:
         raise ConfigError(
-            f"observer_K = {K} in {Path(path).name} differs from the robot's observer.K ="
+            f"robot = {data.get('robot')!r} in {name}, but the robot file is {cfg.name!r}:"
+            " thresholds are calibrated for one robot"
+        )
+    K = data.get("observer_K")
+    n = len(cfg.observer.K)
+    if (
+        not isinstance(K, list)
+        or len(K) != n
+        or not all(isinstance(k, int | float) and not isinstance(k, bool) for k in K)
+        or not np.allclose(K, cfg.observer.K, rtol=1e-6)
+    ):
+        raise ConfigError(
+            f"observer_K = {K!r} in {name} differs from the robot's observer.K ="
             f" {list(cfg.observer.K)}: calibrate again"
         )
-    return build_table(StateThresholds, data["thresholds"], "thresholds")
+    th = build_table(StateThresholds, data["thresholds"], "thresholds")
+    if th.n != n:
+        raise ConfigError(f"thresholds.a has {th.n} entries in {name}, the robot {n} joints")
+    return th
 
 
 # --------------------------------------------------------------------------- events
@@ -197,7 +213,9 @@ def summarize_log(
     run: Signals, th: StateThresholds, events: list[dict[str, Any]]
 ) -> dict[str, Any]:
     """``summary.json`` content of ``sensorless analyze``."""
-    first_collision = next((e["start_s"] for e in events if e["collision"]), None)
+    # the first sample over the collision level: when a live monitor latches
+    over = np.any(np.abs(run.r) > th.collision_factor * th.levels(run.qd, run.qdd), axis=1)
+    first_collision = round(float(run.t[np.argmax(over)]), 4) if over.any() else None
     return {
         "log": run.log.path.name,
         "samples": len(run.t),

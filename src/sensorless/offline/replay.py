@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from sensorless.config import ConfigError
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
 from sensorless.offline.logfile import read_log
@@ -46,28 +47,31 @@ def replay(
     contact event closes — the latch is then recovered, as an operator would once the contact
     is gone. ``costs`` (if given) receives each step's wall time [s]."""
     log = read_log(path, cfg.log)
-    tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
-    mon = monitor_for(cfg, th, period)
-    latched = 0
+    mon = monitor_for(cfg, th, period)  # builds the model: the joint counts are checked
+    if log.q.shape[1] != mon.n:
+        raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
+    tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
+    latched = False
     for k in range(len(log.t)):
         t0 = time.perf_counter()
         rec = mon.step(float(log.t[k]), log.q[k], log.qd[k], tau[k - 1] if k else tau[0])
         if costs is not None:
             costs.append(time.perf_counter() - t0)
-        if len(mon.collisions) > latched:
+        if rec.collision and not latched:  # the latch of this sample
             c = mon.collisions[-1]
-            latched = len(mon.collisions)
             yield {
                 "type": "collision",
                 "t_s": round(c.t_s, 4),
                 "joints": list(c.joints),
                 "link": c.link,
             }
+        latched = rec.collision
         if rec.event is not None:
             yield {"type": "event", **rec.event.to_dict()}
             # as an operator would once the contact is gone (libfranka: explicit recovery)
             mon.recover(float(log.t[k]), "replay: the contact event closed")
+            latched = False
     last = mon.finish()
     if last is not None:
         yield {"type": "event", **last.to_dict()}

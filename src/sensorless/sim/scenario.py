@@ -149,6 +149,18 @@ class Scenario:
             )
         if (self.hybrid is None) != (self.supervisor is None):
             raise ConfigError("[hybrid] and [supervisor] go together: give both or neither")
+        if self.hybrid is not None and self.hybrid.r_min > min(self.detection.thresholds):
+            raise ConfigError(
+                f"hybrid.r_min ({self.hybrid.r_min} N·m) must not exceed the smallest contact"
+                f" threshold ({min(self.detection.thresholds)} N·m): at the switch ‖r‖ may be"
+                " that small, and the law could not trust the contact direction"
+            )
+        if self.hybrid is not None and len(set(self.observer.K)) > 1:
+            raise ConfigError(
+                "observer.K must be equal on every joint with [hybrid], got"
+                f" {list(self.observer.K)}: eq. (11) takes r̂ = τ_c / ‖τ_c‖, true only when"
+                " every residual has the same lag"
+            )
         if self.hybrid is not None and not 0 <= self.hybrid.s_component < n - 1:
             raise ConfigError(
                 f"hybrid.s_component must be in 0..{n - 2}, got {self.hybrid.s_component}"
