@@ -11,18 +11,53 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from sensorless import __version__
 from sensorless.config import ConfigError
 
+RUN_OUTPUTS = (
+    "summary.json", "log.csv", "residuals.png", "joint_velocities.png", "torques.png",
+    "contact_force.png", "force_norm.png", "s.png", "stroboscopic.png", "contact_angle.png",
+)  # fmt: skip
+ANALYZE_OUTPUTS = ("summary.json", "residuals.csv", "residuals.png", "torques.png")
+REPORT_OUTPUTS = ("summary.json", "roc.png")
 
-def _prepare_out(path: str) -> Path:
-    """Create the output folder; drop an old ``summary.json``, which marks a complete one."""
+
+def _prepare_out(path: str, outputs: tuple[str, ...], inputs: tuple[str, ...] = ()) -> Path:
+    """Create the output folder and remove what an earlier run of the same command wrote
+    there (so that no file of another run sits beside the new ones); ``summary.json``, which
+    marks a complete folder, is written last. Errors name the folder."""
     out = Path(path)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: is a file, expected a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create the folder: {exc.strerror}") from exc
+    resolved_inputs = {Path(p).resolve() for p in inputs}
+    for name in outputs:
+        target = out / name
+        if target.resolve() in resolved_inputs:
+            raise ConfigError(f"--out {out}: would overwrite the input {target}")
+        target.unlink(missing_ok=True)
+    return out
+
+
+def _output_file(path: str, inputs: tuple[str, ...]) -> Path:
+    """A file to write (its folder is created); never a folder, never one of the inputs."""
+    out = Path(path)
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a folder, expected a file name")
+    if out.resolve() in {Path(p).resolve() for p in inputs}:
+        raise ConfigError(f"--out {out}: would overwrite an input file")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create its folder: {exc.strerror}") from exc
     return out
 
 
@@ -34,7 +69,7 @@ def _run(args: argparse.Namespace) -> int:
     from sensorless.sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    out = _prepare_out(args.out)
+    out = _prepare_out(args.out, RUN_OUTPUTS, (args.scenario,))
     result = run(scenario, seed=args.seed)
     write_log_csv(result.log, out / "log.csv")
     figs = write_figures(scenario, result, out)
@@ -67,19 +102,22 @@ def _calibrate(args: argparse.Namespace) -> int:
     from sensorless.offline.robot import load_robot
     from sensorless.report.files import write_summary
 
+    inputs = (args.robot, *args.logs, *args.holdout, *args.contact)
+    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
+        raise ConfigError(f"--report {args.report}: is a file, expected a folder")
+    out = _output_file(args.out, inputs)
     cfg = load_robot(args.robot)
     model = cfg.build_model()
     runs = [signals(cfg, model, p) for p in args.logs]
+    holdout = [signals(cfg, model, p) for p in args.holdout]  # read every input first
+    contact = [signals(cfg, model, p) for p in args.contact]
     settings = CalibrationSettings(margin=args.margin, collision_factor=args.collision_factor)
     th = calibrate(cfg, model, runs, settings)
-    out = Path(args.out)
     names = ", ".join(Path(p).name for p in args.logs)
     write_thresholds(th, cfg, out, f"calibrated on {names}")
     print(f"wrote {out}")
     if args.report:
-        report = _prepare_out(args.report)
-        holdout = [signals(cfg, model, p) for p in args.holdout]
-        contact = [signals(cfg, model, p) for p in args.contact]
+        report = _prepare_out(args.report, REPORT_OUTPUTS, inputs)
         rows = roc(th, runs, holdout, contact)
         roc_figure(rows, report)
         summary = {
@@ -105,8 +143,8 @@ def _analyze(args: argparse.Namespace) -> int:
     cfg = load_robot(args.robot)
     th = load_thresholds(args.thresholds, cfg)
     model = cfg.build_model()
-    out = _prepare_out(args.out)
     sig = signals(cfg, model, args.log)
+    out = _prepare_out(args.out, ANALYZE_OUTPUTS, (args.robot, args.thresholds, args.log))
     level = th.levels(sig.qd, sig.qdd)
     events = find_events(sig, level, th.collision_factor)
     cols = {"t": sig.t}
@@ -150,6 +188,34 @@ def _monitor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def _above(bound: float) -> Callable[[str], float]:
+    """argparse type: a finite number > ``bound``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number > {bound:g}, got {text!r}"
+            ) from None
+        if not (math.isfinite(value) and value > bound):
+            raise argparse.ArgumentTypeError(f"expected a number > {bound:g}, got {value}")
+        return value
+
+    return parse
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sensorless", description=__doc__)
     parser.add_argument("--version", action="version", version=f"sensorless {__version__}")
@@ -157,14 +223,16 @@ def _parser() -> argparse.ArgumentParser:
     p_run = sub.add_parser("run", help="simulate a scenario file, write log, figures, summary")
     p_run.add_argument("scenario", help="scenario TOML file (see scenarios/)")
     p_run.add_argument("--out", required=True, help="output folder")
-    p_run.add_argument("--seed", type=int, default=None, help="override sensors.seed")
+    p_run.add_argument("--seed", type=_count, default=None, help="override sensors.seed")
     p_run.set_defaults(func=_run)
     p_cal = sub.add_parser("calibrate", help="per-joint thresholds from contact-free logs")
     p_cal.add_argument("--robot", required=True, help="robot TOML (e.g. examples/ur10e/robot.toml)")
     p_cal.add_argument("logs", nargs="+", help="contact-free CSV logs to calibrate on")
     p_cal.add_argument("--out", required=True, help="thresholds TOML to write")
-    p_cal.add_argument("--margin", type=float, default=2.0, help="margin m (default 2.0)")
-    p_cal.add_argument("--collision-factor", type=float, default=2.0, help="upper/lower level")
+    p_cal.add_argument("--margin", type=_above(0.0), default=2.0, help="margin m (default 2.0)")
+    p_cal.add_argument(
+        "--collision-factor", type=_above(1.0), default=2.0, help="upper/lower level, > 1"
+    )
     p_cal.add_argument("--report", help="folder for the ROC (roc.png, summary.json)")
     p_cal.add_argument("--holdout", nargs="*", default=[], help="held-out contact-free logs")
     p_cal.add_argument("--contact", nargs="*", default=[], help="logs with contacts (ROC)")

@@ -112,3 +112,16 @@ def test_unreadable_and_malformed_files(tmp_path) -> None:
     bad.write_text("name = 'x'\n[observer\n")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_scenario(bad)
+
+
+def test_joint_count_is_derived_not_given(tmp_path) -> None:
+    from pathlib import Path
+
+    sc = load_scenario(PAPER_SCENARIO)
+    assert sc.n == 2
+    with pytest.raises(ValueError, match="init=False"):
+        dataclasses.replace(sc, n=3)  # not a field one can set
+    panda = load_scenario(PAPER_SCENARIO.parent / "panda" / "panda_link7.toml")
+    assert panda.n == 7
+    with pytest.raises(ConfigError, match="URDF not found"):
+        dataclasses.replace(panda, urdf=Path(tmp_path / "nowhere.urdf"))

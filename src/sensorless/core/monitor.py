@@ -307,11 +307,11 @@ class CollisionMonitor:
         the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (checked but
         not used at the first sample, which starts the observer with ``r = 0``)."""
         n = self.n
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite [s], got {t!r}")
         q, qd = as_vector("q", q, n), as_vector("qd", qd, n)
         tau_applied = as_vector("tau_applied", tau_applied, n)
         if self._t0 is None:
-            if not math.isfinite(t):
-                raise ValueError(f"t must be finite, got {t!r}")
             self._t0 = float(t)
             self.observer.reset(t, q, qd)
             self._residual_lp.reset(self._zeros)

@@ -161,7 +161,12 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     Ts = scenario.simulation.control_period
     touching = np.flatnonzero(L.contact_link > 0)
     onset = float(L.t[touching[0]]) if touching.size else None
-    true_link = int(L.contact_link[touching[: round(TRUE_LINK_WINDOW / Ts) + 1]].max(initial=0))
+    first_ms = (
+        touching[L.t[touching] <= L.t[touching[0]] + TRUE_LINK_WINDOW]
+        if touching.size
+        else touching
+    )
+    true_link = int(L.contact_link[first_ms].max(initial=0))
     det = result.detection_time
     latch = first_latch(L)
     iso = int(L.link[latch].max()) if latch is not None else 0

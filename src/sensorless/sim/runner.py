@@ -4,7 +4,8 @@ At sample ``k`` (``t_k = k T_s``) the sensors read the plant, the
 :class:`~sensorless.core.monitor.CollisionMonitor` updates the residual with the torque
 applied over ``[t_{k−1}, t_k]``, classifies, switches phase and returns ``τ_k``, which the
 plant holds over ``[t_k, t_{k+1}]``. The reference residual ``r_ref`` is eq. (7) applied to
-the plant's mean contact torque over ``[t_{k−1}, t_k]`` (exact ZOH), what ``r`` must equal.
+the plant's mean contact torque over ``[t_{k−1}, t_k]`` (exact ZOH), then the scenario's
+residual filter: what ``r`` must equal.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from sensorless.core.control import ComputedTorqueController
 from sensorless.core.detection import ThresholdDetector
 from sensorless.core.events import CollisionEvent
+from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray, RobotModel
 from sensorless.core.monitor import CollisionMonitor, CollisionRecord, MonitorRecord, TaskController
 from sensorless.core.planar2r import Planar2R
@@ -283,6 +285,8 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     f_d = scenario.hybrid.f_d if scenario.hybrid is not None else math.nan
     log = _Recorder(N, model.n, scenario.hybrid.s_component if scenario.hybrid else 0)
     tau, r_ref = np.zeros(model.n), np.zeros(model.n)
+    r_ref_lp = LowPass(Ts, scenario.observer.residual_filter)  # the filter the residual has
+    r_ref_lp.reset(r_ref)
     wall0 = time.perf_counter()
     for k in range(N):
         t = k * Ts
@@ -293,7 +297,7 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
         truth = plant.truth()
         if k:
             r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
-        log.record(k, q, qd, q_m, qd_m, rec, r_ref, truth, f_d)
+        log.record(k, q, qd, q_m, qd_m, rec, r_ref_lp.update(r_ref), truth, f_d)
         if k < N - 1:
             plant.step(tau, Ts)
     wall = time.perf_counter() - wall0

@@ -76,12 +76,11 @@ PAPER_2R = Planar2RParams()
 class Scenario:
     """A complete closed-loop experiment, valid by construction (module docstring).
 
-    ``n`` is the robot's number of (unlocked) joints and ``urdf`` the resolved URDF path of
-    a URDF robot (None for an analytic model).
+    ``urdf`` is the resolved URDF path of a URDF robot (None for an analytic model); ``n``,
+    the robot's number of (unlocked) joints, is counted from it, not given.
     """
 
     name: str
-    n: int
     urdf: Path | None
     robot: RobotConfig
     plant: PlantConfig
@@ -95,9 +94,13 @@ class Scenario:
     supervisor: SupervisorConfig | None = None
     hybrid: HybridConfig | None = None
     report: ReportConfig = field(default_factory=ReportConfig)
+    n: int = field(init=False)
 
     def __post_init__(self) -> None:
-        n = self.n
+        if (self.urdf is None) != (not self.robot.urdf):
+            raise ConfigError("robot.urdf: a URDF robot needs its resolved path (load_scenario)")
+        n = count_joints(self.robot, self.urdf)  # recounted on every replace: n cannot lie
+        object.__setattr__(self, "n", n)
         per_joint = {
             "simulation.q0": self.simulation.q0,
             "motion.q_goal": self.motion.q_goal,
@@ -213,7 +216,7 @@ def count_joints(robot: RobotConfig, urdf: Path | None) -> int:
         raise ConfigError("robot.urdf: not resolved")
     try:
         return PinocchioModel(urdf, robot.locked_joints, gravity=robot.gravity).n
-    except ValueError as exc:
+    except (FileNotFoundError, ValueError) as exc:
         raise ConfigError(f"robot: {exc}") from exc
 
 
@@ -249,7 +252,6 @@ def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
     )
     urdf = resolve_urdf(robot.urdf, base) if robot.urdf else None
     kwargs["urdf"] = urdf
-    kwargs["n"] = count_joints(robot, urdf)
     return Scenario(**kwargs)
 
 

@@ -80,6 +80,12 @@ class SimulationConfig:
         _pos("simulation.control_period", self.control_period)
         if self.duration < self.control_period:
             raise ConfigError("simulation.duration must be at least one control_period")
+        periods = self.duration / self.control_period
+        if abs(periods - round(periods)) > 1e-9 * periods:
+            raise ConfigError(
+                f"simulation.duration ({self.duration} s) must be a whole number of"
+                f" control_period ({self.control_period} s), got {periods:.6g}"
+            )
 
     @property
     def samples(self) -> int:
@@ -124,6 +130,11 @@ class SensorConfig:
             raise ConfigError(f"sensors.seed must be >= 0, got {self.seed!r}")
         _choice("sensors.velocity", self.velocity, VELOCITY)
         _nonneg("sensors.velocity_filter", self.velocity_filter)
+        if self.velocity == "exact" and self.velocity_filter > 0:
+            raise ConfigError(
+                "sensors.velocity_filter filters a differentiated velocity: with"
+                " velocity = 'exact' there is nothing to filter (remove it)"
+            )
 
     @property
     def resolution(self) -> tuple[float, ...]:
