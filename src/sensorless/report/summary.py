@@ -161,11 +161,9 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     Ts = scenario.simulation.control_period
     touching = np.flatnonzero(L.contact_link > 0)
     onset = float(L.t[touching[0]]) if touching.size else None
-    first_ms = (
-        touching[L.t[touching] <= L.t[touching[0]] + TRUE_LINK_WINDOW]
-        if touching.size
-        else touching
-    )
+    # the samples within TRUE_LINK_WINDOW of the onset (half a period of slack for rounding)
+    t_on = L.t[touching[0]] if touching.size else 0.0
+    first_ms = touching[L.t[touching] <= t_on + TRUE_LINK_WINDOW + Ts / 2]
     true_link = int(L.contact_link[first_ms].max(initial=0))
     det = result.detection_time
     latch = first_latch(L)
