@@ -22,6 +22,9 @@ CASES = {
 }
 # f = ‖r‖: the 2R path used math.hypot, the arm path and now both np.linalg.norm (last bit)
 LAST_BIT = {"f"}
+# the RK4 plant logged τ_c at t_k; it now logs its mean over [t_{k−1}, t_k], as MuJoCo does
+# (what eq. 7 of the residual sees). The golden file holds the old value at k and k − 1.
+MEAN_OVER_STEP = {"tau_c_1", "tau_c_2"}
 # renamed summary keys (one name per quantity) and what replaced them
 RENAMED = {
     "max_abs_tau": "max_abs_tau_nm",
@@ -44,8 +47,19 @@ def test_log_reproduced(case) -> None:
     every = CASES[name][1]
     golden = np.load(GOLDEN / f"{name}_log.npz")
     for key in golden.files:
+        if key.startswith("tau_c_prev_"):
+            continue
         new = cols[key][::every]
-        if key in LAST_BIT:
+        if key in MEAN_OVER_STEP and name == "paper_2r_seed0":
+            # the mean over 1 ms differs from the end value by at most the change over the
+            # step, |τ_c(t_k) − τ_c(t_{k−1})| where τ_c is monotonic, plus the curvature term
+            # T_s² max|τ̈_c| / 8 at turning points (a one-count dither moves the contact
+            # point: below 2e-6 N·m in this run, against 0.12 N·m of contact torque)
+            old, prev = golden[key], golden[key.replace("tau_c_", "tau_c_prev_")]
+            assert np.all(np.abs(new - old) <= np.abs(old - prev) + 2e-6), key
+            moved = np.abs(new - old).max()
+            assert 0 < moved < 0.05 * np.abs(old).max(), key  # it did change, and little
+        elif key in LAST_BIT:
             np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
         else:
             np.testing.assert_array_equal(new, golden[key], err_msg=key)
