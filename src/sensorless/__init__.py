@@ -3,8 +3,8 @@
 Reference: A. De Luca and R. Mattone, "Sensorless Robot Collision Detection and Hybrid
 Force/Motion Control", ICRA 2005.
 
-Layers (imports point one way only): ``sensorless.core`` (pure, numpy only, runs on a real
-robot) <- ``sensorless.sim`` (plants, sensors, scenarios) <- ``sensorless.report`` and
+Layers (imports point one way only): ``sensorless.core`` (pure: numpy and Pinocchio only, runs on
+a real robot) <- ``sensorless.sim`` (plants, sensors, scenarios) <- ``sensorless.report`` and
 ``sensorless.cli``.
 """
 

@@ -1,7 +1,8 @@
 """Per-sample filters with explicit state: a first-order low-pass and a sliding maximum.
 
-Both do constant work per sample whatever their time constant or window length, so they can
-sit in a 1 kHz loop (scipy.signal's explicit filter state ``zi → zf``, made a class).
+Their work per sample does not grow with the time constant or the window length (the sliding
+maximum's is amortized: one pass over the window every window samples), so they can sit in a
+1 kHz loop (scipy.signal's explicit filter state ``zi → zf``, made a class).
 """
 
 from __future__ import annotations

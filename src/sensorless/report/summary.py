@@ -1,5 +1,6 @@
 """The numbers of a run (``summary.json``): one name and one meaning per quantity, for the
-paper's 2R and for URDF arms. Every reference is the plant's truth, never the observer.
+paper's 2R and for URDF arms. Every reference a result is held to is the plant's truth,
+never the observer; ``f_*`` are statistics of ``f = ‖r‖``, what the hybrid law regulates.
 
 Definitions (times [s] from the start of the run):
 
@@ -23,7 +24,8 @@ Definitions (times [s] from the start of the run):
 * identification over ``identification_window_s``: the quasi-static window before the
   switch ``[switch − dwell, switch)``, or without a switch the last ``identify_window`` of
   the run, if the plant stayed in contact over it (``quasi_static_contact``); model-specific
-  keys from :mod:`sensorless.report.identify`;
+  keys from :mod:`sensorless.report.identify` (URDF arms: on the link the plant says is in
+  contact — eq. (8) may name an earlier one —, so identification given the link);
 * ``max_abs_tau_nm`` — largest commanded torque.
 """
 
