@@ -430,3 +430,73 @@ def test_monitor_events_equal_find_events_on_its_own_residual() -> None:
     # ≈ 0.16 s after the second one's decay: a second event
     assert len(offline) == 2 and offline[0]["start_s"] == 0.009
     assert offline[0]["link"] == 2 and offline[0]["peak_residual_nm"][1] < -0.1
+
+
+# ------------------------------------------------------------ what the review asked for
+def test_controlled_stop_never_passes_the_goal() -> None:
+    from sensorless.core.trajectory import ControlledStop
+
+    path = StraightPath(np.zeros(1), np.ones(1), 0.0, 2.0)
+    # at 1.0 s the quintic moves at ṡ = 30·0.25·0.25/2 = 0.9375 /s with s = 0.5 left: a 2 s
+    # stop would travel 0.9375 (> 0.5), so it is shortened to 2·0.5/0.9375 = 1.0667 s
+    stop = ControlledStop(path, 1.0, 2.0)
+    assert stop.duration == pytest.approx(2 * 0.5 / 0.9375, rel=1e-12)
+    q = [stop.sample(1.0 + u)[0][0] for u in np.linspace(0.0, 3.0, 301)]
+    assert max(q) == pytest.approx(1.0, abs=1e-12) and q[-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diff(q) >= -1e-15)  # and it never backs up
+    short = ControlledStop(path, 1.0, 0.1)  # 0.047 of path: the stop as asked
+    assert short.duration == 0.1
+    assert short.sample(2.0)[0][0] == pytest.approx(0.5 + 0.9375 * 0.05, rel=1e-12)
+
+
+def test_recover_puts_the_supervisor_back_to_free() -> None:
+    from sensorless.core.supervisor import Supervisor, SupervisorConfig
+
+    model = Planar2R()
+    mon = CollisionMonitor(
+        model, K, ThresholdDetector(0.1, 2), DT, supervisor=Supervisor(SupervisorConfig(), 2, DT)
+    )
+    recs = drive_at_rest(mon, const(0.0, 0.3, stop=50), range(0, 100))
+    # the push ended at 50 ms; r2 = 0.26 e^{−50 (t − 0.05)} is under 0.1 from 69 ms, and the
+    # quasi-static window (176 samples) has not yet cleared the episode by itself
+    assert recs[-1].collision and recs[-1].phase is Phase.COLLISION and not recs[-1].contact.any()
+    mon.recover(0.0995, "operator")
+    rec = drive_at_rest(mon, const(0.0, 0.0), range(100, 101))[0]
+    assert not rec.collision and rec.phase is Phase.FREE  # phase and latch agree
+
+
+def test_parts_must_agree_with_the_monitor() -> None:
+    from sensorless.core.supervisor import Supervisor, SupervisorConfig
+
+    model, det = Planar2R(), ThresholdDetector(0.1, 2)
+    with pytest.raises(ValueError, match="supervisor has 3 joints, the model 2"):
+        CollisionMonitor(model, K, det, DT, supervisor=Supervisor(SupervisorConfig(), 3, DT))
+    with pytest.raises(ValueError, match=r"supervisor period is 0\.01 s"):
+        CollisionMonitor(model, K, det, DT, supervisor=Supervisor(SupervisorConfig(), 2, 0.01))
+
+
+def test_monitor_resets_a_used_detector() -> None:
+    th = StateThresholds(a=(0.1, 0.1), b=(1.0, 1.0), c=(0.0, 0.0), coulomb=(0.0, 0.0))
+    det = TwoLevelDetector(th)
+    for k in range(10):  # an earlier session, moving fast
+        det.level(k * DT, np.array([5.0, 5.0]))
+    mon = CollisionMonitor(Planar2R(), K, det, DT)
+    rec = mon.step(0.0, Q_STAR, ZERO, ZERO)
+    fresh = TwoLevelDetector(th).level(0.0, ZERO)
+    np.testing.assert_array_equal(rec.level, fresh)  # no peak held over from before
+
+
+def test_hybrid_waits_for_a_trusted_direction() -> None:
+    from sensorless.core.supervisor import Supervisor, SupervisorConfig
+
+    model = Planar2R()
+    ct = ComputedTorqueController(model, 9.0, 6.0, Q_STAR)
+    task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, r_min=0.5), f_d=0.1)
+    ctl = TaskController(model, ct, StraightPath(Q_STAR, Q_STAR), DT, hybrid=task)
+    sup = Supervisor(SupervisorConfig(), 2, DT)
+    mon = CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, supervisor=sup, controller=ctl)
+    # a push of 0.3 N·m: over the 0.1 N·m threshold, under r_min = 0.5: HYBRID by the
+    # supervisor, yet the law has no direction it may trust: computed torque goes on
+    recs = drive_at_rest(mon, const(0.0, 0.3), range(0, 400))
+    assert recs[-1].phase is Phase.HYBRID
+    assert all(r.control is not None and r.control.s is None for r in recs)

@@ -83,3 +83,43 @@ def test_thresholds_must_match_the_observer(thresholds: Path, tmp_path: Path) ->
         DATA / "static_pose_p1.csv", "--out", tmp_path / "o",
     )  # fmt: skip
     assert p.returncode == 2 and "calibrate again" in p.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("--out", "{tmp}"), "is a folder, expected a file name"),
+        (("--out", "{log}"), "would overwrite an input file"),
+        (("--out", "{tmp}/t.toml", "--margin", "-1"), "argument --margin: expected a number > 0"),
+        (("--out", "{tmp}/t.toml", "--collision-factor", "1"), "expected a number > 1"),
+        (("--out", "{tmp}/t.toml", "--report", "{file}"), "--report .*is a file"),
+    ],
+)
+def test_calibrate_refuses_bad_outputs_before_writing(tmp_path: Path, args, message: str) -> None:
+    import re
+
+    (tmp_path / "file.txt").write_text("not a folder")
+    fill = {"tmp": tmp_path, "log": DATA / CAL[0], "file": tmp_path / "file.txt"}
+    argv = [a.format(**fill) for a in args]
+    p = _cli("calibrate", "--robot", EX / "robot.toml", DATA / CAL[0], *argv)
+    assert p.returncode == 2 and re.search(message, p.stderr), p.stderr
+    assert "Traceback" not in p.stderr
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["file.txt"]  # nothing written
+
+
+def test_calibrate_creates_the_folder_of_its_output(tmp_path: Path) -> None:
+    out = tmp_path / "out" / "ur10e" / "thresholds.toml"  # as in the README, on a fresh clone
+    p = _cli("calibrate", "--robot", EX / "robot.toml", DATA / CAL[0], "--out", out)
+    assert p.returncode == 0, p.stderr
+    assert out.is_file() and not list(out.parent.glob("*.partial"))
+
+
+def test_thresholds_of_another_robot_are_refused(thresholds: Path, tmp_path: Path) -> None:
+    other = tmp_path / "other.toml"
+    other.write_text(thresholds.read_text().replace('robot = "ur10e"', 'robot = "kuka_iiwa"'))
+    for command in ("analyze", "monitor"):
+        extra = ("--out", str(tmp_path / "o")) if command == "analyze" else ()
+        p = _cli(command, "--robot", EX / "robot.toml", "--thresholds", other,
+                 DATA / "collision_push_pose_1.csv", *extra)  # fmt: skip
+        assert p.returncode == 2 and "robot = 'kuka_iiwa'" in p.stderr, p.stderr
+    assert not (tmp_path / "o").exists()
