@@ -87,3 +87,20 @@ def test_missing_extra_is_named(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert "pip install 'sensorless[plot]'" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_run_removes_stale_outputs_of_an_earlier_run(tmp_path: Path) -> None:
+    # a folder that held a paper run: its 2R-only figures must not sit beside a Panda run
+    panda = PAPER_SCENARIO.parent / "panda" / "free_motion.toml"
+    text = panda.read_text().replace("duration = 3.0", "duration = 0.05")
+    scen = tmp_path / "short.toml"
+    scen.write_text(text)
+    out = tmp_path / "out"
+    out.mkdir()
+    for stale in ("stroboscopic.png", "contact_angle.png", "summary.json", "notes.txt"):
+        (out / stale).write_text("from an earlier run")
+    proc = _cli("run", str(scen), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert not (out / "stroboscopic.png").exists() and not (out / "contact_angle.png").exists()
+    assert (out / "notes.txt").exists()  # not ours: left alone
+    assert json.loads((out / "summary.json").read_text())["scenario"] == "panda_free_motion"
