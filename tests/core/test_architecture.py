@@ -23,10 +23,15 @@ print(obs.update(1e-3, [0.1, 0.2], [0.0, 0.0], m.g([0.1, 0.2])))
 """
 
 
-def test_core_imports_without_simulator() -> None:
-    proc = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True, check=False)
+def _python(code: str) -> str:
+    """Run ``code`` in a fresh interpreter; its stdout (it must succeed)."""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
-    assert "[0. 0.]" in proc.stdout.replace("-0.", "0.")
+    return proc.stdout
+
+
+def test_core_imports_without_simulator() -> None:
+    assert "[0. 0.]" in _python(CODE).replace("-0.", "0.")
 
 
 OFFLINE = """
@@ -44,11 +49,7 @@ print('ok')
 
 
 def test_offline_analysis_imports_without_simulator() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-c", OFFLINE], capture_output=True, text=True, check=False
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "ok" in proc.stdout
+    assert "ok" in _python(OFFLINE)
 
 
 def test_core_tests_import_no_simulator() -> None:
@@ -79,8 +80,4 @@ print("ok")
 
 
 def test_no_module_forces_a_matplotlib_backend() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-c", MATPLOTLIB_UNTOUCHED], capture_output=True, text=True, check=False
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert "ok" in proc.stdout
+    assert "ok" in _python(MATPLOTLIB_UNTOUCHED)
