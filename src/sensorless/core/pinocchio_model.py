@@ -26,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from sensorless.core.model import FloatArray, check_scalar
+from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,8 @@ class PinocchioModel:
         path = Path(urdf)
         if not path.is_file():
             raise FileNotFoundError(f"URDF not found: {path}")
-        full = pin.buildModelFromUrdf(str(path))
+        self._xml = urdf_xml(path)  # continuous joints as revolute (one q per joint)
+        full = pin.buildModelFromXML(self._xml)
         locked = dict(locked_joints or {})
         if locked:
             ids = []
@@ -102,6 +104,9 @@ class PinocchioModel:
                 q_ref[full.joints[jid].idx_q] = value
             full = pin.buildReducedModel(full, ids, q_ref)
         self.model = full
+        self.urdf = path
+        self.package_dirs = package_dirs(path)
+        self._geometry: Any = None
         if self.model.nq != self.model.nv:
             raise ValueError(
                 "only revolute/prismatic chains are supported:"
@@ -220,6 +225,21 @@ class PinocchioModel:
         if not self.model.existFrame(frame):
             raise ValueError(f"frame {frame!r} is not in the model")
         return int(self.model.getFrameId(frame))
+
+    def collision_geometry(self) -> Any:
+        """The URDF's collision shapes as a ``pin.GeometryModel`` (meshes loaded from the
+        package folders of :mod:`sensorless.core.urdf`), read once."""
+        if self._geometry is None:
+            try:
+                self._geometry = pin.buildGeomFromUrdfString(
+                    self.model,
+                    self._xml,
+                    pin.GeometryType.COLLISION,
+                    package_dirs=[str(d) for d in self.package_dirs],
+                )
+            except ValueError as exc:  # Pinocchio names the mesh it could not find
+                raise MeshNotFound(f"{self.urdf.name}: {exc}") from exc
+        return self._geometry
 
     def joint_placement(self, q: FloatArray, joint: str) -> pin.SE3:
         """World placement ``oMi`` of joint ``joint`` at ``q`` (n,) [rad] (a copy)."""
@@ -364,26 +384,79 @@ def _shape_points(shape: object, spacing: float) -> tuple[FloatArray, FloatArray
         )
     if isinstance(shape, fcl.Box):
         return _box_points(np.asarray(shape.halfSide, dtype=float), spacing)
+    if isinstance(shape, fcl.BVHModelBase) or hasattr(shape, "tri_indices"):
+        return _mesh_points(*mesh_arrays(shape), spacing)
     kind = type(shape).__name__
-    raise ValueError(f"collision shape {kind} is not supported (sphere, cylinder, capsule, box)")
+    raise ValueError(
+        f"collision shape {kind} is not supported (sphere, cylinder, capsule, box, mesh)"
+    )
+
+
+def mesh_arrays(shape: Any) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Vertices ``(v, 3)`` [m] (scale applied by the loader) and triangles ``(t, 3)`` of a
+    coal mesh."""
+    vertices = np.asarray(shape.vertices(), dtype=float)
+    tris = np.array(
+        [[t[0], t[1], t[2]] for t in (shape.tri_indices(i) for i in range(shape.num_tris))],
+        dtype=np.int64,
+    ).reshape(-1, 3)
+    return vertices, tris
+
+
+def _mesh_points(
+    vertices: FloatArray, tris: NDArray[np.int64], spacing: float
+) -> tuple[FloatArray, FloatArray]:
+    """About one point per ``spacing²`` of area on each triangle (its centroid and, on
+    large triangles, a barycentric lattice), with the triangle's outward normal (the
+    winding of a closed mesh: counter-clockwise seen from outside)."""
+    a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
+    cross = np.cross(b - a, c - a)
+    area2 = np.linalg.norm(cross, axis=1)
+    ok = area2 > 1e-14
+    a, b, c, cross, area2 = a[ok], b[ok], c[ok], cross[ok], area2[ok]
+    normal = cross / area2[:, None]
+    pts, nrm = [(a + b + c) / 3.0], [normal]
+    # large triangles: m subdivisions per side, points at the centres of the sub-triangles
+    m = np.ceil(np.sqrt(0.5 * area2) / spacing).astype(int)
+    for k in np.flatnonzero(m > 1):
+        mk = int(m[k])
+        i, j = np.meshgrid(np.arange(mk), np.arange(mk))
+        keep = (i + j) < mk
+        u = (i[keep] + 1.0 / 3.0) / mk
+        v = (j[keep] + 1.0 / 3.0) / mk
+        p = a[k] + np.outer(u, b[k] - a[k]) + np.outer(v, c[k] - a[k])
+        pts.append(p)
+        nrm.append(np.tile(normal[k], (len(p), 1)))
+    return np.vstack(pts), np.vstack(nrm)
 
 
 def surface_candidates(
-    model: PinocchioModel, urdf: str | Path, joint: int, spacing: float = 0.01
+    model: PinocchioModel, urdf: str | Path | None, joint: int, spacing: float = 0.01
 ) -> SurfaceCandidates:
-    """Points every ``spacing`` [m] on the collision primitives moved by ``joint`` (1-based).
+    """Points every ``spacing`` [m] on the collision shapes moved by ``joint`` (1-based).
 
-    The URDF's ``<collision>`` shapes (spheres, cylinders, capsules, boxes) are read with
-    ``pin.buildGeomFromUrdf``; points inside another shape of the same link are dropped
-    (e.g. a cylinder's end caps inside the spheres that make it a capsule).
+    The URDF's ``<collision>`` shapes — spheres, cylinders, capsules, boxes and meshes
+    (STL, DAE, OBJ, read by Pinocchio from the package folders) — come from
+    :meth:`PinocchioModel.collision_geometry` (``urdf`` None: the model's own URDF); points
+    inside another primitive of the same link are dropped (e.g. a cylinder's end caps inside
+    the spheres that make it a capsule).
     """
     check_scalar("spacing", spacing, "m")
     if not 1 <= joint <= model.n:
         raise ValueError(f"joint must be in 1..{model.n}, got {joint!r}")
-    geom = pin.buildGeomFromUrdf(model.model, str(urdf), pin.GeometryType.COLLISION)
+    if urdf is None or Path(urdf).resolve() == model.urdf.resolve():
+        geom = model.collision_geometry()
+    else:
+        geom = pin.buildGeomFromUrdf(
+            model.model,
+            str(urdf),
+            pin.GeometryType.COLLISION,
+            package_dirs=[str(d) for d in package_dirs(urdf)],
+        )
     shapes = [(o.geometry, o.placement) for o in geom.geometryObjects if o.parentJoint == joint]
     if not shapes:
-        raise ValueError(f"joint {joint} moves no collision geometry in {Path(urdf).name}")
+        name = Path(urdf).name if urdf is not None else model.urdf.name
+        raise ValueError(f"joint {joint} moves no collision geometry in {name}")
     pts, nrm = [], []
     for i, (shape, placement) in enumerate(shapes):
         p, n = _shape_points(shape, spacing)

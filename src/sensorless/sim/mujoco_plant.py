@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from sensorless.core.model import FloatArray, check_scalar, check_vector
+from sensorless.sim.mujoco_urdf import spec_from_urdf
 from sensorless.sim.obstacles import BoxObstacle, MountedObstacle, SphereObstacle
 from sensorless.sim.plant import PlantTruth, SimulationDiverged, check_duration
 
@@ -144,7 +145,7 @@ class MujocoPlant:
         check_scalar("timestep", timestep, "s")
         tc = max(2e-3, 2.0 * timestep) if contact_timeconst is None else contact_timeconst
         check_scalar("contact_timeconst", tc, "s")
-        spec = mujoco.MjSpec.from_file(str(path))
+        spec = spec_from_urdf(path)
         locked = dict(locked_joints or {})
         by_name = {j.name: j for j in spec.joints}
         for name in locked:
