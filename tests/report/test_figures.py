@@ -23,8 +23,9 @@ def _log(n: int, N: int = 50) -> RunLog:
     nan1 = np.full(N, math.nan)
     ints = np.zeros(N, dtype=np.int64)
     return RunLog(
-        t=t, q=z, qd=z, q_meas=z, qd_meas=z, q_ref=z, tau=z, tau_c=z, r=z, r_ref=z,
+        t=t, q=z, qd=z, q_meas=z, qd_meas=z, q_ref=z, tau=z, tau_cmd=z, tau_c=z, r=z, r_ref=z,
         level=np.full((N, n), 0.1), phase=ints, collision=ints, link=ints, contact_link=ints,
+        saturated=ints,
         contact_point=np.full((N, 3), math.nan), contact_force=np.zeros((N, 3)),
         f=np.zeros(N), f_d=nan1, s=nan1, s_d=nan1,
     )  # fmt: skip

@@ -32,14 +32,17 @@ def columns(N: int, n: int = 2) -> dict[str, np.ndarray]:
     """A contact-free, residual-free log of ``N`` samples (level 0.02 N·m) to edit."""
     c: dict[str, np.ndarray] = {
         k: np.zeros((N, n))
-        for k in ("q", "qd", "q_meas", "qd_meas", "q_ref", "tau", "tau_c", "r", "r_ref")
+        for k in ("q", "qd", "q_meas", "qd_meas", "q_ref", "tau", "tau_cmd", "tau_c", "r", "r_ref")
     }
     c["level"] = np.full((N, n), 0.02)
     c["contact_point"] = np.full((N, 3), np.nan)
     c["contact_force"] = np.zeros((N, 3))
     c.update({k: np.full(N, np.nan) for k in ("f", "f_d", "s", "s_d")})
     c.update(
-        {k: np.zeros(N, dtype=np.int64) for k in ("phase", "collision", "link", "contact_link")}
+        {
+            k: np.zeros(N, dtype=np.int64)
+            for k in ("phase", "collision", "link", "contact_link", "saturated")
+        }
     )
     return c
 

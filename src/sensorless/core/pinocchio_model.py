@@ -226,6 +226,30 @@ class PinocchioModel:
             raise ValueError(f"frame {frame!r} is not in the model")
         return int(self.model.getFrameId(frame))
 
+    @property
+    def effort_limit(self) -> FloatArray:
+        """URDF effort limits ``(n,)`` [N·m or N]; ``inf`` where the URDF gives none (0)."""
+        lim = np.asarray(self.model.effortLimit, dtype=float).copy()
+        lim[~(lim > 0)] = np.inf
+        return lim
+
+    @property
+    def velocity_limit(self) -> FloatArray:
+        """URDF velocity limits ``(n,)`` [rad/s or m/s]; ``inf`` where none (0)."""
+        lim = np.asarray(self.model.velocityLimit, dtype=float).copy()
+        lim[~(lim > 0)] = np.inf
+        return lim
+
+    @property
+    def position_limits(self) -> tuple[FloatArray, FloatArray]:
+        """URDF position limits ``(lower, upper)``, each ``(n,)`` [rad or m]; ``∓inf`` for
+        continuous joints (and where the URDF gives none)."""
+        lo = np.asarray(self.model.lowerPositionLimit, dtype=float).copy()
+        hi = np.asarray(self.model.upperPositionLimit, dtype=float).copy()
+        none = ~(hi > lo) | (np.abs(lo) >= 1e8) | (np.abs(hi) >= 1e8)
+        lo[none], hi[none] = -np.inf, np.inf
+        return lo, hi
+
     def collision_geometry(self) -> Any:
         """The URDF's collision shapes as a ``pin.GeometryModel`` (meshes loaded from the
         package folders of :mod:`sensorless.core.urdf`), read once."""

@@ -226,4 +226,29 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     else:
         out.update(identify_urdf(scenario, model, L, w, link))
     out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))
+    out.update(limits(model, L, Ts))
+    return out
+
+
+def limits(model: RobotModel, L: RunLog, Ts: float) -> dict[str, Any]:
+    """Effort saturation and the URDF's velocity and position limits over the run:
+    ``saturated_s`` (time some command exceeded its effort limit, so that the drive gave the
+    limit), ``saturated_joints`` (1-based), ``velocity_limit_ratio`` (largest ``|q̇_i| /
+    limit_i``; null without limits) and ``position_limit_joints`` (joints outside their
+    range at some sample)."""
+    sat = np.any(L.tau != L.tau_cmd, axis=0)
+    out: dict[str, Any] = {
+        "saturated_s": rounded(float(np.count_nonzero(L.saturated)) * Ts),
+        "saturated_joints": [int(j) + 1 for j in np.flatnonzero(sat)],
+        "velocity_limit_ratio": None,
+        "position_limit_joints": [],
+    }
+    vlim = getattr(model, "velocity_limit", None)
+    if vlim is not None and np.any(np.isfinite(vlim)):
+        out["velocity_limit_ratio"] = rounded(float(np.max(np.abs(L.qd) / vlim)), 4)
+    bounds = getattr(model, "position_limits", None)
+    if bounds is not None:
+        lo, hi = bounds
+        outside = np.any((L.q < lo) | (L.q > hi), axis=0)
+        out["position_limit_joints"] = [int(j) + 1 for j in np.flatnonzero(outside)]
     return out

@@ -86,6 +86,16 @@ def build_plant(scenario: Scenario) -> Plant:
     )
 
 
+def effort_limits(scenario: Scenario, model: RobotModel) -> FloatArray:
+    """Per-joint effort limits ``(n,)`` [N·m] the drives saturate at: the URDF's (``inf``
+    where it gives none, and for the analytic 2R); all ``inf`` with
+    ``robot.effort_limits = false``."""
+    lim = getattr(model, "effort_limit", None)
+    if lim is None or not scenario.robot.effort_limits:
+        return np.full(model.n, np.inf)
+    return np.asarray(lim, dtype=float)
+
+
 def build_sensors(scenario: Scenario, rng: np.random.Generator) -> JointSensors:
     """Encoders (seeded grid offsets) and the velocity estimate of ``[sensors]``."""
     sen, Ts = scenario.sensors, scenario.simulation.control_period
@@ -154,7 +164,10 @@ class RunLog:
     t : (N,) [s];  q, qd : (N, n) — true state [rad], [rad/s]
     q_meas, qd_meas : (N, n) — sensor reading [rad] and velocity estimate [rad/s]
     q_ref : (N, n) — free-motion reference [rad] (nan in hybrid)
-    tau : (N, n) — torque applied over ``[t_k, t_{k+1}]`` [N·m]
+    tau : (N, n) — torque applied over ``[t_k, t_{k+1}]`` [N·m]: the command saturated at the
+        URDF effort limits, what the drives deliver and the observer is given
+    tau_cmd : (N, n) — the controller's command before saturation [N·m]
+    saturated : (N,) int — 1 where some joint's command exceeded its effort limit
     tau_c : (N, n) — plant's mean contact joint torque over ``[t_{k−1}, t_k]`` [N·m]
     r : (N, n) — residual [N·m];  r_ref : (N, n) — eq. (7) applied to ``tau_c`` [N·m]
     level : (N, n) — contact level θ [N·m]
@@ -174,6 +187,7 @@ class RunLog:
     qd_meas: FloatArray
     q_ref: FloatArray
     tau: FloatArray
+    tau_cmd: FloatArray
     tau_c: FloatArray
     r: FloatArray
     r_ref: FloatArray
@@ -182,6 +196,7 @@ class RunLog:
     collision: np.ndarray
     link: np.ndarray
     contact_link: np.ndarray
+    saturated: np.ndarray
     contact_point: FloatArray
     contact_force: FloatArray
     f: FloatArray
@@ -207,6 +222,7 @@ class _Recorder:
                 "qd_meas",
                 "q_ref",
                 "tau",
+                "tau_cmd",
                 "tau_c",
                 "r",
                 "r_ref",
@@ -217,7 +233,10 @@ class _Recorder:
         self.cols["contact_force"] = np.zeros((N, 3))
         self.cols.update({k: np.full(N, np.nan) for k in ("f", "f_d", "s", "s_d")})
         self.cols.update(
-            {k: np.zeros(N, dtype=np.int64) for k in ("phase", "collision", "link", "contact_link")}
+            {
+                k: np.zeros(N, dtype=np.int64)
+                for k in ("phase", "collision", "link", "contact_link", "saturated")
+            }
         )
         self.component = hybrid_component
 
@@ -229,6 +248,7 @@ class _Recorder:
         q_m: FloatArray,
         qd_m: FloatArray,
         rec: MonitorRecord,
+        tau: FloatArray,
         r_ref: FloatArray,
         truth: PlantTruth,
         f_d: float,
@@ -236,7 +256,8 @@ class _Recorder:
         c = self.cols
         ctl = rec.command()
         c["q"][k], c["qd"][k], c["q_meas"][k], c["qd_meas"][k] = q, qd, q_m, qd_m
-        c["q_ref"][k], c["tau"][k], c["r"][k], c["r_ref"][k] = ctl.q_ref, ctl.tau, rec.r, r_ref
+        c["q_ref"][k], c["tau"][k], c["r"][k], c["r_ref"][k] = ctl.q_ref, tau, rec.r, r_ref
+        c["tau_cmd"][k], c["saturated"][k] = ctl.tau, bool(np.any(tau != ctl.tau))
         c["level"][k], c["tau_c"][k] = rec.level, truth.tau_c
         c["phase"][k], c["collision"][k], c["link"][k] = int(rec.phase), rec.collision, rec.link
         c["contact_link"][k] = truth.link
@@ -284,6 +305,7 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     phi = np.exp(-np.array(scenario.observer.K) * Ts)
     f_d = scenario.hybrid.f_d if scenario.hybrid is not None else math.nan
     log = _Recorder(N, model.n, scenario.hybrid.s_component if scenario.hybrid else 0)
+    limit = effort_limits(scenario, model)  # the drives saturate: what the observer sees
     tau, r_ref = np.zeros(model.n), np.zeros(model.n)
     r_ref_lp = LowPass(Ts, scenario.observer.residual_filter)  # the filter the residual has
     r_ref_lp.reset(r_ref)
@@ -293,11 +315,11 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
         q, qd = plant.q, plant.qd
         q_m, qd_m = sensors.read(q, qd)
         rec = monitor.step(t, q_m, qd_m, tau)
-        tau = rec.command().tau
+        tau = np.clip(rec.command().tau, -limit, limit)
         truth = plant.truth()
         if k:
             r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
-        log.record(k, q, qd, q_m, qd_m, rec, r_ref_lp.update(r_ref), truth, f_d)
+        log.record(k, q, qd, q_m, qd_m, rec, tau, r_ref_lp.update(r_ref), truth, f_d)
         if k < N - 1:
             plant.step(tau, Ts)
     wall = time.perf_counter() - wall0

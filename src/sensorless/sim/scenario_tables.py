@@ -37,13 +37,15 @@ def _choice(path: str, value: str, allowed: tuple[str, ...]) -> None:
 class RobotConfig:
     """``[robot]``: exactly one of ``model`` (an analytic model: ``"planar2r"``, the paper's
     arm, parameters in ``[robot.planar2r]``) or ``urdf``; ``locked_joints`` name → value
-    [rad or m] and ``gravity`` (3,) [m/s²] for URDF arms."""
+    [rad or m] and ``gravity`` (3,) [m/s²] for URDF arms; ``effort_limits``: the drives
+    saturate the command at the URDF's effort limits (what the observer then sees)."""
 
     model: str = ""
     urdf: str = ""
     planar2r: Planar2RParams = field(default_factory=Planar2RParams)
     locked_joints: dict[str, float] = field(default_factory=dict)
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    effort_limits: bool = True
 
     def __post_init__(self) -> None:
         if bool(self.model) == bool(self.urdf):
