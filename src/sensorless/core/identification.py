@@ -211,3 +211,61 @@ def locate_contact(
         if i != best and i not in near and e <= errors[best] + tolerance
     )
     return ContactLocation(best, forces[best], errors[best], ambiguous)
+
+
+@dataclass(frozen=True)
+class LocationIsolation:
+    """Result of :func:`isolate_by_location`.
+
+    Attributes
+    ----------
+    link : int — the link (1-based joint) whose surface explains ``r`` best
+    fit : float — its unexplained residual ``min ‖f J_cᵀ n − r‖`` [N·m]
+    consistent : tuple of int — every link whose best fit is within the tolerance of it
+        (the residual-consistent set; more than one: the residual does not decide)
+    fits : tuple of (int, float) — each link's best fit [N·m], in link order
+    """
+
+    link: int
+    fit: float
+    consistent: tuple[int, ...]
+    fits: tuple[tuple[int, float], ...]
+
+
+def isolate_by_location(
+    r: FloatArray,
+    candidates: dict[int, tuple[FloatArray, FloatArray]],
+    tolerance: float,
+) -> LocationIsolation:
+    """Which link was hit, from where on the robot a frictionless contact can explain ``r``.
+
+    Eq. (8) names the last joint whose residual is over threshold; a contact whose normal
+    passes through the axes of the joints after it leaves them at zero and eq. (8) names an
+    earlier link. Here every link's surface is tried instead (the residual-consistent set of
+    the contact particle filter, Manuelli and Tedrake 2016, in its static form): for each
+    candidate point of link ``j`` with Jacobian ``J`` ``(3, n)`` and inward normal ``n``, the
+    best pushing force ``f ≥ 0`` leaves ``‖f Jᵀn − r‖`` unexplained; a link's fit is its best
+    candidate's.
+
+    Parameters
+    ----------
+    r : (n,) — residual in quasi-static contact [N·m]
+    candidates : link → (Jacobians ``(k, 3, n)`` [m/rad], inward normals ``(k, 3)``)
+    tolerance : float — links within this [N·m] of the best fit are consistent too
+    """
+    if not candidates:
+        raise ValueError("candidates must name at least one link")
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be >= 0 N·m, got {tolerance!r}")
+    fits = []
+    for link in sorted(candidates):
+        J, N = candidates[link]
+        r = check_vector("r", r, np.asarray(J).shape[2])
+        a = np.einsum("kij,ki->kj", J, N)  # joint torque per unit normal force, (k, n)
+        aa = np.einsum("kj,kj->k", a, a)
+        f = np.where(aa > 0, np.maximum(a @ r, 0.0) / np.where(aa > 0, aa, 1.0), 0.0)
+        err = np.linalg.norm(f[:, None] * a - r[None, :], axis=1)
+        fits.append((link, float(err.min())))
+    best_link, best = min(fits, key=lambda x: (x[1], -x[0]))
+    consistent = tuple(j for j, e in fits if e <= best + tolerance)
+    return LocationIsolation(best_link, best, consistent, tuple(fits))

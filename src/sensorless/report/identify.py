@@ -113,3 +113,39 @@ def identify_urdf(
         else f"unique within {rep.location_radius} m among {len(P)} candidates"
     )
     return out
+
+
+def isolate_urdf(scenario: Scenario, model: RobotModel, L: RunLog, w: np.ndarray) -> dict[str, Any]:
+    """Isolation by contact location over every link's surface (beside eq. 8): the mean
+    residual and measured ``q`` over window ``w``; candidates every ``location_spacing``."""
+    from sensorless.core.identification import isolate_by_location
+    from sensorless.core.pinocchio_model import (
+        PinocchioModel,
+        candidate_jacobians,
+        surface_candidates,
+    )
+
+    if not isinstance(model, PinocchioModel):
+        raise TypeError("location isolation needs a PinocchioModel")
+    q = L.q_meas[w].mean(axis=0)
+    r = L.r[w].mean(axis=0)
+    geom = model.collision_geometry()
+    links = sorted({int(o.parentJoint) for o in geom.geometryObjects if o.parentJoint > 0})
+    cands = {}
+    for j in links:
+        _, N, J = candidate_jacobians(
+            model, q, surface_candidates(model, None, j, scenario.report.location_spacing)
+        )
+        cands[j] = (J, N)
+    tol = scenario.report.location_tolerance * float(np.linalg.norm(r))
+    iso = isolate_by_location(r, cands, tol)
+    return {
+        "isolated_link_location": iso.link,
+        "isolation_location_set": list(iso.consistent),
+        "isolation_location_fit_nm": rounded(iso.fit, 6),
+        "isolation_location_note": (
+            f"links {list(iso.consistent)} explain r within {tol:.3g} N·m"
+            if len(iso.consistent) > 1
+            else f"only link {iso.link} explains r within {tol:.3g} N·m"
+        ),
+    }

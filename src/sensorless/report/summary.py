@@ -38,7 +38,7 @@ import numpy as np
 
 from sensorless.core.model import RobotModel
 from sensorless.core.planar2r import Planar2R
-from sensorless.report.identify import identify_planar2r, identify_urdf, rounded
+from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunLog, RunResult
 from sensorless.sim.scenario import Scenario
@@ -224,7 +224,11 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     elif isinstance(model, Planar2R):
         out.update(identify_planar2r(model, L, w, iso))
     else:
-        out.update(identify_urdf(scenario, model, L, w, link))
+        try:  # a shape that cannot serve identification must not stop the summary
+            out.update(identify_urdf(scenario, model, L, w, link))
+            out.update(isolate_urdf(scenario, model, L, w))
+        except ValueError as exc:
+            out["identification_note"] = f"identification not possible: {exc}"
     out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))
     out.update(limits(model, L, Ts))
     return out
