@@ -1,4 +1,6 @@
-"""Write one contact scenario per Panda link from ``free_motion.toml``.
+"""Write one contact scenario per Panda link from ``free_motion.toml``, with the placement of
+``sensorless scenario new`` (:func:`sensorless.sim.generate.place_obstacle`) on the fixed
+motion of that file.
 
 For link ``i``: run the free motion, take the configuration at half the move (peak speed;
 then at 35, 65, 20, 80 %), find the point of link ``i``'s collision surface that moves
@@ -13,62 +15,37 @@ the reason is printed. Run from the repository root:
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
-import numpy as np
-
-from sensorless.core.pinocchio_model import candidate_jacobians, surface_candidates
-from sensorless.sim.obstacles import SphereObstacle
+from sensorless.core.pinocchio_model import PinocchioModel, surface_candidates
+from sensorless.sim.generate import (
+    DAMPING,
+    FRACTIONS,
+    MASS,
+    MIN_NORMAL_SPEED,
+    RADIUS,
+    STIFFNESS,
+    place_obstacle,
+)
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
-RADIUS, STIFFNESS, DAMPING, MASS = 0.05, 1000.0, 20.0, 0.5
-MIN_NORMAL_SPEED = 0.1  # m/s: a collision, not a touch
-FRACTIONS = (0.5, 0.35, 0.65, 0.2, 0.8)  # of the move: when the hit is sought
-
-
-def _place(free, model, log, link: int, fraction: float, surfaces):
-    """Sphere center for ``link`` hit at ``fraction`` of the move, or None."""
-    traj = free.motion
-    t_hit = traj.t_start + fraction * traj.move_time
-    k = round(t_hit / free.simulation.control_period)
-    q, qd = log.q[k], log.qd[k]
-    samples = range(0, k + 80, 5)  # the path up to 80 ms after t_hit (the arm stops), 5 ms
-    world = {
-        j: np.array([candidate_jacobians(model, log.q[i], c)[0] for i in samples])
-        for j, c in surfaces.items()
-        if j != link
-    }
-    cand = surface_candidates(model, free.urdf, link, spacing=0.005)
-    P, N, J = candidate_jacobians(model, q, cand)
-    v_out = -np.einsum("kij,j,ki->k", J, qd, N)  # speed along the outward normal
-    for idx in np.argsort(-v_out)[:400]:
-        if v_out[idx] < MIN_NORMAL_SPEED:
-            return None
-        center = P[idx] - N[idx] * (RADIUS + 0.001)
-        if any(np.linalg.norm(w - center, axis=2).min() <= RADIUS + 0.005 for w in world.values()):
-            continue  # another link passes through the sphere
-        sphere = SphereObstacle(tuple(center), RADIUS, STIFFNESS, DAMPING, MASS)
-        L = run(dataclasses.replace(free, obstacles=(sphere,))).log
-        hit = np.flatnonzero(L.contact_link)
-        if hit.size and L.contact_link[hit[0]] == link:
-            return center, float(v_out[idx]), float(L.t[hit[0]]), t_hit
-    return None
 
 
 def main() -> None:
     base_text = (HERE / "free_motion.toml").read_text(encoding="utf-8")
     free = load_scenario(HERE / "free_motion.toml")
     model = build_model(free)
+    if not isinstance(model, PinocchioModel):
+        raise SystemExit("free_motion.toml must be a URDF robot")
     log = run(free).log
     head = base_text.split("[[obstacles]]")[0]
     surfaces = {j: surface_candidates(model, free.urdf, j, spacing=0.01) for j in range(1, 8)}
     for link in range(1, model.n + 1):
         placed = None
         for fraction in FRACTIONS:
-            placed = _place(free, model, log, link, fraction, surfaces)
+            placed = place_obstacle(free, model, log, link, fraction, surfaces)
             if placed is not None:
                 break
         if placed is None:
@@ -78,7 +55,7 @@ def main() -> None:
                 " it that no other link sweeps"
             )
             continue
-        center, speed, onset, t_hit = placed
+        center, speed, onset, t_hit = placed.center, placed.speed, placed.onset, placed.t_hit
         text = head.replace('name = "panda_free_motion"', f'name = "panda_link{link}"')
         text = text.replace(
             "with the obstacle out of reach:\n# the free-motion reference for the contact"

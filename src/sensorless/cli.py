@@ -4,7 +4,8 @@
 * ``sensorless calibrate --robot ROBOT.toml LOG... --out THRESHOLDS.toml`` — thresholds;
 * ``sensorless analyze --robot ROBOT.toml --thresholds THRESHOLDS.toml LOG --out DIR``;
 * ``sensorless monitor --robot ROBOT.toml --thresholds THRESHOLDS.toml LOG`` — replay a log
-  sample by sample through the live-robot monitor, one JSON line per event.
+  sample by sample through the live-robot monitor, one JSON line per event;
+* ``sensorless scenario new --urdf URDF --out FILE.toml`` — a collision scenario for any arm.
 """
 
 from __future__ import annotations
@@ -216,6 +217,23 @@ def _above(bound: float) -> Callable[[str], float]:
     return parse
 
 
+def _scenario_new(args: argparse.Namespace) -> int:
+    from sensorless.sim.generate import new_scenario
+
+    out = _output_file(args.out, ())
+    gen = new_scenario(args.urdf, Path.cwd(), args.link, args.speed, args.seed)
+    tmp = out.with_name(out.name + ".partial")
+    tmp.write_text(gen.text, encoding="utf-8")
+    tmp.replace(out)
+    p = gen.placement
+    print(
+        f"wrote {out}: link {gen.link_name} (joint {p.link}) meets the obstacle at"
+        f" {p.speed:.3f} m/s, contact at {p.onset:.3f} s"
+        f" (motion {gen.attempts} drawn from seed {args.seed})"
+    )
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sensorless", description=__doc__)
     parser.add_argument("--version", action="version", version=f"sensorless {__version__}")
@@ -243,6 +261,17 @@ def _parser() -> argparse.ArgumentParser:
     p_an.add_argument("log", help="CSV log")
     p_an.add_argument("--out", required=True, help="output folder")
     p_an.set_defaults(func=_analyze)
+    p_sc = sub.add_parser("scenario", help="make scenario files")
+    sc_sub = p_sc.add_subparsers(dest="scenario_command", required=True)
+    p_new = sc_sub.add_parser("new", help="a collision scenario for any serial arm from its URDF")
+    p_new.add_argument("--urdf", required=True, help="URDF path, or example-robot-data:<path>")
+    p_new.add_argument("--out", required=True, help="scenario TOML to write")
+    p_new.add_argument("--link", default=None, help="URDF link to hit (default: the last one)")
+    p_new.add_argument(
+        "--speed", type=_above(0.0), default=0.5, help="normal speed of the hit [m/s] (0.5)"
+    )
+    p_new.add_argument("--seed", type=_count, default=0, help="seed of the drawn motion (0)")
+    p_new.set_defaults(func=_scenario_new)
     p_mon = sub.add_parser("monitor", help="replay a log through the live monitor (JSON lines)")
     p_mon.add_argument("--robot", required=True, help="robot TOML")
     p_mon.add_argument("--thresholds", required=True, help="thresholds TOML from calibrate")
@@ -256,13 +285,14 @@ EXTRAS = {"matplotlib": "plot", "mujoco": "sim"}  # optional module → the extr
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sensorless`` console script and of ``python -m sensorless``."""
+    from sensorless.core.urdf import MeshNotFound
     from sensorless.offline.logfile import LogError
     from sensorless.sim.plant import SimulationDiverged
 
     args = _parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ConfigError, SimulationDiverged, LogError) as exc:
+    except (ConfigError, SimulationDiverged, LogError, MeshNotFound) as exc:
         print(f"sensorless: error: {exc}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
