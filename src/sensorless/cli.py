@@ -23,6 +23,7 @@ from sensorless.config import ConfigError
 RUN_OUTPUTS = (
     "summary.json", "log.csv", "residuals.png", "joint_velocities.png", "torques.png",
     "contact_force.png", "force_norm.png", "s.png", "stroboscopic.png", "contact_angle.png",
+    "stroboscopic_3d.png",
 )  # fmt: skip
 ANALYZE_OUTPUTS = ("summary.json", "residuals.csv", "residuals.png", "torques.png")
 REPORT_OUTPUTS = ("summary.json", "roc.png")

@@ -22,10 +22,20 @@ from sensorless.sim.runner import RunResult
 from sensorless.sim.scenario import Scenario
 
 
-def _events(ax: Axes, result: RunResult) -> None:
-    for t in (result.detection_time, result.switch_time):
+def _events(ax: Axes, result: RunResult, label: bool = True) -> None:
+    for t, name in ((result.detection_time, "collision"), (result.switch_time, "hybrid")):
         if t is not None:
             ax.axvline(t, color="k", linestyle="-.", linewidth=0.8)
+            if label:
+                ax.annotate(
+                    f"{name} {t:.3f} s",
+                    (t, 1.0),
+                    xycoords=("data", "axes fraction"),
+                    xytext=(2, -2),
+                    textcoords="offset points",
+                    fontsize=7,
+                    va="top",
+                )
 
 
 def _timeplot(result: RunResult, ylabel: str, title: str) -> tuple[Figure, Axes]:
@@ -45,13 +55,18 @@ def residual_figure(scenario: Scenario, result: RunResult) -> Figure:
     n = L.r.shape[1]
     fig = Figure(figsize=(8, 1.3 * n + 1.2), layout="constrained")
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    factor = scenario.detection.collision_factor
     for j, ax in enumerate(axes):
         ax.plot(L.t, L.r[:, j], label="residual r")
         ax.plot(L.t, L.r_ref[:, j], "--", linewidth=0.9, label="eq. (7) of the true τ_c")
-        ax.plot(L.t, L.level[:, j], color="r", linewidth=0.6, label="contact level")
-        ax.plot(L.t, -L.level[:, j], color="r", linewidth=0.6)
+        ax.plot(L.t, L.level[:, j], color="tab:orange", linewidth=0.6, label="contact level θ")
+        ax.plot(L.t, -L.level[:, j], color="tab:orange", linewidth=0.6)
+        if factor > 1.0:
+            up = factor * L.level[:, j]
+            ax.plot(L.t, up, color="r", linewidth=0.6, label=f"collision level {factor:g} θ")
+            ax.plot(L.t, -up, color="r", linewidth=0.6)
         ax.set_ylabel(f"r{j + 1} [N·m]")
-        _events(ax, result)
+        _events(ax, result, label=j == 0)
     axes[0].legend(fontsize=7, loc="upper left")
     axes[0].set_title(f"{scenario.name}: residuals (paper Fig. 3); detection, switch dash-dotted")
     axes[-1].set_xlabel("t [s]")
@@ -83,10 +98,62 @@ def stroboscopic(scenario: Scenario, result: RunResult, every: float = 0.25) -> 
     return fig
 
 
+def stroboscopic_3d(scenario: Scenario, result: RunResult, every: float = 0.1) -> Figure:
+    """A URDF arm every ``every`` seconds (its joint origins joined), the obstacles and the
+    contact points, in 3-D, coloured by phase (blue free, orange collision, green hybrid)."""
+    import pinocchio as pin
+
+    from sensorless.sim.obstacles import BoxObstacle, SphereObstacle
+    from sensorless.sim.runner import build_model
+
+    L = result.log
+    model = build_model(scenario)
+    m = model.model  # type: ignore[attr-defined]
+    d = m.createData()
+    fig = Figure(figsize=(7, 6), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    colors = {Phase.FREE: "tab:blue", Phase.COLLISION: "tab:orange", Phase.HYBRID: "tab:green"}
+    step = max(1, round(every / scenario.simulation.control_period))
+    seen = []
+    for k in range(0, L.t.size, step):
+        pin.forwardKinematics(m, d, L.q[k])
+        pts = np.array([d.oMi[i].translation for i in range(m.njoints)])
+        seen.append(pts)
+        color = colors[Phase(int(L.phase[k]))]
+        ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", color=color, ms=2, lw=1, alpha=0.6)
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+    for obs in scenario.obstacles:
+        c = np.asarray(obs.center, dtype=float)
+        if isinstance(obs, SphereObstacle):
+            ax.plot_wireframe(
+                c[0] + obs.radius * np.cos(u) * np.sin(v),
+                c[1] + obs.radius * np.sin(u) * np.sin(v),
+                c[2] + obs.radius * np.cos(v),
+                color="0.6",
+                linewidth=0.4,
+            )
+        elif isinstance(obs, BoxObstacle):
+            ax.scatter(*c, color="0.6", marker="s", s=40)
+    hit = np.isfinite(L.contact_point[:, 0])
+    if hit.any():
+        p = L.contact_point[hit]
+        ax.scatter(p[:, 0], p[:, 1], p[:, 2], color="tab:red", marker="*", s=30, label="contact")
+        ax.legend(fontsize=8)
+    allpts = np.vstack(seen + [np.asarray(o.center, dtype=float)[None] for o in scenario.obstacles])
+    ax.set_box_aspect(tuple(np.maximum(np.ptp(allpts, axis=0), 0.05)))  # metres look like metres
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{scenario.name}: the arm every {every:g} s (blue free, orange collision)")
+    return fig
+
+
 def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
     """The figure set of a run, by file name."""
     L = result.log
     n = L.q.shape[1]
+    if n != scenario.n:
+        raise ValueError(f"the log has {n} joints, the scenario {scenario.n}")
     figs: dict[str, Figure] = {"residuals.png": residual_figure(scenario, result)}
 
     fig, ax = _timeplot(result, "q̇ [rad/s]", "Joint velocities, measured (true dotted) — Fig. 4")
@@ -119,6 +186,8 @@ def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
         ax.legend(fontsize=8)
         figs["s.png"] = fig
 
+    if scenario.robot.urdf:
+        figs["stroboscopic_3d.png"] = stroboscopic_3d(scenario, result)
     circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
     if scenario.robot.model == "planar2r" and circles:
         figs["stroboscopic.png"] = stroboscopic(scenario, result)
