@@ -16,8 +16,8 @@ demo: $(STAMP)
 	$(VENV)/bin/sensorless run scenarios/paper_2r.toml --out out/paper_2r
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks scenarios
-	$(VENV)/bin/ruff format --check src tests benchmarks scenarios
+	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
+	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
 	$(PY) -m pytest
 

@@ -409,7 +409,7 @@ def _shape_points(shape: object, spacing: float) -> tuple[FloatArray, FloatArray
     if isinstance(shape, fcl.Box):
         return _box_points(np.asarray(shape.halfSide, dtype=float), spacing)
     if isinstance(shape, fcl.BVHModelBase) or hasattr(shape, "tri_indices"):
-        return _mesh_points(*mesh_arrays(shape), spacing)
+        return _mesh_points(*hull_arrays(shape), spacing)
     kind = type(shape).__name__
     raise ValueError(
         f"collision shape {kind} is not supported (sphere, cylinder, capsule, box, mesh)"
@@ -427,12 +427,27 @@ def mesh_arrays(shape: Any) -> tuple[FloatArray, NDArray[np.int64]]:
     return vertices, tris
 
 
+def hull_arrays(shape: Any) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Vertices ``(v, 3)`` [m] and outward-wound triangles ``(t, 3)`` of a coal mesh's convex
+    hull (qhull, through coal). Contact candidates sit on the hull: it is what MuJoCo collides
+    with, a shell around the link, and its winding is outward by construction — a mesh's own
+    winding need not be."""
+    if shape.convex is None:
+        shape.buildConvexHull(True, "Qt")
+    cv = shape.convex
+    vertices = np.asarray(cv.points(), dtype=float)
+    tris = np.array(
+        [[cv.polygons(i)[j] for j in range(3)] for i in range(cv.num_polygons)], dtype=np.int64
+    ).reshape(-1, 3)
+    return vertices, tris
+
+
 def _mesh_points(
     vertices: FloatArray, tris: NDArray[np.int64], spacing: float
 ) -> tuple[FloatArray, FloatArray]:
     """About one point per ``spacing²`` of area on each triangle (its centroid and, on
-    large triangles, a barycentric lattice), with the triangle's outward normal (the
-    winding of a closed mesh: counter-clockwise seen from outside)."""
+    large triangles, a barycentric lattice), with the triangle's outward normal (triangles
+    wound counter-clockwise seen from outside, as :func:`hull_arrays` gives them)."""
     a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
     cross = np.cross(b - a, c - a)
     area2 = np.linalg.norm(cross, axis=1)
