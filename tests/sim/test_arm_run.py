@@ -63,6 +63,8 @@ def test_detection_and_isolation(summaries, link: int) -> None:
     assert all(p < THRESHOLD for p in peaks[iso:link])
     if iso < link:
         assert "moment arm" in s["isolation_note"]
+    # isolation by contact location over every link's surface names the link hit
+    assert s["isolated_link_location"] == link and link in s["isolation_location_set"]
 
 
 @pytest.mark.parametrize("link", LINKS)
