@@ -447,7 +447,9 @@ def _mesh_points(
 ) -> tuple[FloatArray, FloatArray]:
     """About one point per ``spacing²`` of area on each triangle (its centroid and, on
     large triangles, a barycentric lattice), with the triangle's outward normal (triangles
-    wound counter-clockwise seen from outside, as :func:`hull_arrays` gives them)."""
+    wound counter-clockwise seen from outside, as :func:`hull_arrays` gives them); and
+    points every ``spacing`` along each edge, vertices included, once per face that meets
+    there with that face's normal (the normal cone of an edge or vertex, sampled)."""
     a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
     cross = np.cross(b - a, c - a)
     area2 = np.linalg.norm(cross, axis=1)
@@ -466,6 +468,15 @@ def _mesh_points(
         p = a[k] + np.outer(u, b[k] - a[k]) + np.outer(v, c[k] - a[k])
         pts.append(p)
         nrm.append(np.tile(normal[k], (len(p), 1)))
+    # edges and vertices: a contact there pushes along any normal of the cone of the faces
+    # that meet there; each face that meets an edge point or a vertex lends its normal
+    for e0, e1 in ((a, b), (b, c), (c, a)):
+        length = np.linalg.norm(e1 - e0, axis=1)
+        steps = np.maximum(1, np.ceil(length / spacing).astype(int))
+        for e in range(len(e0)):
+            u = np.arange(steps[e] + 1)[:, None] / steps[e]  # the vertex e0 included
+            pts.append(e0[e] + u * (e1[e] - e0[e]))
+            nrm.append(np.tile(normal[e], (len(u), 1)))
     return np.vstack(pts), np.vstack(nrm)
 
 
