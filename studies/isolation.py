@@ -52,9 +52,17 @@ def one(task: tuple[str, str, str, int]) -> dict:
         return {"arm": arm, "link": link, "seed": seed, "error": str(exc)[:120]}
     sc = scenario_from_dict(tomllib.loads(gen.text), Path("."))
     s = summarize(sc, run(sc), build_model(sc))
-    keys = ("true_link", "isolated_link", "isolated_link_location", "isolation_location_set",
-            "quasi_static_contact", "detection_delay_s", "false_alarms")  # fmt: skip
+    keys = ("true_link", "isolated_link", "isolated_link_location", "isolated_link_combined",
+            "isolation_location_set", "quasi_static_contact", "detection_delay_s",
+            "false_alarms")  # fmt: skip
     return {"arm": arm, "link": link, "seed": seed, **{k: s.get(k) for k in keys}}
+
+
+def uniq(ok: list[dict]) -> str:
+    """Best-fit accuracy over the hits whose consistent set is one link (identifiable)."""
+    one = [r for r in ok if len(r["isolation_location_set"] or []) == 1]
+    right = sum(r["isolated_link_location"] == r["true_link"] for r in one)
+    return f"{right}/{len(one)} ({100 * right / max(len(one), 1):.0f} %)"
 
 
 def main() -> None:
@@ -68,9 +76,11 @@ def main() -> None:
             tasks.append((arm, rel, links[int(rng.integers(len(links)))], 1000 + i))
     with ProcessPoolExecutor(workers) as pool:
         rows = list(pool.map(one, tasks))
-    head = "| arm | hits | no clean hit | eq. (8) right | location set ∋ true | location chosen |"
-    print(head)
-    print("|---|---|---|---|---|---|")
+    print(
+        "| arm | hits | no clean hit | eq. (8) | location set ∋ true | location best fit"
+        " | set ∩ ≥ eq. (8), most proximal | unique set: best fit |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for arm in [*ARMS, "all"]:
         sel = [r for r in rows if arm in ("all", r["arm"])]
         ok = [r for r in sel if "error" not in r and r["true_link"] and r["quasi_static_contact"]]
@@ -85,6 +95,8 @@ def main() -> None:
             f" {frac(lambda r: r['isolated_link'] == r['true_link'])} |"
             f" {frac(lambda r: r['true_link'] in (r['isolation_location_set'] or []))} |"
             f" {frac(lambda r: r['isolated_link_location'] == r['true_link'])} |"
+            f" {frac(lambda r: r['isolated_link_combined'] == r['true_link'])} |"
+            f" {uniq(ok)} |"
         )
     wrong = [
         r
