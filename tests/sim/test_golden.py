@@ -61,7 +61,11 @@ def test_log_reproduced(case) -> None:
             assert 0 < moved < 0.05 * np.abs(old).max(), key  # it did change, and little
         elif key in LAST_BIT:
             np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
-        else:
+        elif name == "panda_link7":
+            # MuJoCo's own arithmetic changes in its last bits between releases (4.0.1 froze
+            # this file; 4.1.0 differs by 1 ulp after the contact): equal to 1e-9, not bit for bit
+            np.testing.assert_allclose(new, golden[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        else:  # the RK4 plant is numpy alone: bit for bit
             np.testing.assert_array_equal(new, golden[key], err_msg=key)
 
 
