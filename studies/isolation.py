@@ -18,10 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from sensorless.config import ConfigError
-from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.report.summary import summarize
 from sensorless.robots import example_robot_data_urdf
-from sensorless.sim.generate import _locked, _moving_joints, new_scenario
+from sensorless.sim.generate import arm_model, hittable_links, new_scenario
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import scenario_from_dict
 
@@ -34,14 +33,7 @@ ARMS = {
 
 def link_names(rel: str) -> list[str]:
     """URDF links carried by a moving joint and with collision geometry."""
-    urdf = example_robot_data_urdf(rel)
-    model = PinocchioModel(urdf, _locked(PinocchioModel(urdf)))
-    names = []
-    for j in _moving_joints(model):
-        names.append(
-            next(f.name for f in model.model.frames if f.parentJoint == j and f.type.name == "BODY")
-        )
-    return names
+    return hittable_links(arm_model(example_robot_data_urdf(rel))[0])
 
 
 def one(task: tuple[str, str, str, int]) -> dict:

@@ -194,11 +194,6 @@ class MonitorRecord:
     event: CollisionEvent | None
     control: ControlOutput | None
 
-    @property
-    def tau(self) -> FloatArray | None:
-        """Torque command (n,) [N·m], or None without a controller."""
-        return None if self.control is None else self.control.tau
-
     def command(self) -> ControlOutput:
         """The controller's output; ``RuntimeError`` if the monitor drives no controller."""
         if self.control is None:

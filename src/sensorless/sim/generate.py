@@ -149,8 +149,6 @@ def _vec(values: np.ndarray | tuple[float, ...] | list[float], digits: int = 6) 
 
 def _locked(model: PinocchioModel) -> dict[str, float]:
     """Prismatic joints (grippers) locked at 0, or at the nearest end of their range."""
-    import pinocchio as pin
-
     out = {}
     for jid in range(1, model.model.njoints):
         shortname = model.model.joints[jid].shortname()
@@ -158,7 +156,6 @@ def _locked(model: PinocchioModel) -> dict[str, float]:
             i = model.model.joints[jid].idx_q
             lo, hi = model.model.lowerPositionLimit[i], model.model.upperPositionLimit[i]
             out[model.model.names[jid]] = float(np.clip(0.0, lo, hi)) if hi > lo else 0.0
-    del pin
     return out
 
 
@@ -276,6 +273,25 @@ def _moving_joints(model: PinocchioModel) -> list[int]:
     return sorted({int(o.parentJoint) for o in geom.geometryObjects if o.parentJoint > 0})
 
 
+def _link_of_joint(model: PinocchioModel, joint: int) -> str:
+    """The URDF link that joint ``joint`` (1-based) moves."""
+    return next(
+        f.name for f in model.model.frames if f.parentJoint == joint and f.type.name == "BODY"
+    )
+
+
+def arm_model(urdf: Path) -> tuple[PinocchioModel, dict[str, float]]:
+    """The arm as the generator sees it: the URDF with its prismatic joints locked, and
+    those locked joints (name → value)."""
+    locked = _locked(PinocchioModel(urdf))
+    return PinocchioModel(urdf, locked), locked
+
+
+def hittable_links(model: PinocchioModel) -> list[str]:
+    """URDF links that a joint moves and that carry collision geometry, base to tip."""
+    return [_link_of_joint(model, j) for j in _moving_joints(model)]
+
+
 def _document(name: str, spec: str, locked, q0, q_goal, T: float, thresholds) -> str:
     duration = round(0.2 + max(T + 0.5, 0.5 * T + 1.3), 3)
     return free_motion_document(name, spec, locked, q0, q_goal, T, duration, thresholds)
@@ -301,17 +317,14 @@ def new_scenario(
     if not (math.isfinite(speed) and speed > 0):
         raise ConfigError(f"--speed must be > 0 m/s, got {speed!r}")
     urdf = resolve_urdf(urdf_spec, base)
-    locked = _locked(PinocchioModel(urdf))
-    model = PinocchioModel(urdf, locked)
+    model, locked = arm_model(urdf)
     moving = _moving_joints(model)
     if not moving:
         raise ConfigError(f"{urdf.name} has no collision geometry on a moving link")
     joint = _joint_of_link(model, link) if link else moving[-1]
     if joint not in moving:
         raise ConfigError(f"--link {link!r} carries no collision geometry in {urdf.name}")
-    link_name = link or next(
-        f.name for f in model.model.frames if f.parentJoint == joint and f.type.name == "BODY"
-    )
+    link_name = link or _link_of_joint(model, joint)
     title = name or f"{urdf.stem}_{link_name}"
     n = model.n
     lo, hi = model.position_limits
