@@ -13,12 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+import tempfile
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 
 from sensorless import __version__
-from sensorless.config import ConfigError
+from sensorless.config import ConfigError, InputError
 
 RUN_OUTPUTS = (
     "summary.json", "log.csv", "residuals.png", "joint_velocities.png", "torques.png",
@@ -29,54 +32,37 @@ ANALYZE_OUTPUTS = ("summary.json", "residuals.csv", "residuals.png", "torques.pn
 REPORT_OUTPUTS = ("summary.json", "roc.png")
 
 
-def _prepare_out(path: str, outputs: tuple[str, ...], inputs: tuple[str, ...] = ()) -> Path:
-    """Create the output folder and remove what an earlier run of the same command wrote
-    there (so that no file of another run sits beside the new ones); ``summary.json``, which
-    marks a complete folder, is written last. Errors name the folder."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: is a file, expected a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot create the folder: {exc.strerror}") from exc
-    resolved_inputs = {Path(p).resolve() for p in inputs}
-    for name in outputs:
-        target = out / name
-        if target.resolve() in resolved_inputs:
-            raise ConfigError(f"--out {out}: would overwrite the input {target}")
-        target.unlink(missing_ok=True)
-    return out
-
-
-def _output_file(path: str, inputs: tuple[str, ...]) -> Path:
+def _output_file(path: str, inputs: tuple[str, ...], flag: str = "--out") -> Path:
     """A file to write (its folder is created); never a folder, never one of the inputs."""
     out = Path(path)
     if out.is_dir():
-        raise ConfigError(f"--out {out}: is a folder, expected a file name")
+        raise ConfigError(f"{flag} {out}: is a folder, expected a file name")
     if out.resolve() in {Path(p).resolve() for p in inputs}:
-        raise ConfigError(f"--out {out}: would overwrite an input file")
+        raise ConfigError(f"{flag} {out}: would overwrite an input file; name a new file")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"--out {out}: cannot create its folder: {exc.strerror}") from exc
+        raise ConfigError(f"{flag} {out}: cannot create its folder: {exc.strerror}") from exc
+    if out.exists() and not os.access(out, os.W_OK):
+        raise ConfigError(f"{flag} {out}: is not writable")
     return out
 
 
 def _run(args: argparse.Namespace) -> int:
     from sensorless.report.figures import write_figures
-    from sensorless.report.files import write_log_csv, write_summary
+    from sensorless.report.files import staged_folder, write_log_csv, write_summary
     from sensorless.report.summary import summarize
     from sensorless.sim.runner import build_model, run
     from sensorless.sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    out = _prepare_out(args.out, RUN_OUTPUTS, (args.scenario,))
-    result = run(scenario, seed=args.seed)
-    write_log_csv(result.log, out / "log.csv")
-    figs = write_figures(scenario, result, out)
-    summary = summarize(scenario, result, build_model(scenario))
-    write_summary(summary, out / "summary.json")  # last: its presence means complete
+    out = Path(args.out)
+    with staged_folder(out, RUN_OUTPUTS, (args.scenario,)) as stage:
+        result = run(scenario, seed=args.seed)
+        write_log_csv(result.log, stage / "log.csv")
+        figs = write_figures(scenario, result, stage)
+        summary = summarize(scenario, result, build_model(scenario))
+        write_summary(summary, stage / "summary.json")
     duration = float(result.log.t[-1])
     print(f"wrote {out}/summary.json, log.csv and {len(figs)} figures")
     print(f"  closed loop: {duration / result.wall_time:.1f}x real time")
@@ -89,7 +75,14 @@ def _run(args: argparse.Namespace) -> int:
         "f_mean",
     ):
         print(f"  {key} = {summary[key]}")
+    _print_warnings(summary)
     return 0
+
+
+def _print_warnings(summary: dict) -> None:
+    """Each of the summary's ``warnings`` on its own line (stderr: they need attention)."""
+    for w in summary.get("warnings", []):
+        print(f"sensorless: warning: {w['code']}: {w['message']}", file=sys.stderr)
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -102,12 +95,12 @@ def _calibrate(args: argparse.Namespace) -> int:
     )
     from sensorless.offline.figures import roc_figure
     from sensorless.offline.robot import load_robot
-    from sensorless.report.files import write_summary
+    from sensorless.report.files import check_output_folder, staged_folder, write_summary
 
     inputs = (args.robot, *args.logs, *args.holdout, *args.contact)
-    if args.report and Path(args.report).exists() and not Path(args.report).is_dir():
-        raise ConfigError(f"--report {args.report}: is a file, expected a folder")
     out = _output_file(args.out, inputs)
+    if args.report:
+        check_output_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report")
     cfg = load_robot(args.robot)
     model = cfg.build_model()
     runs = [signals(cfg, model, p) for p in args.logs]
@@ -115,22 +108,23 @@ def _calibrate(args: argparse.Namespace) -> int:
     contact = [signals(cfg, model, p) for p in args.contact]
     settings = CalibrationSettings(margin=args.margin, collision_factor=args.collision_factor)
     th = calibrate(cfg, model, runs, settings)
+    rows = roc(th, runs, holdout, contact) if args.report else []
     names = ", ".join(Path(p).name for p in args.logs)
+    if args.report:  # every result is computed: now write, the report first
+        with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
+            roc_figure(rows, stage)
+            summary = {
+                "calibration_logs": [Path(p).name for p in args.logs],
+                "holdout_logs": [Path(p).name for p in args.holdout],
+                "contact_logs": [Path(p).name for p in args.contact],
+                "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "coulomb", "beta")},
+                "roc": rows,
+            }
+            write_summary(summary, stage / "summary.json")
     write_thresholds(th, cfg, out, f"calibrated on {names}")
     print(f"wrote {out}")
     if args.report:
-        report = _prepare_out(args.report, REPORT_OUTPUTS, inputs)
-        rows = roc(th, runs, holdout, contact)
-        roc_figure(rows, report)
-        summary = {
-            "calibration_logs": [Path(p).name for p in args.logs],
-            "holdout_logs": [Path(p).name for p in args.holdout],
-            "contact_logs": [Path(p).name for p in args.contact],
-            "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "coulomb", "beta")},
-            "roc": rows,
-        }
-        write_summary(summary, report / "summary.json")
-        print(f"wrote {report}/summary.json and roc.png")
+        print(f"wrote {args.report}/summary.json and roc.png")
         for row in rows:
             print("  " + ", ".join(f"{k} = {v:g}" for k, v in row.items()))
     return 0
@@ -140,28 +134,30 @@ def _analyze(args: argparse.Namespace) -> int:
     from sensorless.offline.analysis import find_events, load_thresholds, signals, summarize_log
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.robot import load_robot
-    from sensorless.report.files import write_columns_csv, write_summary
+    from sensorless.report.files import staged_folder, write_columns_csv, write_summary
 
     cfg = load_robot(args.robot)
     th = load_thresholds(args.thresholds, cfg)
     model = cfg.build_model()
-    sig = signals(cfg, model, args.log)
-    out = _prepare_out(args.out, ANALYZE_OUTPUTS, (args.robot, args.thresholds, args.log))
-    level = th.levels(sig.qd, sig.qdd)
-    events = find_events(sig, level, th.collision_factor)
-    cols = {"t": sig.t}
-    for name, arr in (("r", sig.r), ("level", level), ("tau", sig.tau), ("qd", sig.qd)):
-        cols.update({f"{name}_{j + 1}": arr[:, j] for j in range(arr.shape[1])})
-    write_columns_csv(cols, out / "residuals.csv")
-    analysis_figures(
-        sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, out
-    )
-    summary = summarize_log(sig, th, events)
-    write_summary(summary, out / "summary.json")
+    out = Path(args.out)
+    with staged_folder(out, ANALYZE_OUTPUTS, (args.robot, args.thresholds, args.log)) as stage:
+        sig = signals(cfg, model, args.log)
+        level = th.levels(sig.qd, sig.qdd)
+        events = find_events(sig, level, th.collision_factor)
+        cols = {"t": sig.t}
+        for name, arr in (("r", sig.r), ("level", level), ("tau", sig.tau), ("qd", sig.qd)):
+            cols.update({f"{name}_{j + 1}": arr[:, j] for j in range(arr.shape[1])})
+        write_columns_csv(cols, stage / "residuals.csv")
+        analysis_figures(
+            sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, stage
+        )
+        summary = summarize_log(sig, th, events)
+        write_summary(summary, stage / "summary.json")
     print(f"wrote {out}/summary.json, residuals.csv, residuals.png, torques.png")
     for e in events:
         span = f"{e['start_s']:.3f}–{e['end_s']:.3f} s"
         print(f"  event {span}, link {e['link']}, collision {e['collision']}")
+    _print_warnings(summary)
     return 0
 
 
@@ -219,13 +215,12 @@ def _above(bound: float) -> Callable[[str], float]:
 
 
 def _scenario_new(args: argparse.Namespace) -> int:
+    from sensorless.report.files import write_file_atomic
     from sensorless.sim.generate import new_scenario
 
     out = _output_file(args.out, ())
     gen = new_scenario(args.urdf, Path.cwd(), args.link, args.speed, args.seed)
-    tmp = out.with_name(out.name + ".partial")
-    tmp.write_text(gen.text, encoding="utf-8")
-    tmp.replace(out)
+    write_file_atomic(out, gen.text)
     p = gen.placement
     print(
         f"wrote {out}: link {gen.link_name} (joint {p.link}) meets the obstacle at"
@@ -285,27 +280,55 @@ EXTRAS = {"matplotlib": "plot", "mujoco": "sim"}  # optional module → the extr
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``sensorless`` console script and of ``python -m sensorless``."""
-    from sensorless.core.urdf import MeshNotFound
-    from sensorless.offline.logfile import LogError
+    """Entry point of the ``sensorless`` console script and of ``python -m sensorless``.
+
+    Exit codes: 0 done; 2 a bad input or argument (one line on stderr naming the file, key,
+    row or column, and what to do); 3 an internal error — a bug, reported as one, with the
+    traceback saved to a file."""
     from sensorless.sim.plant import SimulationDiverged
 
     args = _parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ConfigError, SimulationDiverged, LogError, MeshNotFound) as exc:
+    except (InputError, SimulationDiverged) as exc:
         print(f"sensorless: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or folder the user named: unreadable, unwritable, full disk
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"sensorless: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
         extra = EXTRAS.get((exc.name or "").split(".")[0])
         if extra is None:
-            raise
+            return _internal_error(args)
         print(
             f"sensorless: error: {args.command} needs {exc.name}, an optional dependency:"
             f" pip install 'sensorless[{extra}]'",
             file=sys.stderr,
         )
         return 2
+    except KeyboardInterrupt:
+        print("sensorless: interrupted; no output was completed", file=sys.stderr)
+        return 130
+    except Exception:
+        return _internal_error(args)
+
+
+def _internal_error(args: argparse.Namespace) -> int:
+    """An exception no input explains: a bug. Say so, keep the traceback, exit 3."""
+    kind, exc, _ = sys.exc_info()
+    fd, name = tempfile.mkstemp(prefix="sensorless-traceback-", suffix=".txt")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(f"sensorless {__version__}, command: {sys.argv!r}\n\n")
+        f.write(traceback.format_exc())
+    kind_name = kind.__name__ if kind else "error"
+    print(
+        f"sensorless: internal error (a bug in sensorless {__version__}, not in your input):"
+        f" {kind_name}: {exc}. The traceback is in {name}; please report it to the"
+        f" sensorless maintainers with the command you ran ({args.command}) and that file.",
+        file=sys.stderr,
+    )
+    return 3
 
 
 if __name__ == "__main__":

@@ -14,8 +14,15 @@ from pathlib import Path
 from typing import Any
 
 
-class ConfigError(ValueError):
-    """A scenario file is malformed; the message names the offending key."""
+class InputError(ValueError):
+    """Something a user gave — a file, a key, a value, a column — is wrong. The message names
+    it, the rule it breaks and what to do; the command line prints it as one line and exits
+    with code 2."""
+
+
+class ConfigError(InputError):
+    """A configuration file (scenario, robot, thresholds) or an argument is malformed; the
+    message names the offending key."""
 
 
 ALLOW_INF = {"allow_inf": True}  # dataclass field metadata: ``inf`` is a valid value
@@ -85,13 +92,41 @@ def build_table(cls: type, table: Any, path: str) -> Any:
         raise ConfigError(f"[{path}] {exc}") from exc
 
 
+GZIP_MAGIC = b"\x1f\x8b"
+
+
+def read_text(path: Path, error: type[InputError] = InputError, gzip_ok: bool = False) -> str:
+    """The text of ``path`` (UTF-8, a byte-order mark skipped; gzip-compressed when
+    ``gzip_ok``). Errors name the file: unreadable, compressed where text is expected, or not
+    UTF-8 (with the byte offset)."""
+    try:
+        raw = path.read_bytes()
+    except IsADirectoryError:
+        raise error(f"{path}: is a folder, expected a file") from None
+    except OSError as exc:
+        raise error(f"cannot read {path}: {exc.strerror}") from exc
+    if raw[:2] == GZIP_MAGIC:
+        if not gzip_ok:
+            raise error(f"{path}: is gzip-compressed; expected plain text (gunzip it first)")
+        import gzip
+
+        try:
+            raw = gzip.decompress(raw)
+        except (OSError, EOFError) as exc:
+            raise error(f"{path}: is a damaged gzip file ({exc})") from exc
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{path}: is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start});"
+            " save it as UTF-8"
+        ) from None
+
+
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file; :class:`ConfigError` naming the file if unreadable or invalid."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read {path}: {exc.strerror}") from exc
+    text = read_text(path, ConfigError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -97,10 +97,37 @@ def test_run_removes_stale_outputs_of_an_earlier_run(tmp_path: Path) -> None:
     scen.write_text(text)
     out = tmp_path / "out"
     out.mkdir()
-    for stale in ("stroboscopic.png", "contact_angle.png", "summary.json", "notes.txt"):
+    for stale in ("stroboscopic.png", "contact_angle.png", "summary.json"):
         (out / stale).write_text("from an earlier run")
     proc = _cli("run", str(scen), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert not (out / "stroboscopic.png").exists() and not (out / "contact_angle.png").exists()
-    assert (out / "notes.txt").exists()  # not ours: left alone
     assert json.loads((out / "summary.json").read_text())["scenario"] == "panda_free_motion"
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no staging
+
+
+def test_a_folder_with_files_of_the_user_is_refused_untouched(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    (out / "summary.json").write_text("{}")
+    proc = _cli("run", str(PAPER_SCENARIO), "--out", str(out))
+    assert proc.returncode == 2 and "holds 'notes.txt'" in proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "summary.json"]
+    assert (out / "summary.json").read_text() == "{}"
+
+
+def test_a_failed_run_leaves_the_previous_results_whole(tmp_path: Path) -> None:
+    # a good run, then a run that fails half way (the plant diverges): the folder is as it was
+    text = PAPER_SCENARIO.read_text().replace("duration = 20.0", "duration = 1.0")
+    good = tmp_path / "good.toml"
+    good.write_text(text)
+    out = tmp_path / "out"
+    assert _cli("run", str(good), "--out", str(out)).returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("stiffness = 50.0", "stiffness = 1e12"))
+    proc = _cli("run", str(bad), "--out", str(out))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -5,6 +5,9 @@
 differentiated from ``q`` over the actual time steps), ``delimiter``, ``header_rows``,
 ``time_unit`` (``"s"`` or ``"ms"``), ``angle_unit`` (``"rad"`` or ``"deg"``).
 
+A file is UTF-8 text (a byte-order mark is skipped, CRLF line ends are fine) or the same
+gzip-compressed (``.csv.gz``: recognised by its content, not its name).
+
 Nothing is dropped silently: a row with the wrong number of columns, a value that is not a
 number or not finite, or a time stamp that does not increase raises :class:`LogError` naming
 the file, the row (1-based line number) and the column.
@@ -18,14 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from sensorless.config import ConfigError
+from sensorless.config import ConfigError, InputError, read_text
 from sensorless.core.model import FloatArray
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 
-class LogError(ValueError):
+class LogError(InputError):
     """A log file does not match its format; the message names the row and column."""
 
 
@@ -96,10 +99,7 @@ def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) 
 def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
     """Read a CSV log; see the module docstring for what is checked."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise LogError(f"cannot read log {path}: {exc.strerror}") from exc
+    text = read_text(path, LogError, gzip_ok=True)
     lines = text.splitlines()[fmt.header_rows :]
     while lines and not lines[-1].strip():
         lines.pop()  # a trailing newline, not a row

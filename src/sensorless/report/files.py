@@ -1,4 +1,5 @@
-"""Run-log CSV, summary JSON and figures, written atomically (temporary name, then rename).
+"""Run-log CSV, summary JSON and figures, written atomically (temporary name, then rename),
+into output folders that are whole or untouched (:func:`staged_folder`).
 
 Imports neither the simulator nor the offline analysis: both write through it."""
 
@@ -6,10 +7,16 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+from sensorless.config import ConfigError
 
 if TYPE_CHECKING:  # matplotlib is an extra: needed only by who writes figures
     from matplotlib.figure import Figure
@@ -23,8 +30,11 @@ class ColumnLog(Protocol):
 
 def _atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def write_log_csv(log: ColumnLog, path: Path) -> None:
@@ -55,3 +65,73 @@ def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
         tmp.replace(path)
         paths.append(path)
     return paths
+
+
+def check_output_folder(
+    path: str | Path, outputs: tuple[str, ...], inputs: tuple[str | Path, ...], flag: str = "--out"
+) -> Path:
+    """Refuse (:class:`ConfigError`) an output folder that is a file, holds an input, or holds
+    anything but the ``outputs`` of this command; nothing is created."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{flag} {out}: is a file, expected a folder")
+    resolved = out.resolve()
+    for p in inputs:
+        if Path(p).resolve().is_relative_to(resolved):
+            raise ConfigError(
+                f"{flag} {out}: holds the input {p}, which the new results would replace;"
+                " write them to another folder"
+            )
+    if out.is_dir():
+        foreign = sorted(c.name for c in out.iterdir() if c.name not in outputs)
+        if foreign:
+            raise ConfigError(
+                f"{flag} {out}: holds {foreign[0]!r}, which this command does not write;"
+                " give a new or empty folder (the folder is replaced as a whole)"
+            )
+    return out
+
+
+@contextmanager
+def staged_folder(
+    path: str | Path,
+    outputs: tuple[str, ...],
+    inputs: tuple[str | Path, ...] = (),
+    flag: str = "--out",
+) -> Iterator[Path]:
+    """An output folder that is whole or untouched.
+
+    Yields a fresh staging folder beside ``path``; when the ``with`` block ends without an
+    exception the staging folder replaces ``path`` as a whole (two renames, the old folder
+    removed after), otherwise it is deleted and ``path`` stays as it was. Refused with a
+    :class:`ConfigError` before anything is written: ``path`` is a file, an input lies inside
+    it, or it holds anything but the ``outputs`` this command writes (it would be lost).
+    """
+    out = check_output_folder(path, outputs, inputs, flag)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    except OSError as exc:
+        raise ConfigError(f"{flag} {out}: cannot create the folder: {exc.strerror}") from exc
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        stage.chmod(0o777 & ~umask)
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    if out.is_dir():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+        old.rmdir()
+        os.rename(out, old)
+        os.rename(stage, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.rename(stage, out)
+
+
+def write_file_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary sibling: the old file, if any, stays
+    whole until the new one is complete."""
+    _atomic_write_text(path, text)
