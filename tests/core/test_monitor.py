@@ -10,6 +10,7 @@ i.e. ``r = τ_ext (1 − e^{−K t})`` for a constant ``τ_ext`` applied from ``
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from types import SimpleNamespace
 
@@ -20,6 +21,7 @@ from sensorless.core import filters
 from sensorless.core.control import ComputedTorqueController, HybridGains, HybridTask
 from sensorless.core.detection import ThresholdDetector
 from sensorless.core.events import EventTracker
+from sensorless.core.faults import SensorLimits
 from sensorless.core.filters import SlidingMax
 from sensorless.core.monitor import CollisionMonitor, CollisionRecord, MonitorRecord, TaskController
 from sensorless.core.planar2r import Planar2R
@@ -297,33 +299,93 @@ def test_record_arrays_are_copies() -> None:
 
 
 # ------------------------------------------------------------------------- bad input
-def test_bad_samples_raise_naming_the_argument_and_leave_the_state_alone() -> None:
+def test_wrong_shapes_raise_naming_the_argument_and_leave_the_state_alone() -> None:
     mon, ref = monitor_2r(), monitor_2r()
     g = mon.model.g(Q_STAR)
-    with pytest.raises(ValueError, match="t must be finite"):
-        mon.step(math.nan, Q_STAR, ZERO, g)
     with pytest.raises(ValueError, match=r"q must have shape \(2,\), got \(3,\)"):
         mon.step(0.0, np.zeros(3), ZERO, g)
-    with pytest.raises(ValueError, match="qd must be finite"):
-        mon.step(0.0, Q_STAR, np.array([0.0, math.nan]), g)
+    with pytest.raises(ValueError, match="t must be a number"):
+        mon.step("0", Q_STAR, ZERO, g)  # type: ignore[arg-type]
     tau = g - np.array([0.2, 0.0])
     for m in (mon, ref):
         m.step(0.0, Q_STAR, ZERO, g)
         m.step(DT, Q_STAR, ZERO, tau)
-    with pytest.raises(ValueError, match=r"sample time must increase: t=0\.001 after t=0\.001"):
-        mon.step(DT, Q_STAR, ZERO, tau)
-    with pytest.raises(ValueError, match=r"sample time must increase: t=0\.0005"):
-        mon.step(0.5 * DT, Q_STAR, ZERO, tau)
     with pytest.raises(ValueError, match=r"tau_applied must have shape \(2,\)"):
         mon.step(2 * DT, Q_STAR, ZERO, np.zeros(3))
-    with pytest.raises(ValueError, match="tau_applied must be finite"):
-        mon.step(2 * DT, Q_STAR, ZERO, np.array([math.inf, 0.0]))
     with pytest.raises(ValueError, match=r"q must have shape \(2,\)"):
         mon.step(2 * DT, np.zeros((2, 1)), ZERO, tau)
-    # none of the refused samples touched the state: the next good one matches the twin
+    with pytest.raises(ValueError, match=r"qd must be 2 numbers"):
+        mon.step(2 * DT, Q_STAR, ["a", "b"], tau)
     np.testing.assert_array_equal(
         mon.step(2 * DT, Q_STAR, ZERO, tau).r, ref.step(2 * DT, Q_STAR, ZERO, tau).r
     )
+    assert mon.faults == () and not mon.collision
+
+
+@pytest.mark.parametrize(
+    ("t", "q", "qd", "tau", "message"),
+    [
+        (math.nan, None, None, None, "t = nan s is not finite"),
+        (DT, None, None, None, r"t = 0.001 s does not follow the previous sample's 0.001 s"),
+        (0.5 * DT, None, None, None, "does not follow"),
+        (2 * DT, None, [0.0, math.nan], None, r"qd\[2\] = nan is not finite"),
+        (2 * DT, None, None, [math.inf, 0.0], r"tau\[1\] = inf is not finite"),
+    ],
+)
+def test_a_faulty_sample_latches_is_kept_and_is_not_integrated(t, q, qd, tau, message) -> None:
+    mon, ref = monitor_2r(), monitor_2r()
+    g = mon.model.g(Q_STAR)
+    tau_ok = g - np.array([0.2, 0.0])
+    for m in (mon, ref):
+        m.step(0.0, Q_STAR, ZERO, g)
+        m.step(DT, Q_STAR, ZERO, tau_ok)
+    bad = mon.step(
+        t,
+        Q_STAR if q is None else np.array(q),
+        ZERO if qd is None else np.array(qd),
+        tau_ok if tau is None else np.array(tau),
+    )
+    assert bad.fault is not None and re.search(message, bad.fault), bad.fault
+    assert bad.collision and not bad.contact.any() and np.isnan(bad.r).all()
+    assert len(mon.faults) == 1 and mon.collisions[0].fault == bad.fault
+    assert mon.collisions[0].joints == () and mon.collisions[0].link == 0
+    # the faulty sample was skipped: the observer goes on as its twin that never saw it
+    np.testing.assert_array_equal(
+        mon.step(2 * DT, Q_STAR, ZERO, tau_ok).r, ref.step(2 * DT, Q_STAR, ZERO, tau_ok).r
+    )
+    assert mon.collision  # latched until recovered
+
+
+def test_limits_make_impossible_samples_faults() -> None:
+    lim = SensorLimits.from_urdf_limits(
+        (np.array([-3.0, -3.0]), np.array([3.0, 3.0])), np.array([2.0, 2.0]), np.array([50.0, 50.0])
+    )
+    mon = CollisionMonitor(Planar2R(), K, ThresholdDetector(0.02, 2), DT, limits=lim)
+    g = mon.model.g(Q_STAR)
+    assert mon.step(0.0, Q_STAR, ZERO, g).fault is None
+    cases = [
+        (np.array([3.2, 0.0]), ZERO, g, r"q\[1\] = 3.2 rad is outside \[-3.1, 3.1\]"),
+        (Q_STAR, np.array([0.0, -3.5]), g, r"qd\[2\] = -3.5 rad/s exceeds ±3"),
+        (Q_STAR, ZERO, np.array([1e6, 0.0]), r"tau\[1\] = 1e\+06 N·m exceeds ±100"),
+    ]
+    for k, (q, qd, tau, message) in enumerate(cases, start=1):
+        rec = mon.step(k * DT, q, qd, tau)
+        assert rec.fault is not None and re.search(message, rec.fault), rec.fault
+    assert len(mon.faults) == 3 and len(mon.collisions) == 1  # one latch, three faults
+    assert mon.step(4 * DT, Q_STAR, ZERO, g).fault is None
+
+
+def test_a_fault_before_the_first_valid_sample_delays_the_start() -> None:
+    mon, ref = monitor_2r(), monitor_2r()
+    g = mon.model.g(Q_STAR)
+    rec = mon.step(0.0, np.array([math.nan, 0.0]), ZERO, g)
+    assert rec.fault and rec.collision and mon.observer.state is None
+    mon.recover(0.0, "operator")
+    for k in range(1, 50):
+        tau = g - np.array([0.2, 0.0]) * (k > 10)
+        np.testing.assert_array_equal(
+            mon.step(k * DT, Q_STAR, ZERO, tau).r, ref.step(k * DT, Q_STAR, ZERO, tau).r
+        )
 
 
 def test_bad_construction_raises() -> None:

@@ -15,7 +15,8 @@ from typing import Protocol
 
 import numpy as np
 
-from sensorless.core.model import FloatArray, check_positive_vector
+from sensorless.core.faults import SensorFault, sample_fault
+from sensorless.core.model import FloatArray, as_shaped, check_positive_vector
 
 
 class Detector(Protocol):
@@ -33,7 +34,15 @@ class Detector(Protocol):
 
     def level(self, t: float, qd: FloatArray) -> FloatArray:
         """Lower (contact) level ``(n,)`` [N·m] at time ``t`` [s] with measured velocity
-        ``qd`` (n,) [rad/s] (already validated). The caller must not modify it."""
+        ``qd`` (n,) [rad/s]: wrong shapes raise ``ValueError``, a sensor fault (non-finite
+        values, a time stamp that does not increase) raises
+        :class:`~sensorless.core.faults.SensorFault` and leaves the state as it was. The
+        caller must not modify the result."""
+        ...
+
+    def step(self, t: float, qd: FloatArray) -> FloatArray:
+        """:meth:`level` for a sample the caller has already checked (a float64 ``(n,)``
+        array, no fault), as :class:`~sensorless.core.monitor.CollisionMonitor` does."""
         ...
 
 
@@ -74,6 +83,7 @@ class ThresholdDetector:
             raise ValueError(f"collision_factor must be finite and >= 1, got {collision_factor!r}")
         self._n = n
         self._factor = float(collision_factor)
+        self._zero = np.zeros(n)
 
     @property
     def n(self) -> int:
@@ -89,5 +99,13 @@ class ThresholdDetector:
         """Nothing to forget: the levels are constant."""
 
     def level(self, t: float, qd: FloatArray) -> FloatArray:
-        """The constant lower level ``(n,)`` [N·m] (read-only)."""
+        """The constant lower level ``(n,)`` [N·m] (read-only); a sensor fault raises
+        :class:`~sensorless.core.faults.SensorFault` (see :class:`Detector`)."""
+        fault = sample_fault(t, None, self._zero, as_shaped("qd", qd, self._n), self._zero, None)
+        if fault is not None:
+            raise SensorFault(fault)
+        return self.thresholds
+
+    def step(self, t: float, qd: FloatArray) -> FloatArray:
+        """The constant lower level, for a checked sample."""
         return self.thresholds

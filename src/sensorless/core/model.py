@@ -70,10 +70,24 @@ def as_vector(name: str, value: object, n: int) -> FloatArray:
         type(value) is np.ndarray
         and value.shape == (n,)
         and value.dtype == np.float64
-        and math.isfinite(value.dot(value))  # NaN and inf propagate; overflow falls back
+        and np.isfinite(value).all()
     ):
         return value
     return check_vector(name, value, n)
+
+
+def as_shaped(name: str, value: object, n: int) -> FloatArray:
+    """``value`` as a float64 array of shape ``(n,)`` — non-finite entries allowed (the caller
+    treats them as a sensor fault) —, else ``ValueError`` naming the argument and the shape."""
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        return value
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    return arr
 
 
 def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = False) -> float:

@@ -30,8 +30,9 @@ from sensorless.core.control import (
 )
 from sensorless.core.detection import Detector
 from sensorless.core.events import MERGE_GAP, CollisionEvent, EventTracker
+from sensorless.core.faults import FaultCheck, FaultRecord, SensorLimits
 from sensorless.core.filters import LowPass
-from sensorless.core.model import FloatArray, RobotModel, as_vector, check_scalar
+from sensorless.core.model import FloatArray, RobotModel, as_shaped, check_scalar
 from sensorless.core.observer import MomentumObserver
 from sensorless.core.supervisor import Phase, Supervisor
 from sensorless.core.trajectory import ControlledStop, JointReference, StraightPath
@@ -157,13 +158,15 @@ class TaskController:
 class CollisionRecord:
     """A latched collision: when [s], the joints over the *collision* level at that sample
     and the last of them (eq. 8 at the latch; :attr:`MonitorRecord.link` goes on over the
-    contact level while latched); when and why it was recovered (None while latched)."""
+    contact level while latched); when and why it was recovered (None while latched).
+    A latch by a sensor fault has no joints, link 0 and ``fault`` saying what was wrong."""
 
     t_s: float
     joints: tuple[int, ...]
     link: int
     recovered_s: float | None = None
     recovered_by: str | None = None
+    fault: str | None = None
 
 
 @dataclass(frozen=True)
@@ -182,6 +185,10 @@ class MonitorRecord:
     phase : Phase — supervisor phase used for this sample's control
     event : CollisionEvent or None — the contact event that closed at this sample
     control : ControlOutput or None — when the monitor drives a controller
+    fault : str or None — this sample is a sensor fault (what is wrong). Then nothing is
+        estimated from it: ``r`` and ``level`` are nan, ``contact`` is all False *and*
+        ``collision`` is True (a fault latches, as a collision does: never read a faulty
+        sample as "no contact"), and ``control`` repeats the last valid command
     """
 
     t: float
@@ -193,11 +200,17 @@ class MonitorRecord:
     phase: Phase
     event: CollisionEvent | None
     control: ControlOutput | None
+    fault: str | None = None
 
     def command(self) -> ControlOutput:
-        """The controller's output; ``RuntimeError`` if the monitor drives no controller."""
+        """The controller's output; ``RuntimeError`` if there is none: the monitor drives no
+        controller, or no valid sample has come yet (a fault from the first sample on)."""
         if self.control is None:
-            raise RuntimeError("this CollisionMonitor drives no controller: no torque command")
+            raise RuntimeError(
+                "no torque command: this CollisionMonitor drives no controller"
+                if self.fault is None
+                else f"no torque command: no valid sample yet ({self.fault})"
+            )
         return self.control
 
 
@@ -218,6 +231,14 @@ class CollisionMonitor:
         from the latch until :meth:`recover`)
     controller : TaskController, optional — then each record carries the torque command
     merge_gap : float — contact events closer than this [s] are one
+    limits : SensorLimits, optional — bounds of a physically possible sample (e.g.
+        ``SensorLimits.from_urdf_limits`` of the model's limits); without them only
+        non-finite values and time stamps that do not increase are sensor faults
+
+    A sample that is a sensor fault (:mod:`sensorless.core.faults`) is not integrated: the
+    observer, detector and supervisor skip it, the collision latches (a reaction such as a
+    controlled stop applies) and the fault is kept in :attr:`faults`. Wrong shapes or types
+    of the arguments are programming errors: ``ValueError``.
     """
 
     def __init__(
@@ -231,8 +252,11 @@ class CollisionMonitor:
         supervisor: Supervisor | None = None,
         controller: TaskController | None = None,
         merge_gap: float = MERGE_GAP,
+        limits: SensorLimits | None = None,
     ) -> None:
         n = model.n
+        if limits is not None and limits.n != n:
+            raise ValueError(f"limits have {limits.n} joints, the model {n}")
         period = check_scalar("period", period, "s")
         if detector.n != n:
             raise ValueError(f"detector has {detector.n} joints, the model {n}")
@@ -259,10 +283,17 @@ class CollisionMonitor:
         self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))
         self._events: list[CollisionEvent] = []
         self._collisions: list[CollisionRecord] = []
+        self.limits = limits
+        self._check = FaultCheck(n, limits)
+        self._faults: list[FaultRecord] = []
         self._t0: float | None = None
+        self._t_last: float | None = None  # the last valid sample
+        self._last_control: ControlOutput | None = None
         self._latched = False
         self._link = 0
         self._zeros = np.zeros(n)
+        self._nan = np.full(n, math.nan)
+        self._false = np.zeros(n, dtype=bool)
 
     # ---------------------------------------------------------------- history
     @property
@@ -274,6 +305,11 @@ class CollisionMonitor:
     def collisions(self) -> tuple[CollisionRecord, ...]:
         """Every latched collision so far, with its recovery (None while latched)."""
         return tuple(self._collisions)
+
+    @property
+    def faults(self) -> tuple[FaultRecord, ...]:
+        """Every faulty sample so far, in order."""
+        return tuple(self._faults)
 
     # ------------------------------------------------------------------ latch
     @property
@@ -302,10 +338,14 @@ class CollisionMonitor:
         the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (checked but
         not used at the first sample, which starts the observer with ``r = 0``)."""
         n = self.n
-        if not math.isfinite(t):
-            raise ValueError(f"t must be finite [s], got {t!r}")
-        q, qd = as_vector("q", q, n), as_vector("qd", qd, n)
-        tau_applied = as_vector("tau_applied", tau_applied, n)
+        if isinstance(t, bool) or not isinstance(t, int | float | np.floating | np.integer):
+            raise ValueError(f"t must be a number [s], got {t!r}")
+        q, qd = as_shaped("q", q, n), as_shaped("qd", qd, n)
+        tau_applied = as_shaped("tau_applied", tau_applied, n)
+        fault = self._check(t, self._t_last, q, qd, tau_applied)
+        if fault is not None:
+            return self._on_fault(float(t), fault)
+        self._t_last = float(t)
         if self._t0 is None:
             self._t0 = float(t)
             self.observer.reset(t, q, qd)
@@ -313,7 +353,7 @@ class CollisionMonitor:
             r = self._zeros.copy()
         else:
             r = self._residual_lp.update(self.observer.step(t, q, qd, tau_applied)).copy()
-        level = self.detector.level(t, qd)
+        level = self.detector.step(t, qd)
         abs_r = np.abs(r)
         if t - self._t0 >= self.arming_delay:
             contact = abs_r > level
@@ -346,8 +386,33 @@ class CollisionMonitor:
         control = (
             self.controller.update(t, q, qd, r, phase) if self.controller is not None else None
         )
+        self._last_control = control
         return MonitorRecord(
             float(t), r, level.copy(), contact, self._latched, self._link, phase, event, control
+        )
+
+    def _on_fault(self, t: float, message: str) -> MonitorRecord:
+        """A faulty sample: kept, latched, nothing estimated (see :class:`MonitorRecord`)."""
+        self._faults.append(FaultRecord(t, message))
+        if not self._latched:
+            self._latched = True
+            self._link = 0
+            self._collisions.append(CollisionRecord(t, (), 0, fault=message))
+            if self.controller is not None and self._t_last is not None:
+                t_react = t if math.isfinite(t) and t > self._t_last else self._t_last
+                self.controller.collided(t_react)
+        phase = self.supervisor.phase if self.supervisor is not None else Phase.COLLISION
+        return MonitorRecord(
+            t,
+            self._nan.copy(),
+            self._nan.copy(),
+            self._false.copy(),
+            True,
+            self._link,
+            phase,
+            None,
+            self._last_control,
+            message,
         )
 
     def finish(self) -> CollisionEvent | None:

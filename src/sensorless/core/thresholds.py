@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, as_shaped
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,7 @@ class TwoLevelDetector:
         self._hold = SlidingMax(th.hold_samples, (th.n + 2,))
         self._features = np.empty(th.n + 2)
         self._prev: tuple[float, FloatArray] | None = None
+        self._zero = np.zeros(th.n)
 
     @property
     def n(self) -> int:
@@ -214,7 +216,22 @@ class TwoLevelDetector:
         self._prev = None
 
     def level(self, t: float, qd: FloatArray) -> FloatArray:
-        """Lower (contact) level ``(n,)`` [N·m] (module docstring)."""
+        """Lower (contact) level ``(n,)`` [N·m] (module docstring). A time stamp that is not
+        finite or does not increase, or a non-finite velocity, raises
+        :class:`~sensorless.core.faults.SensorFault` and leaves the detector as it was (a
+        nan in the peak hold would blind it for ``hold_samples``); wrong shapes raise
+        ``ValueError``."""
+        th = self.thresholds
+        qd = as_shaped("qd", qd, th.n)
+        fault = sample_fault(
+            t, self._prev[0] if self._prev else None, self._zero, qd, self._zero, None
+        )
+        if fault is not None:
+            raise SensorFault(fault)
+        return self.step(t, qd)
+
+    def step(self, t: float, qd: FloatArray) -> FloatArray:
+        """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
         th = self.thresholds
         f = self._features
         f[0] = math.sqrt(qd.dot(qd))  # ‖q̇‖, as np.linalg.norm computes it for a vector
