@@ -17,9 +17,10 @@ ROBOT = Path(__file__).resolve().parents[2] / "examples" / "ur10e" / "robot.toml
 def test_standard_parameters_convert_by_the_parallel_axis_theorem() -> None:
     # reference: I_origin = I_c + m (‖c‖² 1 − c cᵀ), written out here by hand
     rng = np.random.default_rng(3)
-    A = rng.normal(size=(3, 3))
-    I_c = A @ A.T + 0.1 * np.eye(3)
     m, c = 2.5, np.array([0.1, -0.05, 0.3])
+    a, b, h = 0.2, 0.1, 0.4  # a solid box a × b × h [m], turned by a random rotation R
+    R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    I_c = R @ np.diag(m / 12 * np.array([b * b + h * h, a * a + h * h, a * a + b * b])) @ R.T
     I_o = I_c + m * (c @ c * np.eye(3) - np.outer(c, c))
     std = [I_o[0, 0], I_o[0, 1], I_o[0, 2], I_o[1, 1], I_o[1, 2], I_o[2, 2], *(m * c), m]
     inertia = inertia_from_standard(std)
@@ -28,6 +29,20 @@ def test_standard_parameters_convert_by_the_parallel_axis_theorem() -> None:
     np.testing.assert_allclose(inertia.inertia, I_c, atol=1e-12)
     with pytest.raises(ValueError, match="mass must be > 0"):
         inertia_from_standard([1, 0, 0, 1, 0, 1, 0, 0, 0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("moments", "message"),
+    [
+        ((-0.01, 0.02, 0.02), "negative principal moment"),
+        ((0.01, 0.01, 0.05), "break the triangle inequality I1 \\+ I2 >= I3"),
+    ],
+)
+def test_unphysical_link_inertias_are_refused(moments, message) -> None:
+    # about the centre of mass at the origin (c = 0), so the standard parameters are I_c
+    Ixx, Iyy, Izz = moments
+    with pytest.raises(ValueError, match=message):
+        inertia_from_standard([Ixx, 0, 0, Iyy, 0, Izz, 0, 0, 0, 1.0])
 
 
 def test_ur10e_model_uses_the_identified_links() -> None:

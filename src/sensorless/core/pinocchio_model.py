@@ -67,6 +67,36 @@ class JointFriction:
         return self._fv * qd + self._fc * np.tanh(qd / self.smooth_velocity) + self._off
 
 
+def inertia_problem(inertia: pin.Inertia, tol: float = 1e-4) -> str | None:
+    """What makes a body inertia unphysical, or None: mass < 0 or not finite, a rotational
+    inertia about the centre of mass that is not symmetric positive semi-definite or breaks
+    the triangle inequality of its principal moments (``I1 + I2 >= I3``: no mass
+    distribution has less); ``tol`` relative to the largest moment: identified parameters
+    sit on that boundary to their precision (the UR10e's by 2e-6), a wrong sign is far off."""
+    m = float(inertia.mass)
+    I_c = np.asarray(inertia.inertia, dtype=float)
+    if not (math.isfinite(m) and m >= 0.0) or not np.all(np.isfinite(I_c)):
+        return f"mass {m!r} kg must be finite and >= 0"
+    if np.max(np.abs(I_c - I_c.T)) > tol * max(1.0, np.max(np.abs(I_c))):
+        return f"rotational inertia is not symmetric: {I_c.tolist()}"
+    eig = np.linalg.eigvalsh(I_c)
+    scale = max(float(np.max(np.abs(eig))), 1e-300)
+    if eig[0] < -tol * scale:
+        return (
+            f"rotational inertia about the centre of mass has a negative principal moment"
+            f" ({eig[0]:.6g} kg·m²; moments {np.round(eig, 9).tolist()}): not positive"
+            " semi-definite"
+        )
+    if eig[0] + eig[1] < eig[2] - tol * scale:
+        return (
+            f"principal moments {np.round(eig, 9).tolist()} kg·m² about the centre of mass"
+            " break the triangle inequality I1 + I2 >= I3: no mass distribution has them"
+        )
+    if m == 0.0 and scale > 1e-300 and eig[2] > 0.0:
+        return "a massless body cannot have rotational inertia"
+    return None
+
+
 class PinocchioModel:
     """Rigid-body dynamics of a URDF arm.
 
@@ -129,12 +159,19 @@ class PinocchioModel:
         self.model.gravity.linear = g
         self.data = self.model.createData()
         self.joint_names = tuple(self.model.names[1:])
+        for jid, name in enumerate(self.joint_names, start=1):
+            problem = inertia_problem(self.model.inertias[jid])
+            if problem:
+                raise ValueError(f"{path.name}: the body moved by joint {name!r}: {problem}")
         # Some Pinocchio versions fill only the upper triangle in crba: detect it once.
         probe = pin.crba(self.model, self.data, 0.1 * np.arange(1.0, n + 1.0)).copy()
         self._crba_full = bool(np.array_equal(probe, probe.T))
         self._lower = np.tril_indices(n, -1)
         self._m0: tuple[pin.Model, pin.Data] | None = None
         self._zero_v = np.zeros(n)
+        problem = self._mass_matrix_problem()
+        if problem:
+            raise ValueError(f"{path.name}: {problem}")
 
     @property
     def n(self) -> int:
@@ -186,9 +223,37 @@ class PinocchioModel:
         for name, inertia in inertias.items():
             if name not in self.joint_names:
                 raise ValueError(f"joint {name!r} is not an unlocked joint of the model")
+            problem = inertia_problem(inertia)
+            if problem:
+                raise ValueError(f"the inertia given for joint {name!r}: {problem}")
+        old = {name: self.model.inertias[self.model.getJointId(name)] for name in inertias}
+        for name, inertia in inertias.items():
             self.model.inertias[self.model.getJointId(name)] = inertia
         self.data = self.model.createData()
         self._m0 = None
+        problem = self._mass_matrix_problem()
+        if problem:
+            for name, inertia in old.items():  # leave the model as it was
+                self.model.inertias[self.model.getJointId(name)] = inertia
+            self.data = self.model.createData()
+            raise ValueError(problem)
+
+    def _mass_matrix_problem(self) -> str | None:
+        """Whether ``M(q)`` is positive definite at a few configurations (zero, and two
+        fixed pseudo-random ones inside the limits), else what is wrong."""
+        lo, hi = self.position_limits
+        lo, hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
+        rng = np.random.default_rng(0)
+        for q in (np.clip(np.zeros(self.n), lo, hi), *(rng.uniform(lo, hi) for _ in range(2))):
+            M = pin.crba(self.model, self.data, q)
+            M = np.triu(M) + np.triu(M, 1).T
+            eig = np.linalg.eigvalsh(M)
+            if not eig[0] > 1e-12 * max(1.0, abs(eig[-1])):
+                return (
+                    f"M(q) is not positive definite at q = {np.round(q, 3).tolist()} rad"
+                    f" (smallest eigenvalue {eig[0]:.3g} kg·m²): the inertias are not physical"
+                )
+        return None
 
     def without_gravity(self) -> tuple[pin.Model, pin.Data]:
         """A copy of the Pinocchio model and data without gravity, made once: one RNEA pass

@@ -8,6 +8,7 @@ events. Times are relative to each log's first sample.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -121,9 +122,11 @@ def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: st
     """Write ``th`` as TOML (``[thresholds]``, with the robot name and observer gains it was
     calibrated for), atomically."""
     vec = lambda v: "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"  # noqa: E731
+    joints = cfg.build_model().joint_names
     text = (
         f"# sensorless calibrate: {note}\n"
         f'robot = "{cfg.name}"\n'
+        f"joints = [{', '.join(json.dumps(j) for j in joints)}]   # analyze refuses others\n"
         f"observer_K = {vec(cfg.observer.K)}   # 1/s; analyze refuses other gains\n\n"
         "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖) + beta coulomb H(exp(−(q̇/v_band)²))\n"
         f"a = {vec(th.a)}   # N·m\n"
@@ -146,7 +149,7 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
     gains), else a :class:`ConfigError` naming the key."""
     name = Path(path).name
     data = read_toml(path)
-    unknown = sorted(set(data) - {"robot", "observer_K", "thresholds"})
+    unknown = sorted(set(data) - {"robot", "joints", "observer_K", "thresholds"})
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} in {name}")
     if "thresholds" not in data:
@@ -155,6 +158,12 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
         raise ConfigError(
             f"robot = {data.get('robot')!r} in {name}, but the robot file is {cfg.name!r}:"
             " thresholds are calibrated for one robot"
+        )
+    joints = list(cfg.build_model().joint_names)
+    if data.get("joints") != joints:
+        raise ConfigError(
+            f"joints = {data.get('joints')!r} in {name}, but the robot's unlocked joints are"
+            f" {joints}: thresholds hold for the joints they were calibrated on; calibrate again"
         )
     K = data.get("observer_K")
     n = len(cfg.observer.K)

@@ -62,6 +62,16 @@ class LogFormat:
             for c in (cols,) if isinstance(cols, int) else cols:
                 if not 1 <= c <= self.columns:
                     raise ConfigError(f"log.{key}: column {c} is outside 1..{self.columns}")
+        seen: dict[int, str] = {}
+        for key in ("time", "q", "qd", "current", "torque"):
+            cols = getattr(self, key)
+            for c in (cols,) if isinstance(cols, int) else cols:
+                if c in seen:
+                    raise ConfigError(
+                        f"log.{key}: column {c} is also log.{seen[c]}; every signal needs its"
+                        " own column"
+                    )
+                seen[c] = key
         if self.time_unit not in TIME_UNITS:
             raise ConfigError(f"log.time_unit must be one of {sorted(TIME_UNITS)}")
         if self.angle_unit not in ANGLE_UNITS:

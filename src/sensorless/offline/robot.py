@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.model import FloatArray
-from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel, inertia_problem
 from sensorless.offline.logfile import LogFormat
 
 
@@ -76,9 +76,13 @@ def inertia_from_standard(standard: np.ndarray | tuple[float, ...]) -> pin.Inert
     Ixx, Ixy, Ixz, Iyy, Iyz, Izz, mx, my, mz, m = (float(v) for v in standard)
     if not m > 0:
         raise ValueError(f"link mass must be > 0 kg, got {m!r}")
-    return pin.Inertia.FromDynamicParameters(
+    inertia = pin.Inertia.FromDynamicParameters(
         np.array([m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz])
     )
+    problem = inertia_problem(inertia)
+    if problem:
+        raise ValueError(problem)
+    return inertia
 
 
 @dataclass(frozen=True)
@@ -133,6 +137,10 @@ class RobotConfig:
         if identified and self.links:
             inertias = {}
             for i, link in enumerate(self.links):
+                if link.joint in inertias:
+                    raise ConfigError(
+                        f"links[{i}].joint: {link.joint!r} is given twice; one [[links]] per joint"
+                    )
                 try:
                     inertias[link.joint] = inertia_from_standard(link.standard)
                 except ValueError as exc:
