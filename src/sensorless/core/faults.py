@@ -110,12 +110,13 @@ class SensorLimits:
         return _describe(self, q[None], qd[None], tau[None], 0)
 
     def mask(self, q: FloatArray, qd: FloatArray, tau: FloatArray) -> np.ndarray:
-        """Per sample of a log, whether any bound is violated: ``(N,)`` bool from ``q``,
-        ``qd``, ``tau`` ``(N, n)``."""
-        bad = (q < self.q_min) | (q > self.q_max)
-        bad |= np.abs(qd) > self.qd_max
-        bad |= np.abs(tau) > self.tau_max
-        return np.any(bad | ~np.isfinite(q) | ~np.isfinite(qd) | ~np.isfinite(tau), axis=1)
+        """Per sample of a log, whether any bound is violated or a value is not finite:
+        ``(N,)`` bool from ``q``, ``qd``, ``tau`` ``(N, n)``."""
+        with np.errstate(invalid="ignore"):
+            bad = ~((q >= self.q_min) & (q <= self.q_max))
+            bad |= ~(np.abs(qd) <= self.qd_max)
+            bad |= ~(np.abs(tau) <= self.tau_max)
+        return np.asarray(np.any(bad, axis=1))
 
     def describe(self, q: FloatArray, qd: FloatArray, tau: FloatArray, k: int) -> str:
         """What is wrong with sample ``k`` of a log (``(N, n)`` arrays)."""
@@ -204,3 +205,54 @@ class FaultCheck:
             and (self.limits is None or self.limits.check(q, qd, tau) is None)
         )
         return None if healthy else sample_fault(t, t_prev, q, qd, tau, self.limits)
+
+
+def log_faults(
+    t: FloatArray, q: FloatArray, qd: FloatArray, tau: FloatArray, limits: SensorLimits | None
+) -> list[tuple[int, str]]:
+    """The faulty samples of a log, ``[(index, what is wrong), …]`` in order: values not
+    finite or beyond :data:`HUGE`, bounds of ``limits`` violated, and isolated encoder jumps —
+    a ``q_k`` that leaves both neighbours by more than ``qd_max Δt`` while they agree with
+    each other (no motion goes there and back in one step; a real jump is not isolated).
+    ``t`` (N,) [s]; ``q``, ``qd``, ``tau`` (N, n) [rad, rad/s, N·m]."""
+    bad = np.any(~(np.abs(q) <= HUGE) | ~(np.abs(qd) <= HUGE) | ~(np.abs(tau) <= HUGE), axis=1)
+    if limits is not None:
+        bad |= limits.mask(q, qd, tau)
+    jumps = np.zeros(len(t), dtype=bool)
+    if limits is not None and len(t) >= 3 and np.isfinite(limits.qd_max).any():
+        dt = np.diff(t)[:, None]
+        reach = limits.qd_max * dt  # (N-1, n): farthest a joint can go in one step
+        with np.errstate(invalid="ignore"):
+            step = np.abs(np.diff(q, axis=0))
+            away = step > reach
+            across = np.abs(q[2:] - q[:-2]) <= reach[:-1] + reach[1:]
+            jumps[1:-1] = np.any(away[:-1] & away[1:] & across, axis=1)
+    rows: list[tuple[int, str]] = []
+    for k in (int(i) for i in np.flatnonzero(bad | jumps)):
+        if bad[k]:
+            message = _describe_any(limits, q, qd, tau, k)
+        else:
+            j = int(np.argmax(np.abs(q[k] - 0.5 * (q[k - 1] + q[k + 1]))))
+            message = (
+                f"q[{j + 1}] = {q[k, j]:.6g} rad jumps from {q[k - 1, j]:.6g} and back to"
+                f" {q[k + 1, j]:.6g} within one step: faster than ±{limits.qd_max[j]:.6g}"
+                " rad/s (velocity limit, widened), an encoder glitch"
+                if limits is not None
+                else "encoder jump"
+            )
+        rows.append((k, message))
+    return rows
+
+
+def _describe_any(
+    limits: SensorLimits | None, q: FloatArray, qd: FloatArray, tau: FloatArray, k: int
+) -> str:
+    for name, arr in (("q", q), ("qd", qd), ("tau", tau)):
+        bad = np.flatnonzero(~(np.abs(arr[k]) <= HUGE))
+        if bad.size:
+            v = arr[k, bad[0]]
+            rule = "is not finite" if not math.isfinite(v) else f"is beyond ±{HUGE:g}"
+            return f"{name}[{bad[0] + 1}] = {v} {rule}"
+    if limits is None:  # pragma: no cover - only flagged samples are described
+        return "no bound violated"
+    return _describe(limits, q, qd, tau, k)

@@ -18,17 +18,21 @@ import numpy as np
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.batch import residual_batch
 from sensorless.core.events import MERGE_GAP, CollisionEvent
+from sensorless.core.faults import SensorLimits, log_faults
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
-from sensorless.offline.logfile import JointLog, read_log
+from sensorless.offline.logfile import JointLog, LogError, read_log
 from sensorless.offline.robot import RobotConfig
 
 
 @dataclass(frozen=True)
 class Signals:
-    """What the analysis needs from one log: ``t`` (N,) [s]; ``q``, ``qd``, ``qdd``, ``tau``
-    and residual ``r``, each (N, n) [rad, rad/s, rad/s², N·m, N·m]."""
+    """What the analysis needs from one log: ``t`` (N,) [s]; ``qd``, ``qdd``, ``tau`` and
+    residual ``r``, each (N, n) [rad/s, rad/s², N·m, N·m]; ``faults``: the sensor faults,
+    ``[(row, what is wrong)]`` with ``row`` the 1-based line of the file. A faulty sample is
+    not integrated: its ``r`` is nan, its ``qd`` and ``tau`` are those of the previous valid
+    sample (the thresholds must not hold its values either)."""
 
     log: JointLog
     t: FloatArray
@@ -36,6 +40,14 @@ class Signals:
     qdd: FloatArray
     tau: FloatArray
     r: FloatArray
+    faults: tuple[tuple[int, str], ...] = ()
+
+
+def sensor_limits(model: PinocchioModel) -> SensorLimits:
+    """Bounds of a possible sample: the URDF's limits, widened (:mod:`sensorless.core.faults`)."""
+    return SensorLimits.from_urdf_limits(
+        model.position_limits, model.velocity_limit, model.effort_limit
+    )
 
 
 def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
@@ -51,10 +63,31 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
     K = np.asarray(cfg.observer.K)
-    r = residual_batch(model, K, log.t, log.q, log.qd, tau)
-    qdd = np.zeros_like(log.qd)
-    qdd[1:] = np.diff(log.qd, axis=0) / np.diff(log.t)[:, None]
-    return Signals(log, log.t, log.qd, qdd, tau, r)
+    faults = log_faults(log.t, log.q, log.qd, tau, sensor_limits(model))
+    ok = np.ones(len(log.t), dtype=bool)
+    ok[[k for k, _ in faults]] = False
+    if ok.sum() < 2:
+        raise LogError(f"{log.path.name}: fewer than 2 valid samples ({len(faults)} faults)")
+    r = np.full_like(log.qd, np.nan)
+    r[ok] = residual_batch(model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok])
+    held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))  # last valid row
+    held[: int(np.argmax(ok))] = int(np.argmax(ok))  # faults before the first valid one
+    qd, tau = log.qd[held], tau[held]
+    qdd = np.zeros_like(qd)
+    qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
+    rows = tuple((log.first_row + k, message) for k, message in faults)
+    return Signals(log, log.t, qd, qdd, tau, r, rows)
+
+
+def refuse_faults(run: Signals, purpose: str) -> None:
+    """``LogError`` naming the first faulty rows of a log where none may be."""
+    if run.faults:
+        first = "; ".join(f"row {row}: {msg}" for row, msg in run.faults[:3])
+        more = f" (and {len(run.faults) - 3} more)" if len(run.faults) > 3 else ""
+        raise LogError(
+            f"{run.log.path.name}: {len(run.faults)} sensor fault(s), {first}{more}. A log"
+            f" for {purpose} must be clean: remove these rows, or leave the log out"
+        )
 
 
 # ------------------------------------------------------------------------ calibration
@@ -80,6 +113,8 @@ def calibrate(
     """Thresholds from contact-free logs (their envelope times the margin)."""
     if not runs:
         raise ValueError("calibrate needs at least one contact-free log")
+    for run in runs:
+        refuse_faults(run, "calibration")
     K = float(np.max(cfg.observer.K))
     steps = np.concatenate([np.diff(s.t) for s in runs])
     hold_s = settings.hold if settings.hold is not None else 3.0 / K
@@ -202,7 +237,7 @@ def find_events(
     ends = np.concatenate([breaks, [flagged.size - 1]])
     for s, e in zip(starts, ends, strict=True):
         k0, k1 = int(flagged[s]), int(flagged[e])
-        seg = run.r[k0 : k1 + 1]
+        seg = np.nan_to_num(run.r[k0 : k1 + 1])  # a faulty sample inside: not a peak
         peak = seg[np.argmax(np.abs(seg), axis=0), np.arange(seg.shape[1])]
         joints_over = np.flatnonzero(np.any(over[k0 : k1 + 1], axis=0))
         collided = bool(np.any(np.abs(seg) > collision_factor * level[k0 : k1 + 1]))
@@ -223,16 +258,42 @@ def summarize_log(
 ) -> dict[str, Any]:
     """``summary.json`` content of ``sensorless analyze``."""
     # the first sample over the collision level: when a live monitor latches
-    over = np.any(np.abs(run.r) > th.collision_factor * th.levels(run.qd, run.qdd), axis=1)
+    with np.errstate(invalid="ignore"):  # faulty samples have r = nan: never over
+        level = th.collision_factor * th.levels(run.qd, run.qdd)
+        over = np.any(np.abs(run.r) > level, axis=1)
     first_collision = round(float(run.t[np.argmax(over)]), 4) if over.any() else None
+    warnings = []
+    if run.faults:
+        first = run.faults[0]
+        warnings.append(
+            {
+                "code": "sensor_fault",
+                "message": f"{len(run.faults)} sample(s) are sensor faults, not contacts, and"
+                f" were skipped; first: row {first[0]}: {first[1]}",
+            }
+        )
+    steps = np.diff(run.t)
+    gap = int(np.argmax(steps))
+    if steps[gap] > 10 * float(np.median(steps)):
+        warnings.append(
+            {
+                "code": "time_gap",
+                "message": f"{steps[gap]:.4g} s between rows {run.log.first_row + gap} and"
+                f" {run.log.first_row + gap + 1} (median step {float(np.median(steps)):.3g} s):"
+                " the residual across it is unreliable",
+            }
+        )
     return {
         "log": run.log.path.name,
         "samples": len(run.t),
+        "sensor_faults": [{"row": row, "message": msg} for row, msg in run.faults[:100]],
+        "sensor_fault_count": len(run.faults),
+        "warnings": warnings,
         "duration_s": round(float(run.t[-1]), 4),
         "velocity": "measured" if run.log.qd_measured else "differentiated from q",
         "events": events,
         "collision_latched_at_s": first_collision,
-        "max_abs_residual_nm": [round(float(v), 3) for v in np.max(np.abs(run.r), axis=0)],
+        "max_abs_residual_nm": [round(float(v), 3) for v in np.nanmax(np.abs(run.r), axis=0)],
         "threshold_model": "margin (a + b H‖q̇‖ + c H‖q̈‖) + beta F_c H(w)",
         "margin": th.margin,
         "collision_factor": th.collision_factor,

@@ -93,6 +93,8 @@ class JointLog:
     effort: FloatArray
     effort_is_current: bool
     qd_measured: bool
+    first_row: int = 1
+    """1-based line of the file that holds sample 0 (sample k is on line first_row + k)."""
 
 
 def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) -> LogError:
@@ -162,4 +164,5 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
         effort=cols(fmt.current or fmt.torque),
         effort_is_current=bool(fmt.current),
         qd_measured=bool(fmt.qd),
+        first_row=first_row,
     )

@@ -3,7 +3,10 @@ sample, exactly as a live robot would feed it (``sensorless monitor``).
 
 Sample ``k`` gives the monitor ``t_k``, ``q_k``, ``q̇_k`` and the torque applied since the
 previous sample, ``τ_{k−1}`` (the convention of :func:`sensorless.core.batch.residual_batch`),
-so its residual and events are those of ``sensorless analyze`` on the same log.
+so its residual and events are those of ``sensorless analyze`` on the same log. Rows that
+are sensor faults (:func:`sensorless.core.faults.log_faults`, as ``analyze`` finds them) are
+reported as ``{"type": "sensor_fault", …}`` and not fed, as ``analyze`` skips them; the
+monitor itself also checks every sample against the robot's limits.
 """
 
 from __future__ import annotations
@@ -17,8 +20,10 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ConfigError
+from sensorless.core.faults import log_faults
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+from sensorless.offline.analysis import sensor_limits
 from sensorless.offline.logfile import read_log
 from sensorless.offline.robot import RobotConfig
 
@@ -34,9 +39,16 @@ class ReplayCost:
 
 
 def monitor_for(cfg: RobotConfig, th: StateThresholds, period: float) -> CollisionMonitor:
-    """The live-robot monitor of a robot file and its calibrated thresholds."""
+    """The live-robot monitor of a robot file and its calibrated thresholds, checking every
+    sample against the robot's limits."""
     model = cfg.build_model()
-    return CollisionMonitor(model, np.asarray(cfg.observer.K), TwoLevelDetector(th), period)
+    return CollisionMonitor(
+        model,
+        np.asarray(cfg.observer.K),
+        TwoLevelDetector(th),
+        period,
+        limits=sensor_limits(model),
+    )
 
 
 def replay(
@@ -52,12 +64,24 @@ def replay(
     if log.q.shape[1] != mon.n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
+    faults = dict(log_faults(log.t, log.q, log.qd, tau, mon.limits))
     latched = False
+    tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):
+        if k in faults:
+            yield _fault_line(log.first_row + k, float(log.t[k]), faults[k])
+            continue
         t0 = time.perf_counter()
-        rec = mon.step(float(log.t[k]), log.q[k], log.qd[k], tau[k - 1] if k else tau[0])
+        rec = mon.step(
+            float(log.t[k]), log.q[k], log.qd[k], tau[k] if tau_prev is None else tau_prev
+        )
         if costs is not None:
             costs.append(time.perf_counter() - t0)
+        if rec.fault is not None:  # what the monitor's own check refused (none expected)
+            yield _fault_line(log.first_row + k, float(log.t[k]), rec.fault)
+            mon.recover(float(log.t[k]), "replay: sensor fault reported")
+            continue
+        tau_prev = tau[k]
         if rec.collision and not latched:  # the latch of this sample
             c = mon.collisions[-1]
             yield {
@@ -75,6 +99,10 @@ def replay(
     last = mon.finish()
     if last is not None:
         yield {"type": "event", **last.to_dict()}
+
+
+def _fault_line(row: int, t: float, message: str) -> dict[str, Any]:
+    return {"type": "sensor_fault", "row": row, "t_s": round(t, 4), "message": message}
 
 
 def cost_of(costs: list[float]) -> ReplayCost:
