@@ -88,8 +88,9 @@ def build_table(cls: type, table: Any, path: str) -> Any:
         return cls(**kwargs)
     except ConfigError:
         raise
-    except ValueError as exc:
-        raise ConfigError(f"[{path}] {exc}") from exc
+    except ValueError as exc:  # a rule of the dataclass: name the key as the file has it
+        message = str(exc).replace(f"{cls.__name__}.", f"{path}.")
+        raise ConfigError(message if path in message else f"[{path}] {message}") from exc
 
 
 GZIP_MAGIC = b"\x1f\x8b"

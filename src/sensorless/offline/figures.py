@@ -36,7 +36,7 @@ def analysis_figures(
         ax.plot(t, -collision_factor * level[:, j], "m--", linewidth=0.6)
         for e in events:
             ax.axvspan(e["start_s"], e["end_s"], color="orange", alpha=0.25)
-        lim = 1.2 * max(float(np.max(np.abs(r[:, j]))), float(np.max(level[:, j])), 1e-3)
+        lim = 1.2 * max(float(np.nanmax(np.abs(r[:, j]))), float(np.max(level[:, j])), 1e-3)
         ax.set_ylim(-lim, lim)
         ax.set_ylabel(f"r{j + 1} [N·m]")
     axes[0].legend(fontsize=7, ncol=3, loc="upper right")

@@ -76,8 +76,13 @@ class LogFormat:
             raise ConfigError(f"log.time_unit must be one of {sorted(TIME_UNITS)}")
         if self.angle_unit not in ANGLE_UNITS:
             raise ConfigError(f"log.angle_unit must be one of {sorted(ANGLE_UNITS)}")
-        if self.header_rows < 0 or len(self.delimiter) != 1:
-            raise ConfigError("log.header_rows must be >= 0 and log.delimiter one character")
+        if self.header_rows < 0:
+            raise ConfigError(f"log.header_rows must be >= 0, got {self.header_rows}")
+        if len(self.delimiter) != 1 or self.delimiter in "0123456789.-+eE\n\r":
+            raise ConfigError(
+                f"log.delimiter must be one character that cannot be part of a number,"
+                f" got {self.delimiter!r}"
+            )
 
 
 @dataclass(frozen=True)

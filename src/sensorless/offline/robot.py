@@ -120,8 +120,9 @@ class RobotConfig:
                 else None,
                 gravity=rob.gravity,
             )
-        except ValueError as exc:
-            raise ConfigError(f"[robot]/[friction]: {exc}") from exc
+        except (ValueError, RuntimeError) as exc:  # RuntimeError: Pinocchio's URDF parser
+            message = str(exc).replace("JointFriction.", "friction.")
+            raise ConfigError(f"[robot]/[friction]: {message}") from exc
         n = model.n
         for key, values in (
             ("robot.drive_gains", rob.drive_gains),

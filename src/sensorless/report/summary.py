@@ -26,7 +26,11 @@ Definitions (times [s] from the start of the run):
   the run, if the plant stayed in contact over it (``quasi_static_contact``); model-specific
   keys from :mod:`sensorless.report.identify` (URDF arms: on the link the plant says is in
   contact — eq. (8) may name an earlier one —, so identification given the link);
-* ``max_abs_tau_nm`` — largest commanded torque.
+* ``max_abs_tau_nm`` — largest commanded torque;
+* ``warnings`` — ``[{"code", "message"}]`` a reader must not miss
+  (:func:`sensorless.sim.checks.run_warnings`: plant step too coarse for an obstacle, never
+  touched, started in contact, missed contact, false alarm, contact lost, torque saturated,
+  velocity or position limits); the command line prints them.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import numpy as np
 from sensorless.core.model import RobotModel
 from sensorless.core.planar2r import Planar2R
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
+from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunLog, RunResult
 from sensorless.sim.scenario import Scenario
@@ -235,6 +240,7 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
             out["identification_note"] = f"identification not possible: {exc}"
     out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))
     out.update(limits(model, L, Ts))
+    out["warnings"] = run_warnings(scenario, out, model)
     return out
 
 

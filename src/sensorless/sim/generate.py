@@ -317,7 +317,10 @@ def new_scenario(
     if not (math.isfinite(speed) and speed > 0):
         raise ConfigError(f"--speed must be > 0 m/s, got {speed!r}")
     urdf = resolve_urdf(urdf_spec, base)
-    model, locked = arm_model(urdf)
+    try:
+        model, locked = arm_model(urdf)
+    except (ValueError, RuntimeError) as exc:  # not a URDF Pinocchio can read, unphysical
+        raise ConfigError(f"--urdf {urdf}: {exc}") from exc
     moving = _moving_joints(model)
     if not moving:
         raise ConfigError(f"{urdf.name} has no collision geometry on a moving link")

@@ -216,7 +216,7 @@ def count_joints(robot: RobotConfig, urdf: Path | None) -> int:
         raise ConfigError("robot.urdf: not resolved")
     try:
         return PinocchioModel(urdf, robot.locked_joints, gravity=robot.gravity).n
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:
         raise ConfigError(f"robot: {exc}") from exc
 
 

@@ -1,0 +1,636 @@
+"""A catalogue of bad inputs, each with the message it must get.
+
+Every case runs the command line in-process (``sensorless.cli.main``) on files built from
+the repository's own examples with one thing wrong. Each must end with exit code 2 and one
+line on stderr that matches the case's expected message (it names the file, key, row or
+column and the rule), no traceback, no input file changed and no output written. The
+``WARN`` cases are inputs that are not errors but must not pass silently: exit 0 and the
+named warning or sensor-fault report.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+from sensorless import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+EX = ROOT / "examples" / "ur10e"
+DATA = EX / "data"
+PAPER = ROOT / "scenarios" / "paper_2r.toml"
+PANDA = ROOT / "scenarios" / "panda" / "panda_link7.toml"
+
+ROBOT_TEXT = (
+    (EX / "robot.toml")
+    .read_text()
+    .replace('urdf = "data/ur10e.urdf"', f'urdf = "{(DATA / "ur10e.urdf").as_posix()}"')
+)
+STATIC = "\n".join((DATA / "static_pose_p1.csv").read_text().splitlines()[:300]) + "\n"
+PUSH = (DATA / "collision_push_pose_1.csv").read_text()
+SHORT_PAPER = PAPER.read_text().replace("duration = 20.0", "duration = 0.05")
+SHORT_PANDA = PANDA.read_text().replace("duration = 3.0", "duration = 0.02")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad input: ``files`` to write (name → text or bytes), the command line (``{tmp}``
+    is the case's folder), the message expected on stderr (a regex) and the exit code."""
+
+    id: str
+    files: dict[str, str | bytes]
+    argv: tuple[str, ...]
+    expect: str
+    code: int = 2
+    outputs: tuple[str, ...] = ("out",)  # must not exist afterwards (for code 2)
+    setup: Callable[[Path], None] | None = field(default=None, compare=False)
+
+
+def _sub(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+# ----------------------------------------------------------------------------- scenarios
+def scenario(
+    id: str, old: str, new: str, expect: str, base: str = SHORT_PAPER, code: int = 2
+) -> Case:
+    text = _sub(base, old, new) if old else base + new
+    argv = ("run", "{tmp}/s.toml", "--out", "{tmp}/out")
+    return Case(id, {"s.toml": text}, argv, expect, code, () if code == 0 else ("out",))
+
+
+SCENARIO_CASES = [
+    scenario("unknown key", "seed = 0", "seed = 0\nsed = 1", r"unknown key sensors\.sed"),
+    scenario("unknown table", "", "\n[foo]\na = 1\n", r"unknown (key|table).*foo"),
+    scenario("missing table", "[observer]\nK = [50.0, 50.0]", "", r"missing.*observer"),
+    scenario("K negative", "K = [50.0, 50.0]", "K = [-50.0, 50.0]", r"observer\.K.*> 0"),
+    scenario("K zero", "K = [50.0, 50.0]", "K = [0.0, 50.0]", r"observer\.K.*> 0"),
+    scenario("K short", "K = [50.0, 50.0]", "K = [50.0]", r"observer\.K.*2"),
+    scenario("K string", "K = [50.0, 50.0]", 'K = "fifty"', r"observer\.K must be an array"),
+    scenario("K nan", "K = [50.0, 50.0]", "K = [nan, 50.0]", r"observer\.K\[0\] must be finite"),
+    scenario("K inf", "K = [50.0, 50.0]", "K = [inf, 50.0]", r"observer\.K\[0\] must be finite"),
+    scenario("duration negative", "duration = 0.05", "duration = -1.0", r"simulation\.duration"),
+    scenario("duration zero", "duration = 0.05", "duration = 0.0", r"simulation\.duration"),
+    scenario(
+        "duration below a period", "duration = 0.05", "duration = 0.0004", r"simulation\.duration"
+    ),
+    scenario("period zero", "control_period = 0.001", "control_period = 0.0", r"control_period"),
+    scenario(
+        "plant step above period",
+        "step = 0.0005",
+        "step = 0.002",
+        r"control_period \(0\.001\) must be a whole number of plant\.step \(0\.002\)",
+    ),
+    scenario("plant step negative", "step = 0.0005", "step = -0.001", r"plant\.step"),
+    scenario("plant kind", 'kind = "rk4"', 'kind = "bullet"', r"plant\.kind"),
+    scenario("model unknown", 'model = "planar2r"', 'model = "planar3r"', r"robot\.model"),
+    scenario("q0 short", "q0 = [0.0, 0.0]", "q0 = [0.0]", r"simulation\.q0.*2"),
+    scenario("q0 text", "q0 = [0.0, 0.0]", 'q0 = ["a", 0.0]', r"simulation\.q0\[0\] must be a num"),
+    scenario("q_goal long", "q_goal = [1.5707963267948966, 0.0]", "q_goal = [1, 0, 0]", r"q_goal"),
+    scenario("thresholds zero", "thresholds = [0.02, 0.02]", "thresholds = [0.0, 0.02]", r"thres"),
+    scenario(
+        "thresholds negative", "thresholds = [0.02, 0.02]", "thresholds = [-1, 0.02]", r"thres"
+    ),
+    scenario("arming negative", "arming_delay = 0.15", "arming_delay = -0.1", r"arming_delay"),
+    scenario("Kp negative", "Kp = [9.0, 64.0]", "Kp = [-9.0, 64.0]", r"free_motion\.Kp"),
+    scenario("Kd short", "Kd = [6.0, 5.0]", "Kd = [6.0]", r"free_motion\.Kd"),
+    scenario(
+        "on_collision", 'on_collision = "continue"', 'on_collision = "panic"', r"on_collision"
+    ),
+    scenario("velocity kind", 'velocity = "differentiated"', 'velocity = "guess"', r"velocity"),
+    scenario(
+        "velocity filter negative", "velocity_filter = 0.02", "velocity_filter = -0.02", r"filter"
+    ),
+    scenario("counts zero", "counts_per_turn = [8192, 4096]", "counts_per_turn = [0, 4096]", "cou"),
+    scenario("seed negative", "seed = 0", "seed = -1", r"sensors\.seed"),
+    scenario("seed float", "seed = 0", "seed = 0.5", r"sensors\.seed must be an integer"),
+    scenario("v_thres zero", "v_thres = 0.015", "v_thres = 0.0", r"supervisor\.v_thres"),
+    scenario("dwell negative", "dwell = 0.175", "dwell = -0.1", r"supervisor\.dwell"),
+    scenario("supervisor test", 'test = "displacement"', 'test = "vibes"', r"supervisor\.test"),
+    scenario("f_d negative", "f_d = 0.1", "f_d = -0.1", r"hybrid\.f_d"),
+    scenario("K_Pf negative", "K_Pf = 0.01", "K_Pf = -0.01", r"hybrid\.K_Pf"),
+    scenario("s_component", "s_frequency = 0.1", "s_frequency = 0.1\ns_component = 3", r"s_comp"),
+    scenario("obstacle type", 'type = "circle"', 'type = "cloud"', r"obstacles\[0\]\.type"),
+    scenario("radius negative", "radius = 0.2", "radius = -0.2", r"radius"),
+    scenario("radius zero", "radius = 0.2", "radius = 0.0", r"radius"),
+    scenario("stiffness negative", "stiffness = 50.0", "stiffness = -50.0", r"stiffness"),
+    scenario("stiffness nan", "stiffness = 50.0", "stiffness = nan", r"stiffness.*finite"),
+    scenario("damping negative", "damping = 0.0", "damping = -1.0", r"damping"),
+    scenario("center short", "center = [0.4, 0.0]", "center = [0.4]", r"center"),
+    scenario("key in the wrong table", "", "\nobstacles = 3\n", r"unknown key report\.obstacles"),
+    scenario("planar param negative", "m1 = 0.193", "m1 = -0.193", r"planar2r\.m1|m1"),
+    scenario("toml syntax", "seed = 0", "seed = = 0", r"s\.toml is not valid TOML"),
+    scenario("duplicate key", "seed = 0", "seed = 0\nseed = 1", r"not valid TOML"),
+    scenario("report negative", "settle_after_switch = 6.0", "settle_after_switch = -1", r"settle"),
+    scenario(
+        "residual filter negative",
+        "K = [50.0, 50.0]",
+        "K = [50.0, 50.0]\nresidual_filter = -0.1",
+        r"residual_filter",
+    ),
+    scenario(
+        "urdf with planar2r parameters",
+        'model = "planar2r"',
+        'urdf = "nowhere.urdf"',
+        r"\[robot\.planar2r\] is for robot\.model = 'planar2r', not a URDF",
+    ),
+    scenario(
+        "urdf missing",
+        'model = "planar2r"',
+        'urdf = "nowhere.urdf"',
+        r"robot\.urdf: no file .*nowhere\.urdf",
+        re.sub(r"\[robot\.planar2r\][^\[]*", "", SHORT_PAPER),
+    ),
+    scenario(
+        "panda locked joint misspelled",
+        "panda_finger_joint1 =",
+        "panda_fnger_joint1 =",
+        r"panda_fnger_joint1",
+        SHORT_PANDA,
+    ),
+    # not errors, but never silent: exit 0 and the named warning
+    scenario(
+        "WARN panda obstacle overlapping at t = 0",
+        "center = [0.244219, 0.397703, 0.564167]",
+        "center = [0.0, 0.0, 0.45]",
+        r"warning: started_in_contact: the arm is in contact at t = 0",
+        SHORT_PANDA,
+        code=0,
+    ),
+    scenario(
+        "WARN 2R obstacle too stiff for the plant step",
+        "stiffness = 50.0",
+        "stiffness = 1e6",
+        r"warning: plant_step_too_coarse: obstacles\[0\]: stiffness 1e\+06 N/m.*set plant\.step"
+        r" <= 2\.1e-05 s",
+        code=0,
+    ),
+    scenario(
+        "WARN obstacle out of reach",
+        "center = [0.4, 0.0]",
+        "center = [3.0, 0.0]",
+        r"warning: never_touched: the arm never touched an obstacle",
+        code=0,
+    ),
+    scenario(
+        "panda q0 short",
+        "q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]",
+        "q0 = [0.0]",
+        r"simulation\.q0 must have 7 entries \(one per joint\), got 1",
+        SHORT_PANDA,
+    ),
+    scenario(
+        "panda effort limits not a bool",
+        "[robot]",
+        "[robot]\neffort_limits = [-1, 1, 1, 1, 1, 1, 1]",
+        r"robot\.effort_limits must be true or false",
+        SHORT_PANDA,
+    ),
+]
+
+
+# -------------------------------------------------------------------------------- robots
+def robot(id: str, old: str, new: str, expect: str) -> Case:
+    text = _sub(ROBOT_TEXT, old, new) if old else ROBOT_TEXT + new
+    return Case(
+        id,
+        {"r.toml": text, "log.csv": STATIC},
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv", "--out", "{tmp}/out"),
+        expect,
+    )
+
+
+ROBOT_CASES = [
+    robot("robot unknown key", 'name = "ur10e"', 'name = "ur10e"\ncolour = 1', r"unknown key"),
+    robot("robot missing [log]", "[log]", "[logg]", r"unknown key logg|missing table \[log\]"),
+    robot(
+        "robot urdf missing",
+        f'urdf = "{(DATA / "ur10e.urdf").as_posix()}"',
+        'urdf = "/nowhere/x.urdf"',
+        r"robot\.urdf: no file /nowhere/x\.urdf",
+    ),
+    robot("gravity short", "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]", r"gravity"),
+    robot("drive gains short", "drive_gains = [10.0, ", "drive_gains = [", r"drive_gains"),
+    robot("drive gains zero", "drive_gains = [10.0, ", "drive_gains = [0.0, ", r"drive_gains"),
+    robot("armature negative", "armature = [0.0, ", "armature = [-1.0, ", r"armature"),
+    robot("K length", "K = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]", "K = [10.0]", r"observer\.K"),
+    robot("K zero", "K = [10.0, 10.0,", "K = [0.0, 10.0,", r"observer\.K must be > 0"),
+    robot("K negative", "K = [10.0, 10.0,", "K = [-10.0, 10.0,", r"observer\.K must be > 0"),
+    robot("viscous short", "viscous = [21.2560035178975, ", "viscous = [", r"friction"),
+    robot("smooth velocity 0", "smooth_velocity = 0.01", "smooth_velocity = 0.0", r"smooth"),
+    robot(
+        "locked joint misspelled",
+        "[robot]",
+        "[robot]\nlocked_joints = { wrist_9_joint = 0.0 }",
+        r"wrist_9_joint.*not in",
+    ),
+    robot("link joint unknown", 'joint = "wrist_3_joint"', 'joint = "wrist_4_joint"', r"wrist_4"),
+    robot(
+        "link joint twice",
+        'joint = "wrist_3_joint"',
+        'joint = "wrist_2_joint"',
+        r"links\[5\]\.joint: 'wrist_2_joint' is given twice",
+    ),
+    robot("link mass zero", "0.222170406447329]", "0.0]", r"links\[5\]\.standard.*mass"),
+    robot("link mass negative", "0.222170406447329]", "-0.2]", r"links\[5\]\.standard.*mass"),
+    robot(
+        "link inertia negative",
+        "standard = [0.0283844456390803,",
+        "standard = [-0.0283844456390803,",
+        r"links\[5\]\.standard.*(negative principal moment|triangle)",
+    ),
+    robot(
+        "link inertia triangle",
+        "standard = [0.0283844456390803,",
+        "standard = [0.9,",
+        r"links\[5\]\.standard.*triangle inequality",
+    ),
+    robot("link standard short", "standard = [0.0283844456390803, ", "standard = [", r"standard"),
+    robot("log columns small", "columns = 31", "columns = 1", r"log\.columns"),
+    robot("log q outside", "q = [2, 3, 4, 5, 6, 7]", "q = [2, 3, 4, 5, 6, 70]", r"log\.q.*70"),
+    robot("log q duplicated", "q = [2, 3, 4, 5, 6, 7]", "q = [2, 2, 4, 5, 6, 7]", r"log\.q"),
+    robot(
+        "log current = qd",
+        "current = [14, 15, 16, 17, 18, 19]",
+        "current = [8, 9, 10, 11, 12, 13]",
+        r"log\.current: column 8 is also log\.qd",
+    ),
+    robot("log time = q", "time = 1", "time = 2", r"log\.q: column 2 is also log\.time"),
+    robot(
+        "log both current and torque",
+        "current = [14",
+        "torque = [20, 21, 22, 23, 24, 25]\ncurrent = [14",
+        r"exactly one of current",
+    ),
+    robot("log q short", "q = [2, 3, 4, 5, 6, 7]", "q = [2, 3, 4, 5, 6]", r"log\.(qd|q)"),
+    robot("log time unit", "time = 1", 'time = 1\ntime_unit = "min"', r"log\.time_unit"),
+    robot("log angle unit", "time = 1", 'time = 1\nangle_unit = "grad"', r"log\.angle_unit"),
+    robot("log delimiter", "time = 1", 'time = 1\ndelimiter = ",,"', r"log\.delimiter must be one"),
+    robot("log header negative", "time = 1", "time = 1\nheader_rows = -1", r"log\.header_rows"),
+    robot("robot toml syntax", "[observer]", "[observer", r"r\.toml is not valid TOML"),
+    robot("links not array", "[[links]]", "[links]", r"r\.toml is not valid TOML"),
+]
+
+
+# ---------------------------------------------------------------------------------- logs
+def log(id: str, text: str | bytes, expect: str, code: int = 2) -> Case:
+    return Case(
+        id,
+        {"r.toml": ROBOT_TEXT, "log.csv": text},
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv", "--out", "{tmp}/out"),
+        expect,
+        code,
+    )
+
+
+def _rows() -> list[str]:
+    return STATIC.splitlines()
+
+
+def _edit(row: int, column: int, value: str) -> str:
+    lines = _rows()
+    cells = lines[row - 1].split(",")
+    cells[column - 1] = value
+    lines[row - 1] = ",".join(cells)
+    return "\n".join(lines) + "\n"
+
+
+LOG_CASES = [
+    log("empty file", "", r"log\.csv: needs at least 2 rows, has 0"),
+    log("one row", _rows()[0] + "\n", r"needs at least 2 rows, has 1"),
+    log("blank lines only", "\n\n\n", r"needs at least 2 rows"),
+    log("truncated last line", STATIC[:-40], r"log\.csv: row 300 has \d+ columns, expected 31"),
+    log("extra column", _edit(10, 31, "0.0,1.0"), r"row 10 has 32 columns, expected 31"),
+    log("missing column", _edit(10, 31, "").replace(",\n", "\n", 1), r"columns, expected 31"),
+    log("text cell", _edit(20, 5, "abc"), r"row 20, column 5: 'abc' is not a number"),
+    log("empty cell", _edit(20, 5, ""), r"row 20, column 5: '' is not a number"),
+    log("nan cell", _edit(21, 3, "nan"), r"row 21, column 3 is nan \(not finite\)"),
+    log("inf cell", _edit(22, 14, "inf"), r"row 22, column 14 is inf \(not finite\)"),
+    log("duplicated time stamp", _edit(30, 1, _rows()[28].split(",")[0]), r"row 30, column 1"),
+    log("time going back", _edit(30, 1, "0.0"), r"row 30, column 1: time .* does not increase"),
+    log("semicolons", STATIC.replace(",", ";"), r"row 1 has 1 columns, expected 31"),
+    log("tabs", STATIC.replace(",", "\t"), r"row 1 has 1 columns, expected 31"),
+    log("decimal commas", STATIC.replace(".", ","), r"columns, expected 31"),
+    log("header row", "t,q1,q2\n" + STATIC, r"row 1 has 3 columns"),
+    log("non UTF-8", STATIC.encode() + b"\xff\xfe\n", r"log\.csv: is not UTF-8 text \(byte 0xff"),
+    log("utf-16", STATIC.encode("utf-16"), r"is not UTF-8 text"),
+    log("damaged gzip", gzip.compress(STATIC.encode())[:50], r"damaged gzip"),
+    log(
+        "1e6 A current glitch",
+        _edit(150, 15, "1000000"),
+        r"log\.csv: 1 sensor fault\(s\), row 150: tau\[2\] = \S+ N·m exceeds ±660",
+    ),
+    log(
+        "1e300 sample",
+        _edit(150, 16, "1e300"),
+        r"row 150: tau\[3\] = 8\.4566e\+300 is beyond ±1e\+100",
+    ),
+    log("q in degrees", _edit(150, 3, "-111.5"), r"row 150: q\[2\] = -111\.5 rad is outside"),
+    log("q_dot huge", _edit(150, 9, "50"), r"row 150: qd\[2\] = 50 rad/s exceeds ±4\.71"),
+    log(
+        "encoder glitch",
+        _edit(150, 2, "1.5"),
+        r"row 150: q\[1\] = 1\.5 rad jumps from .* an encoder glitch",
+    ),
+]
+# what a careful tool accepts: a byte-order mark, CRLF line ends, a gzip file
+ACCEPTED_LOGS = [
+    ("BOM", "\ufeff" + STATIC),
+    ("CRLF", STATIC.replace("\n", "\r\n")),
+    ("gzip", gzip.compress(STATIC.encode())),
+    ("trailing blank lines", STATIC + "\n\n"),
+]
+
+# ---------------------------------------------------------------------------- thresholds
+TH_GOOD: dict[str, str] = {}  # filled by the fixture: a thresholds file from the static log
+
+
+def thresholds(id: str, old: str, new: str, expect: str) -> Case:
+    """``old`` is a regex over the good thresholds file (one line: ``^…$`` anchors)."""
+
+    def edit(text: str) -> str:
+        out, count = re.subn(old, new, text, count=1, flags=re.M)
+        assert count == 1, old
+        return out
+
+    return Case(
+        id,
+        {"r.toml": ROBOT_TEXT, "log.csv": PUSH},
+        ("analyze", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv",
+         "--out", "{tmp}/out"),
+        expect,
+        setup=lambda tmp: (tmp / "th.toml").write_text(edit(TH_GOOD["text"])),
+    )  # fmt: skip
+
+
+TH_CASES = [
+    thresholds("th other robot", '^robot = "ur10e"', 'robot = "ur5"', r"robot = 'ur5' in th\.toml"),
+    thresholds(
+        "th other K", r"^observer_K = \[10,", "observer_K = [20,", r"observer_K = .* differs"
+    ),
+    thresholds("th K missing", r"^observer_K = ", "old_K = ", r"unknown key old_K"),
+    thresholds("th joints renamed", '"wrist_3_joint"', '"wrist_4_joint"', r"joints = .* th\.toml"),
+    thresholds("th joints missing", r"^joints = ", "old_joints = ", r"unknown key old_joints"),
+    thresholds("th 7 joints", r"^(a|b|c|coulomb) = \[", r"\g<0>1, ", r"thresholds\.b must have 7"),
+    thresholds(
+        "th a negative", r"^a = \[[^,]*,", "a = [-1.0,", r"thresholds\.a must be finite and >= 0"
+    ),
+    thresholds("th c nan", r"^c = \[[^,]*,", "c = [nan,", r"thresholds\.c\[0\] must be finite"),
+    thresholds("th margin zero", r"^margin = .*$", "margin = 0.0", r"margin"),
+    thresholds("th factor 1", r"^collision_factor = .*$", "collision_factor = 1.0", r"collision_f"),
+    thresholds(
+        "th hold 0", r"^hold_samples = .*$", "hold_samples = 0", r"hold_samples must be >= 1"
+    ),
+    thresholds(
+        "th hold float", r"^hold_samples = .*$", "hold_samples = 2.5", r"must be an integer"
+    ),
+    thresholds("th no table", r"^\[thresholds\]", "[thresh]", r"unknown key thresh|missing table"),
+    thresholds("th syntax", r"^\[thresholds\]", "[thresholds", r"th\.toml is not valid TOML"),
+    thresholds("th beta nan", r"^beta = .*$", "beta = nan", r"thresholds\.beta must be finite"),
+]
+
+
+# --------------------------------------------------------------------------------- CLI
+def cli_case(id: str, argv: tuple[str, ...], expect: str, files=None, setup=None) -> Case:
+    files = files if files is not None else {"r.toml": ROBOT_TEXT, "log.csv": STATIC}
+    return Case(id, files, argv, expect, setup=setup)
+
+
+CAL = ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv")
+
+
+def _blocked(tmp: Path) -> None:
+    """``ro`` is a file: nothing can be created below it (a read-only folder would not stop
+    root, who runs CI)."""
+    (tmp / "ro").write_text("a file")
+
+
+CLI_CASES = [
+    cli_case("no command", (), r"required: command|the following arguments are required"),
+    cli_case("unknown command", ("explode",), r"invalid choice: 'explode'"),
+    cli_case("run missing --out", ("run", "{tmp}/r.toml"), r"--out"),
+    cli_case("run no such file", ("run", "{tmp}/nope.toml", "--out", "{tmp}/out"), r"nope\.toml"),
+    cli_case("run folder as scenario", ("run", "{tmp}", "--out", "{tmp}/out"), r"is a folder"),
+    cli_case(
+        "run seed negative",
+        ("run", "{tmp}/s.toml", "--out", "{tmp}/out", "--seed", "-1"),
+        r"--seed: expected an integer >= 0",
+        {"s.toml": SHORT_PAPER},
+    ),
+    cli_case(
+        "run seed text",
+        ("run", "{tmp}/s.toml", "--out", "{tmp}/out", "--seed", "x"),
+        r"--seed: expected an integer >= 0, got 'x'",
+        {"s.toml": SHORT_PAPER},
+    ),
+    cli_case(
+        "run out is the scenario",
+        ("run", "{tmp}/s.toml", "--out", "{tmp}/s.toml"),
+        r"--out .*s\.toml: is a file, expected a folder",
+        {"s.toml": SHORT_PAPER},
+    ),
+    cli_case(
+        "run out holds the scenario",
+        ("run", "{tmp}/s.toml", "--out", "{tmp}"),
+        r"holds the input",
+        {"s.toml": SHORT_PAPER},
+    ),
+    cli_case(
+        "run out below a file",
+        ("run", "{tmp}/s.toml", "--out", "{tmp}/ro/out"),
+        r"--out .*ro/out: cannot create the folder: (File exists|Not a directory)",
+        {"s.toml": SHORT_PAPER},
+        _blocked,
+    ),
+    cli_case("calibrate no logs", ("calibrate", "--robot", "{tmp}/r.toml", "--out", "x"), r"logs"),
+    cli_case("calibrate out = log", (*CAL, "--out", "{tmp}/log.csv"), r"overwrite an input"),
+    cli_case("calibrate out = robot", (*CAL, "--out", "{tmp}/r.toml"), r"overwrite an input"),
+    cli_case("calibrate out folder", (*CAL, "--out", "{tmp}"), r"is a folder, expected a file"),
+    cli_case("calibrate margin -1", (*CAL, "--out", "o", "--margin", "-1"), r"--margin: expected"),
+    cli_case("calibrate margin nan", (*CAL, "--out", "o", "--margin", "nan"), r"--margin"),
+    cli_case("calibrate margin text", (*CAL, "--out", "o", "--margin", "two"), r"--margin"),
+    cli_case("calibrate factor 1", (*CAL, "--out", "o", "--collision-factor", "1"), r"> 1"),
+    cli_case("calibrate factor inf", (*CAL, "--out", "o", "--collision-factor", "inf"), r"> 1"),
+    cli_case(
+        "calibrate report is a file",
+        (*CAL, "--out", "{tmp}/out", "--report", "{tmp}/log.csv"),
+        r"--report .*log\.csv: is a file",
+    ),
+    cli_case(
+        "calibrate report holds inputs",
+        (*CAL, "--out", "{tmp}/out", "--report", "{tmp}"),
+        r"--report .*holds the input",
+    ),
+    cli_case(
+        "calibrate out below a file",
+        (*CAL, "--out", "{tmp}/ro/sub/th.toml"),
+        r"cannot create its folder: (File exists|Not a directory)",
+        setup=_blocked,
+    ),
+    cli_case(
+        "calibrate holdout missing",
+        (*CAL, "--out", "{tmp}/out", "--holdout", "{tmp}/none.csv"),
+        r"cannot read .*none\.csv",
+    ),
+    cli_case(
+        "calibrate robot missing",
+        ("calibrate", "--robot", "{tmp}/none.toml", "{tmp}/log.csv", "--out", "{tmp}/out"),
+        r"cannot read .*none\.toml",
+    ),
+    cli_case(
+        "calibrate log is a folder",
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}", "--out", "{tmp}/out"),
+        r"is a folder, expected a file",
+    ),
+    cli_case(
+        "calibrate robot is gzip",
+        (*CAL, "--out", "{tmp}/out"),
+        r"r\.toml: is gzip-compressed",
+        {"r.toml": gzip.compress(ROBOT_TEXT.encode()), "log.csv": STATIC},
+    ),
+    cli_case(
+        "scenario new no urdf",
+        ("scenario", "new", "--urdf", "{tmp}/none.urdf", "--out", "{tmp}/out"),
+        r"none\.urdf",
+    ),
+    cli_case(
+        "scenario new speed 0",
+        ("scenario", "new", "--urdf", "{tmp}/none.urdf", "--out", "o", "--speed", "0"),
+        r"--speed: expected a number > 0",
+    ),
+    cli_case(
+        "scenario new bad link",
+        (
+            "scenario",
+            "new",
+            "--urdf",
+            str(ROOT / "src/sensorless/robots/planar_2r.urdf"),
+            "--out",
+            "{tmp}/out",
+            "--link",
+            "no_link",
+        ),
+        r"no_link",
+    ),
+    cli_case(
+        "scenario new out is urdf",
+        ("scenario", "new", "--urdf", "{tmp}/r.toml", "--out", "{tmp}/r.toml"),
+        r"--urdf .*r\.toml: r\.toml is not valid XML",
+    ),
+    cli_case(
+        "analyze thresholds missing",
+        (
+            "analyze",
+            "--robot",
+            "{tmp}/r.toml",
+            "--thresholds",
+            "{tmp}/none.toml",
+            "{tmp}/log.csv",
+            "--out",
+            "{tmp}/out",
+        ),
+        r"cannot read .*none\.toml",
+    ),
+    cli_case(
+        "monitor log missing",
+        ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/none.csv"),
+        r"cannot read .*none\.csv: No such file",
+        setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
+    ),
+    cli_case(
+        "monitor thresholds are the robot file",
+        ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/r.toml", "{tmp}/log.csv"),
+        r"unknown key friction in r\.toml",
+    ),
+]
+
+CASES = SCENARIO_CASES + ROBOT_CASES + LOG_CASES + TH_CASES + CLI_CASES
+
+
+@pytest.fixture(scope="module", autouse=True)
+def good_thresholds(tmp_path_factory) -> None:
+    tmp = tmp_path_factory.mktemp("th")
+    (tmp / "r.toml").write_text(ROBOT_TEXT)
+    (tmp / "log.csv").write_text(STATIC)
+    code = cli.main(["calibrate", "--robot", str(tmp / "r.toml"), str(tmp / "log.csv"),
+                     "--out", str(tmp / "th.toml")])  # fmt: skip
+    assert code == 0
+    TH_GOOD["text"] = (tmp / "th.toml").read_text()
+
+
+def _run(case: Case, tmp: Path, capsys) -> tuple[int, str]:
+    for name, content in case.files.items():
+        path = tmp / name
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content, encoding="utf-8", newline="")
+    if case.setup is not None:
+        case.setup(tmp)
+    before = {p: p.read_bytes() for p in tmp.rglob("*") if p.is_file()}
+    argv = [a.replace("{tmp}", str(tmp)) for a in case.argv]
+    try:
+        code = cli.main(argv)
+    except SystemExit as exc:  # argparse: usage and one error line, exit 2
+        code = int(exc.code or 0)
+    err = capsys.readouterr().err
+    after = {p: p.read_bytes() for p in tmp.rglob("*") if p.is_file() and p in before}
+    assert after == before, "an input file was changed"
+    return code, err
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_is_refused_clearly(case: Case, tmp_path: Path, capsys) -> None:
+    code, err = _run(case, tmp_path, capsys)
+    assert "Traceback" not in err and "internal error" not in err, err
+    assert code == case.code, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    if case.code == 0:  # a warning case: the named warning among the printed ones
+        assert any(re.search(case.expect, ln) for ln in lines if "warning:" in ln), err
+        return
+    error_lines = [ln for ln in lines if "error:" in ln]
+    assert len(error_lines) == 1, err
+    assert re.search(case.expect, error_lines[0]), error_lines[0]
+    for name in case.outputs:
+        assert not (tmp_path / name).exists(), f"{name} was written"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "staging left behind"
+
+
+@pytest.mark.parametrize(("name", "content"), ACCEPTED_LOGS, ids=[n for n, _ in ACCEPTED_LOGS])
+def test_what_a_careful_tool_accepts(name: str, content, tmp_path: Path, capsys) -> None:
+    case = log(name, content, "", code=0)
+    code, err = _run(case, tmp_path, capsys)
+    assert code == 0, err
+    assert (tmp_path / "out").read_text().startswith("# sensorless calibrate")
+
+
+def test_the_catalogue_is_large() -> None:
+    assert len(CASES) + len(ACCEPTED_LOGS) >= 150
+
+
+def test_a_glitch_in_an_analyzed_log_is_reported_as_a_fault(tmp_path: Path, capsys) -> None:
+    lines = PUSH.splitlines()
+    cells = lines[299].split(",")
+    cells[15] = "1e300"
+    lines[299] = ",".join(cells)
+    (tmp_path / "th.toml").write_text(TH_GOOD["text"])
+    case = Case(
+        "glitch",
+        {"r.toml": ROBOT_TEXT, "log.csv": "\n".join(lines) + "\n"},
+        ("analyze", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv",
+         "--out", "{tmp}/out"),
+        "",
+        code=0,
+    )  # fmt: skip
+    code, err = _run(case, tmp_path, capsys)
+    assert code == 0, err
+    assert re.search(r"warning: sensor_fault: 1 sample\(s\) .* row 300: tau\[3\]", err), err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["sensor_fault_count"] == 1
