@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -23,3 +25,52 @@ def test_core_example_runs() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
+
+
+# ------------------------------------------------------ every snippet and command as written
+ROOT = README.parent
+SKIPPED = {"make test"}  # the command that runs this very test: it would run itself
+
+
+def _blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
+
+
+def test_every_python_snippet_runs() -> None:
+    blocks = _blocks("python")
+    assert len(blocks) >= 2
+    for code in blocks:
+        proc = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=False, cwd=ROOT
+        )
+        assert proc.returncode == 0, f"{code}\n{proc.stderr}"
+
+
+def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
+    """Each ``sh`` block of the README, run by bash exactly as printed (``set -e``), in a fresh
+    folder that has the repository's ``.venv``, ``examples``, ``Makefile`` and
+    ``pyproject.toml`` and a copy of ``scenarios`` (``generate.py`` rewrites it), so that
+    every ``out/…`` the README names is made by its own commands."""
+    for name in (".venv", "examples", "Makefile", "pyproject.toml", "src"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    shutil.copytree(ROOT / "scenarios", tmp_path / "scenarios")
+    blocks = _blocks("sh")
+    assert len(blocks) >= 4
+    for block in blocks:
+        script = "\n".join(
+            ln for ln in block.splitlines() if ln.split("#")[0].strip() not in SKIPPED
+        )
+        proc = subprocess.run(
+            ["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True, check=False
+        )
+        assert proc.returncode == 0, f"{script}\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+        assert "warning:" not in proc.stderr, proc.stderr
+    out = tmp_path / "out"
+    for folder in ("paper_2r", "ur10e/push", "ur10e/calibration", "ur5", "panda_hybrid"):
+        assert (out / folder / "summary.json").is_file(), folder
+    assert (out / "ur10e" / "thresholds.toml").is_file()
+    paper = json.loads((out / "paper_2r" / "summary.json").read_text())
+    assert paper["isolated_link"] == 2 and paper["warnings"] == []
+    # generate.py re-derives the committed scenario files exactly
+    for f in (ROOT / "scenarios" / "panda").glob("*.toml"):
+        assert (tmp_path / "scenarios" / "panda" / f.name).read_text() == f.read_text(), f.name
