@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -186,7 +187,7 @@ def test_planar2r_plant_diverges_with_simulation_diverged() -> None:
 def test_planar2r_plant_diverges_and_keeps_its_last_finite_state() -> None:
     plant = Planar2RPlant(Planar2R(), (), np.zeros(2), np.zeros(2))
     plant.step(np.zeros(2), 1e-3)  # at rest at the downward equilibrium: stays there
-    with pytest.raises(SimulationDiverged, match=r"not finite at t=0\.002000 s"):
+    with pytest.raises(SimulationDiverged, match=r"not finite by t = 0\.002000 s"):
         plant.step(np.array([1e200, 1e200]), 1e-3)
     assert plant.t == pytest.approx(1e-3, abs=1e-15)
     np.testing.assert_array_equal(plant.q, [0.0, 0.0])
@@ -208,9 +209,23 @@ def _planar_plant():
 def test_mujoco_plant_diverges_without_a_log_file(make, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     plant = make()
-    with pytest.raises(SimulationDiverged, match="MuJoCo diverged"):
+    for _ in range(3):
+        plant.step(np.zeros(plant.n), 1e-3)
+    # the time of the diverging step, not of the state MuJoCo resets to (t = 0)
+    with pytest.raises(SimulationDiverged, match=r"MuJoCo diverged by t = 0\.004000 s"):
         plant.step(np.full(plant.n, 1e200), 1e-3)
     assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT (nor anything else)
+
+
+def test_a_diverging_run_names_the_cause_and_the_fix() -> None:
+    sc = load_scenario(SCENARIOS / "paper_2r.toml")
+    stiff = replace(shortened(sc, 1.0), obstacles=(replace(sc.obstacles[0], stiffness=1e12),))
+    with pytest.raises(
+        SimulationDiverged,
+        match=r"by t = 0\.7\d+ s\. Cause: obstacles\[0\]:"
+        r" stiffness 1e\+12 N/m.*set plant\.step <= 2\.1e-08 s",
+    ):
+        run(stiff)
 
 
 # ----------------------------------------------------------------------- determinism

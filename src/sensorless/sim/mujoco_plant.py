@@ -312,6 +312,7 @@ class MujocoPlant:
             self._checked_timing = (duration, check_duration(duration, self.model.opt.timestep))
         substeps = self._checked_timing[1]
         m, d = self.model, self.data
+        t_end = float(d.time) + duration  # MuJoCo resets the state (and time) on divergence
         d.qfrc_applied[: self.n] = tau
         acc = self._acc
         acc[:] = 0.0
@@ -323,7 +324,7 @@ class MujocoPlant:
         # MuJoCo flags a non-finite or huge acceleration and resets the state: never continue
         if d.warning[_BADQACC].number or not math.isfinite(d.qpos.sum()):
             last = MUJOCO_WARNINGS[-1] if MUJOCO_WARNINGS else "state not finite"
-            raise SimulationDiverged(f"MuJoCo diverged by t={self.t:.6f} s: {last}")
+            raise SimulationDiverged(f"MuJoCo diverged by t = {t_end:.6f} s: {last}")
 
     def truth(self) -> PlantTruth:
         """Mean contact torque of the last step; contacts of the current ``data``."""

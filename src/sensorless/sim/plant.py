@@ -151,7 +151,7 @@ class Planar2RPlant:
         with np.errstate(over="ignore", invalid="ignore"):
             q, qd, c1, c2 = self._rk4(q, qd, tau, h, substeps)
         if not (math.isfinite(q[0] + q[1] + qd[0] + qd[1])):
-            raise SimulationDiverged(f"plant state not finite at t={self._t + duration:.6f} s")
+            raise SimulationDiverged(f"plant state not finite by t = {self._t + duration:.6f} s")
         self._q, self._qd = q, qd
         self._tau_c_mean = np.array([c1, c2]) / substeps
         self._t += duration

@@ -27,7 +27,7 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Supervisor
 from sensorless.core.trajectory import StraightPath
 from sensorless.sim.obstacles import CircleObstacle
-from sensorless.sim.plant import Planar2RPlant, Plant, PlantTruth
+from sensorless.sim.plant import Planar2RPlant, Plant, PlantTruth, SimulationDiverged
 from sensorless.sim.scenario import Scenario
 from sensorless.sim.sensors import DifferentiatedVelocity, Encoder, JointSensors
 
@@ -294,6 +294,19 @@ class RunResult:
         return float(self.log.t[k[0]]) if k.size else None
 
 
+def divergence_hint(scenario: Scenario, model: RobotModel) -> str:
+    """Cause and fix of a diverging plant, as far as the scenario tells."""
+    from sensorless.sim.checks import plant_step_problem
+
+    step = plant_step_problem(scenario, model)
+    if step:
+        return f"Cause: {step}"
+    return (
+        "No obstacle is too stiff for plant.step; look at the gains (free_motion.Kp, Kd and"
+        " [hybrid] against the control period), the effort limits, and try a smaller plant.step"
+    )
+
+
 def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     """Simulate ``scenario``; ``seed`` overrides ``sensors.seed``."""
     seed = scenario.sensors.seed if seed is None else seed
@@ -321,7 +334,10 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
             r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
         log.record(k, q, qd, q_m, qd_m, rec, tau, r_ref_lp.update(r_ref), truth, f_d)
         if k < N - 1:
-            plant.step(tau, Ts)
+            try:
+                plant.step(tau, Ts)
+            except SimulationDiverged as exc:
+                raise SimulationDiverged(f"{exc}. {divergence_hint(scenario, model)}") from exc
     wall = time.perf_counter() - wall0
     monitor.finish()
     cols = log.cols
