@@ -34,6 +34,7 @@ ROBOT_TEXT = (
 )
 STATIC = "\n".join((DATA / "static_pose_p1.csv").read_text().splitlines()[:300]) + "\n"
 PUSH = (DATA / "collision_push_pose_1.csv").read_text()
+MOVING = "\n".join((DATA / "moving_20_02_05-20sec_12harm.csv").read_text().splitlines()[:800])
 SHORT_PAPER = PAPER.read_text().replace("duration = 20.0", "duration = 0.05")
 SHORT_PANDA = PANDA.read_text().replace("duration = 3.0", "duration = 0.02")
 
@@ -170,6 +171,13 @@ SCENARIO_CASES = [
         "stiffness = 1e6",
         r"warning: plant_step_too_coarse: obstacles\[0\]: stiffness 1e\+06 N/m.*set plant\.step"
         r" <= 2\.1e-05 s",
+        code=0,
+    ),
+    scenario(
+        "WARN 2R arm starts inside the obstacle",
+        "center = [0.4, 0.0]",
+        "center = [0.15, -0.4]",
+        r"warning: started_in_contact",
         code=0,
     ),
     scenario(
@@ -338,6 +346,50 @@ LOG_CASES = [
         "encoder glitch",
         _edit(150, 2, "1.5"),
         r"row 150: q\[1\] = 1\.5 rad jumps from .* an encoder glitch",
+    ),
+]
+LOG_CASES += [
+    log("underscore in a number", _edit(40, 6, "1_000"), r"row 40, column 6: '1_000' is not a"),
+    log("full-width digit", _edit(41, 6, "\uff11"), r"row 41, column 6: '１' is not a number"),
+    log("NUL byte", _edit(42, 6, "\x000.5"), r"row 42, column 6: '\\x000\.5' is not a number"),
+    log(
+        "every q in degrees",
+        "\n".join(
+            ",".join(
+                f"{float(c) * 57.29578:.4f}" if 2 <= k <= 7 else c
+                for k, c in enumerate(ln.split(","), start=1)
+            )
+            for ln in _rows()
+        ),
+        r"rather a wrong unit or column in \[log\]|a unit or a column is wrong",
+    ),
+    log(
+        "time in ms read as s",
+        "\n".join(
+            ",".join([f"{float(ln.split(',')[0]) * 1000:.1f}", *ln.split(",")[1:]])
+            for ln in MOVING.splitlines()
+        ),
+        r"the measured velocity \(log\.qd\) is 1e\+03 times the derivative of log\.q",
+    ),
+    log(
+        "time as the sample index",
+        "\n".join(
+            ",".join([str(k), *ln.split(",")[1:]]) for k, ln in enumerate(MOVING.splitlines())
+        ),
+        r"the measured velocity \(log\.qd\) is 9\d\.\d times",
+    ),
+    Case(
+        "qd and current columns swapped",
+        {
+            "r.toml": _sub(
+                _sub(ROBOT_TEXT, "qd = [8, 9, 10, 11, 12, 13]", "qd = [14, 15, 16, 17, 18, 19]"),
+                "current = [14, 15, 16, 17, 18, 19]",
+                "current = [8, 9, 10, 11, 12, 13]",
+            ),
+            "log.csv": MOVING,
+        },
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv", "--out", "{tmp}/out"),
+        r"the measured velocity \(log\.qd\) is \S+ times the derivative of log\.q",
     ),
 ]
 # what a careful tool accepts: a byte-order mark, CRLF line ends, a gzip file

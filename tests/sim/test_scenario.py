@@ -59,7 +59,7 @@ def test_paper_scenario_loads_with_paper_values() -> None:
         ("free_motion.on_collision", "stop", "needs a motion"),
         ("detection.collision_factor", 0.5, "collision_factor must be >= 1"),
         ("simulation.duration", _DELETE, "missing key simulation.duration"),
-        ("supervisor.test", "psychic", r"SupervisorConfig\.test"),
+        ("supervisor.test", "psychic", r"supervisor\.test must be one of"),
         ("sensors.seed", 1.5, "sensors.seed must be an integer"),
         ("robot.planar2r.m2", -0.1, r"Planar2RParams\.m2"),
         ("detection.arming_delay", float("nan"), "detection.arming_delay must be finite"),

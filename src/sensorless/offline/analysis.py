@@ -63,11 +63,17 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
     K = np.asarray(cfg.observer.K)
+    check_units(log, cfg)
     faults = log_faults(log.t, log.q, log.qd, tau, sensor_limits(model))
     ok = np.ones(len(log.t), dtype=bool)
     ok[[k for k, _ in faults]] = False
-    if ok.sum() < 2:
-        raise LogError(f"{log.path.name}: fewer than 2 valid samples ({len(faults)} faults)")
+    if len(faults) > len(log.t) // 2:
+        row, message = faults[0]
+        raise LogError(
+            f"{log.path.name}: {len(faults)} of {len(log.t)} samples are sensor faults (first:"
+            f" row {log.first_row + row}: {message}): rather a wrong unit or column in [log]"
+            " (angle_unit, time_unit, the columns) or robot.drive_gains than faults"
+        )
     r = np.full_like(log.qd, np.nan)
     r[ok] = residual_batch(model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok])
     held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))  # last valid row
@@ -77,6 +83,29 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
     rows = tuple((log.first_row + k, message) for k, message in faults)
     return Signals(log, log.t, qd, qdd, tau, r, rows)
+
+
+def check_units(log: JointLog, cfg: RobotConfig, speed: float = 0.05) -> None:
+    """A measured velocity must be the derivative of the measured position: over the samples
+    where a joint moves faster than ``speed`` [rad/s] by either (at least 20 of them), the
+    least-squares scale of ``q̇`` on ``Δq/Δt`` must lie in [0.5, 2] — else a unit or a column
+    of ``[log]`` is wrong (a time in ms read as s gives 1000), and every result would be."""
+    if not log.qd_measured or len(log.t) < 3:
+        return
+    dq = np.diff(log.q, axis=0) / np.diff(log.t)[:, None]
+    moving = (np.abs(dq) > speed) | (np.abs(log.qd[1:]) > speed)
+    if np.count_nonzero(moving) < 20:
+        return
+    x, y = dq[moving], log.qd[1:][moving]
+    scale = float(y @ x / (x @ x))
+    if not 0.5 <= scale <= 2.0:
+        fmt = cfg.log
+        raise LogError(
+            f"{log.path.name}: the measured velocity (log.qd) is {scale:.3g} times the"
+            f" derivative of log.q over log.time: a unit or a column is wrong (log.time_unit ="
+            f" {fmt.time_unit!r}, log.angle_unit = {fmt.angle_unit!r}, columns qd ="
+            f" {list(fmt.qd)})"
+        )
 
 
 def refuse_faults(run: Signals, purpose: str) -> None:

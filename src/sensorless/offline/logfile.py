@@ -16,6 +16,7 @@ the file, the row (1-based line number) and the column.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,12 +103,16 @@ class JointLog:
     """1-based line of the file that holds sample 0 (sample k is on line first_row + k)."""
 
 
+NUMBER = re.compile(
+    r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)\s*",
+    re.IGNORECASE | re.ASCII,
+)  # what numpy reads as a float: no "1_000", no full-width digits (Python's float takes both)
+
+
 def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) -> LogError:
     for i, line in enumerate(lines):
         for j, field in enumerate(line.split(delim)):
-            try:
-                float(field)
-            except ValueError:
+            if not NUMBER.fullmatch(field):
                 where = f"{path.name}: row {first_row + i}, column {j + 1}"
                 return LogError(f"{where}: {field.strip()!r} is not a number")
     return LogError(f"{path.name}: could not parse the numbers")  # pragma: no cover
