@@ -686,3 +686,239 @@ def test_a_glitch_in_an_analyzed_log_is_reported_as_a_fault(tmp_path: Path, caps
     assert re.search(r"warning: sensor_fault: 1 sample\(s\) .* row 300: tau\[3\]", err), err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["sensor_fault_count"] == 1
+
+
+# ------------------------------------------------------------------- the per-sample Python API
+def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]:
+    import math
+
+    import numpy as np
+
+    from sensorless.core.control import ComputedTorqueController, HybridGains
+    from sensorless.core.detection import ThresholdDetector
+    from sensorless.core.faults import SensorFault, SensorLimits
+    from sensorless.core.filters import LowPass, SlidingMax
+    from sensorless.core.monitor import CollisionMonitor
+    from sensorless.core.observer import MomentumObserver, run_observer
+    from sensorless.core.pinocchio_model import PinocchioModel
+    from sensorless.core.planar2r import Planar2R, Planar2RParams
+    from sensorless.core.supervisor import Supervisor, SupervisorConfig
+    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.trajectory import StraightPath
+    from sensorless.robots import PLANAR_2R_URDF
+
+    M, z = Planar2R(), np.zeros(2)
+    th2 = StateThresholds(a=(1.0, 1.0), b=(1.0, 1.0), c=(1.0, 1.0), coulomb=(1.0, 1.0))
+
+    def mon(**kw):
+        return CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 2), 1e-3, **kw)
+
+    V, R = ValueError, RuntimeError
+    return [
+        ("observer K < 0", lambda: MomentumObserver(M, -1.0), V, r"K must be > 0"),
+        ("observer K nan", lambda: MomentumObserver(M, math.nan), V, r"K must be finite"),
+        ("observer K 3", lambda: MomentumObserver(M, [1.0, 2, 3]), V, r"K must have shape \(2,\)"),
+        ("observer no reset", lambda: MomentumObserver(M, 50.0).update(0.1, z, z, z), R, "reset"),
+        (
+            "observer nan",
+            lambda: (
+                o := MomentumObserver(M, 50.0),
+                o.reset(0, z, z),
+                o.update(1, z, z, [0, math.nan]),
+            ),
+            V,
+            r"tau_prev must be finite",
+        ),
+        ("threshold 0", lambda: ThresholdDetector(0.0, 2), V, r"thresholds must be > 0"),
+        ("threshold nan", lambda: ThresholdDetector(math.nan, 2), V, r"must be finite"),
+        ("threshold factor", lambda: ThresholdDetector(0.1, 2, 0.5), V, r"collision_factor"),
+        ("threshold n", lambda: ThresholdDetector([0.1] * 3, 2), V, r"shape \(2,\), got \(3,\)"),
+        (
+            "threshold t nan",
+            lambda: ThresholdDetector(0.1, 2).level(math.nan, z),
+            SensorFault,
+            "t =",
+        ),
+        (
+            "monitor period 0",
+            lambda: CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 2), 0.0),
+            V,
+            "period",
+        ),
+        (
+            "monitor n",
+            lambda: CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 3), 1e-3),
+            V,
+            r"3 joints",
+        ),
+        (
+            "monitor K 0",
+            lambda: CollisionMonitor(M, 0.0, ThresholdDetector(0.1, 2), 1e-3),
+            V,
+            r"K must",
+        ),
+        ("monitor filter", lambda: mon(residual_filter=-1.0), V, r"residual_filter must be >= 0"),
+        ("monitor arming", lambda: mon(arming_delay=math.inf), V, r"arming_delay"),
+        ("monitor merge gap", lambda: mon(merge_gap=math.nan), V, r"merge_gap"),
+        (
+            "monitor limits n",
+            lambda: mon(limits=SensorLimits(-np.ones(3), np.ones(3), np.ones(3), np.ones(3))),
+            V,
+            r"limits have 3 joints",
+        ),
+        (
+            "monitor scalar q",
+            lambda: mon().step(0.0, 0.5, z, z),
+            V,
+            r"q must have shape \(2,\), got 0\.5",
+        ),
+        (
+            "monitor None qd",
+            lambda: mon().step(0.0, z, None, z),
+            V,
+            r"qd must have shape \(2,\), got None",
+        ),
+        ("monitor text t", lambda: mon().step("a", z, z, z), V, r"t must be a number"),
+        ("monitor bool t", lambda: mon().step(True, z, z, z), V, r"t must be a number"),
+        (
+            "monitor 2-D tau",
+            lambda: mon().step(0.0, z, z, np.zeros((2, 2))),
+            V,
+            r"tau_applied must",
+        ),
+        ("monitor no controller", lambda: mon().step(0.0, z, z, z).command(), R, r"no controller"),
+        (
+            "state th length",
+            lambda: StateThresholds(a=(1.0,), b=(1.0, 2.0), c=(1.0,), coulomb=(1.0,)),
+            V,
+            "b must",
+        ),
+        (
+            "state th negative",
+            lambda: StateThresholds(a=(-1.0,), b=(1.0,), c=(1.0,), coulomb=(1.0,)),
+            V,
+            ">= 0",
+        ),
+        (
+            "state th factor",
+            lambda: StateThresholds(
+                a=(1.0,), b=(1.0,), c=(1.0,), coulomb=(1.0,), collision_factor=1.0
+            ),
+            V,
+            "> 1",
+        ),
+        (
+            "state th hold",
+            lambda: StateThresholds(a=(1.0,), b=(1.0,), c=(1.0,), coulomb=(1.0,), hold_samples=0),
+            V,
+            "hold",
+        ),
+        (
+            "two-level scalar",
+            lambda: TwoLevelDetector(th2).level(0.0, 0.5),
+            V,
+            r"qd must have shape",
+        ),
+        (
+            "two-level nan",
+            lambda: TwoLevelDetector(th2).level(0.0, np.array([math.nan, 0.0])),
+            SensorFault,
+            r"qd\[1\] = nan",
+        ),
+        (
+            "two-level inf t",
+            lambda: TwoLevelDetector(th2).level(math.inf, z),
+            SensorFault,
+            r"t = inf",
+        ),
+        ("lowpass tau < 0", lambda: LowPass(1e-3, -1.0), V, r"tau must be >= 0"),
+        ("lowpass period 0", lambda: LowPass(0.0, 0.1), V, r"period must be > 0"),
+        ("slidingmax 0", lambda: SlidingMax(0, (2,)), V, r"window must be an integer >= 1"),
+        (
+            "supervisor period",
+            lambda: Supervisor(SupervisorConfig(0.01, 0.1), 2, 0.0),
+            V,
+            r"period",
+        ),
+        ("supervisor v_thres", lambda: SupervisorConfig(-0.01, 0.1), V, r"v_thres must be > 0"),
+        ("CT gains", lambda: ComputedTorqueController(M, -1.0, 1.0, z), V, r"Kp must be > 0"),
+        ("CT goal", lambda: ComputedTorqueController(M, 1.0, 1.0, np.zeros(3)), V, r"shape \(2,\)"),
+        (
+            "path nan",
+            lambda: StraightPath(z, np.array([math.nan, 0.0])),
+            V,
+            r"q_goal must be finite",
+        ),
+        ("path length", lambda: StraightPath(z, np.zeros(3)), V, r"shape"),
+        ("hybrid gains", lambda: HybridGains(-2.0, 1.0, 0.01, 0.1, 0.005), V, r"K_Ps must be > 0"),
+        ("2R mass", lambda: Planar2R(Planar2RParams(m1=-1.0)), V, r"m1 must be > 0"),
+        (
+            "log t",
+            lambda: run_observer(
+                M, 50.0, [0.0, 0.0], np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2))
+            ),
+            V,
+            r"t\[1\] = 0\.0 s after 0\.0 s",
+        ),
+        (
+            "log nan",
+            lambda: run_observer(
+                M, 50.0, [0.0, 1e-3], np.full((2, 2), np.nan), np.zeros((2, 2)), np.zeros((2, 2))
+            ),
+            V,
+            r"q is not finite at row 0",
+        ),
+        (
+            "log shape",
+            lambda: run_observer(
+                M, 50.0, [0.0, 1e-3], np.zeros((2, 3)), np.zeros((2, 2)), np.zeros((2, 2))
+            ),
+            V,
+            r"q must have shape \(2, 2\)",
+        ),
+        (
+            "limits order",
+            lambda: SensorLimits(np.ones(2), z, np.ones(2), np.ones(2)),
+            V,
+            r"q_max must be > q_min",
+        ),
+        (
+            "URDF missing",
+            lambda: PinocchioModel("/nowhere.urdf"),
+            FileNotFoundError,
+            r"/nowhere\.urdf",
+        ),
+        (
+            "URDF gravity",
+            lambda: PinocchioModel(PLANAR_2R_URDF, gravity=(0.0, 0.0)),
+            V,
+            r"gravity must be 3",
+        ),
+        (
+            "URDF locked",
+            lambda: PinocchioModel(PLANAR_2R_URDF, {"nope": 0.0}),
+            V,
+            r"'nope' is not in",
+        ),
+        (
+            "URDF armature",
+            lambda: PinocchioModel(PLANAR_2R_URDF, armature=[-1.0, 0.0]),
+            V,
+            r"armature",
+        ),
+    ]
+
+
+API_CASES = _api_cases()
+
+
+@pytest.mark.parametrize(
+    ("name", "call", "kind", "message"), API_CASES, ids=[c[0] for c in API_CASES]
+)
+def test_bad_api_call_raises_the_documented_error(name, call, kind, message) -> None:
+    with pytest.raises(kind, match=message):
+        call()
+
+
+def test_the_catalogue_counts() -> None:
+    assert len(CASES) + len(ACCEPTED_LOGS) + len(API_CASES) >= 200

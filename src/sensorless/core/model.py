@@ -86,7 +86,8 @@ def as_shaped(name: str, value: object, n: int) -> FloatArray:
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be {n} numbers, got {value!r}") from None
     if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+        got = f"{value!r}" if arr.ndim == 0 else f"{arr.shape}"
+        raise ValueError(f"{name} must have shape ({n},), got {got}")
     return arr
 
 

@@ -277,7 +277,9 @@ class CollisionMonitor:
         self.detector = detector
         self.period = period
         self.arming_delay = check_scalar("arming_delay", arming_delay, "s", allow_zero=True)
-        self._residual_lp = LowPass(self.period, residual_filter)
+        self._residual_lp = LowPass(
+            self.period, check_scalar("residual_filter", residual_filter, "s", allow_zero=True)
+        )
         self.supervisor = supervisor
         self.controller = controller
         self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))

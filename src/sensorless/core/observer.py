@@ -171,7 +171,9 @@ def check_log(
     steps = np.diff(t)
     if np.any(~(steps > 0)):
         k = int(np.argmax(~(steps > 0))) + 1
-        raise ValueError(f"t must be strictly increasing: t[{k}]={t[k]!r} after {t[k - 1]!r}")
+        raise ValueError(
+            f"t must be strictly increasing: t[{k}] = {float(t[k])!r} s after {float(t[k - 1])!r} s"
+        )
     q, qd, tau = arrays["q"], arrays["qd"], arrays["tau"]
     return Kv, t, q, qd, tau
 
