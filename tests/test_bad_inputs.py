@@ -572,9 +572,72 @@ CLI_CASES = [
         r"no_link",
     ),
     cli_case(
-        "scenario new out is urdf",
+        "scenario new out is the urdf",
         ("scenario", "new", "--urdf", "{tmp}/r.toml", "--out", "{tmp}/r.toml"),
+        r"--out .*r\.toml: would overwrite an input file",
+    ),
+    cli_case(
+        "scenario new urdf is not XML",
+        ("scenario", "new", "--urdf", "{tmp}/r.toml", "--out", "{tmp}/out"),
         r"--urdf .*r\.toml: r\.toml is not valid XML",
+    ),
+    cli_case(
+        "scenario new out is some file",
+        ("scenario", "new", "--urdf", "{tmp}/r.toml", "--out", "{tmp}/log.csv"),
+        r"--out .*log\.csv: exists and is not a file this command wrote",
+    ),
+    cli_case(
+        "calibrate out is the robot's URDF",
+        ("calibrate", "--robot", "{tmp}/r2.toml", "{tmp}/log.csv", "--out", "{tmp}/arm.urdf"),
+        r"--out .*arm\.urdf: would overwrite an input file",
+        {
+            "r2.toml": _sub(
+                ROBOT_TEXT, f'urdf = "{(DATA / "ur10e.urdf").as_posix()}"', 'urdf = "arm.urdf"'
+            ),
+            "arm.urdf": (DATA / "ur10e.urdf").read_text(),
+            "log.csv": STATIC,
+        },
+    ),
+    cli_case(
+        "calibrate out is another log",
+        (*CAL, "--out", "{tmp}/other.csv"),
+        r"--out .*other\.csv: exists and is not a file this command wrote",
+        {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "other.csv": STATIC},
+    ),
+    cli_case("calibrate out empty", (*CAL, "--out", ""), r"--out: empty path"),
+    cli_case(
+        "analyze out empty",
+        (
+            "analyze",
+            "--robot",
+            "{tmp}/r.toml",
+            "--thresholds",
+            "{tmp}/th.toml",
+            "{tmp}/log.csv",
+            "--out",
+            "",
+        ),
+        r"--out: empty path",
+        setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
+    ),
+    cli_case(
+        "analyze robot K bad before thresholds",
+        (
+            "analyze",
+            "--robot",
+            "{tmp}/r3.toml",
+            "--thresholds",
+            "{tmp}/th.toml",
+            "{tmp}/log.csv",
+            "--out",
+            "{tmp}/out",
+        ),
+        r"observer\.K must be > 0",
+        {
+            "r3.toml": _sub(ROBOT_TEXT, "K = [10.0, 10.0,", "K = [0.0, 10.0,"),
+            "log.csv": STATIC,
+        },
+        setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
     ),
     cli_case(
         "analyze thresholds missing",

@@ -72,6 +72,8 @@ def check_output_folder(
 ) -> Path:
     """Refuse (:class:`ConfigError`) an output folder that is a file, holds an input, or holds
     anything but the ``outputs`` of this command; nothing is created."""
+    if not str(path).strip():
+        raise ConfigError(f"{flag}: empty path; name the folder to write")
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{flag} {out}: is a file, expected a folder")
