@@ -181,6 +181,21 @@ SCENARIO_CASES = [
         code=0,
     ),
     scenario(
+        "2R gains that diverge",
+        "Kp = [9.0, 64.0]",
+        "Kp = [1e12, 1e12]",
+        r"plant state not finite by t = .* look at the gains \(free_motion\.Kp",
+        SHORT_PAPER.replace("duration = 0.05", "duration = 0.5"),
+    ),
+    scenario(
+        "WARN panda obstacle fixed in the world (stiffness = inf)",
+        "stiffness = 1000.0",
+        "stiffness = inf",
+        r"warning: never_touched",
+        SHORT_PANDA,
+        code=0,
+    ),
+    scenario(
         "WARN obstacle out of reach",
         "center = [0.4, 0.0]",
         "center = [3.0, 0.0]",

@@ -169,6 +169,8 @@ class MujocoPlant:
         self._obstacle_bodies: list[str] = []
         for k, obs in enumerate(obstacles):
             self._add_obstacle(spec, k, obs, tc)
+        if any(not math.isfinite(o.stiffness) for o in obstacles):
+            spec.compiler.fusestatic = False  # a fixed obstacle's body must keep its name
         spec.option.timestep = timestep
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
         spec.option.gravity = list(gravity)

@@ -148,8 +148,11 @@ class Planar2RPlant:
         h = duration / substeps
         q, qd = self._q, self._qd
         # a diverging state overflows on the way: the check below says so, as an error
-        with np.errstate(over="ignore", invalid="ignore"):
-            q, qd, c1, c2 = self._rk4(q, qd, tau, h, substeps)
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                q, qd, c1, c2 = self._rk4(q, qd, tau, h, substeps)
+        except (ValueError, OverflowError):  # math.sqrt/exp of a state already diverged
+            q = np.full(2, math.nan)
         if not (math.isfinite(q[0] + q[1] + qd[0] + qd[1])):
             raise SimulationDiverged(f"plant state not finite by t = {self._t + duration:.6f} s")
         self._q, self._qd = q, qd
