@@ -35,7 +35,7 @@ ROBOT_TEXT = (
 STATIC = "\n".join((DATA / "static_pose_p1.csv").read_text().splitlines()[:300]) + "\n"
 PUSH = (DATA / "collision_push_pose_1.csv").read_text()
 MOVING = "\n".join((DATA / "moving_20_02_05-20sec_12harm.csv").read_text().splitlines()[:800])
-SHORT_PAPER = PAPER.read_text().replace("duration = 20.0", "duration = 0.05")
+SHORT_PAPER = PAPER.read_text().replace("duration = 20.0", "duration = 0.2")
 SHORT_PANDA = PANDA.read_text().replace("duration = 3.0", "duration = 0.02")
 
 
@@ -77,10 +77,10 @@ SCENARIO_CASES = [
     scenario("K string", "K = [50.0, 50.0]", 'K = "fifty"', r"observer\.K must be an array"),
     scenario("K nan", "K = [50.0, 50.0]", "K = [nan, 50.0]", r"observer\.K\[0\] must be finite"),
     scenario("K inf", "K = [50.0, 50.0]", "K = [inf, 50.0]", r"observer\.K\[0\] must be finite"),
-    scenario("duration negative", "duration = 0.05", "duration = -1.0", r"simulation\.duration"),
-    scenario("duration zero", "duration = 0.05", "duration = 0.0", r"simulation\.duration"),
+    scenario("duration negative", "duration = 0.2", "duration = -1.0", r"simulation\.duration"),
+    scenario("duration zero", "duration = 0.2", "duration = 0.0", r"simulation\.duration"),
     scenario(
-        "duration below a period", "duration = 0.05", "duration = 0.0004", r"simulation\.duration"
+        "duration below a period", "duration = 0.2", "duration = 0.0004", r"simulation\.duration"
     ),
     scenario("period zero", "control_period = 0.001", "control_period = 0.0", r"control_period"),
     scenario(
@@ -185,7 +185,7 @@ SCENARIO_CASES = [
         "Kp = [9.0, 64.0]",
         "Kp = [1e12, 1e12]",
         r"plant state not finite by t = .* look at the gains \(free_motion\.Kp",
-        SHORT_PAPER.replace("duration = 0.05", "duration = 0.5"),
+        SHORT_PAPER.replace("duration = 0.2", "duration = 0.5"),
     ),
     scenario(
         "WARN panda obstacle fixed in the world (stiffness = inf)",
@@ -453,7 +453,10 @@ TH_CASES = [
     thresholds("th margin zero", r"^margin = .*$", "margin = 0.0", r"margin"),
     thresholds("th factor 1", r"^collision_factor = .*$", "collision_factor = 1.0", r"collision_f"),
     thresholds(
-        "th hold 0", r"^hold_samples = .*$", "hold_samples = 0", r"hold_samples must be >= 1"
+        "th hold 0",
+        r"^hold_samples = .*$",
+        "hold_samples = 0",
+        r"hold_samples must be in 1\.\.1000000, got 0",
     ),
     thresholds(
         "th hold float", r"^hold_samples = .*$", "hold_samples = 2.5", r"must be an integer"

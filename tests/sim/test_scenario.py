@@ -61,7 +61,7 @@ def test_paper_scenario_loads_with_paper_values() -> None:
         ("simulation.duration", _DELETE, "missing key simulation.duration"),
         ("supervisor.test", "psychic", r"supervisor\.test must be one of"),
         ("sensors.seed", 1.5, "sensors.seed must be an integer"),
-        ("robot.planar2r.m2", -0.1, r"Planar2RParams\.m2"),
+        ("robot.planar2r.m2", -0.1, r"robot\.planar2r\.m2 must be > 0"),
         ("detection.arming_delay", float("nan"), "detection.arming_delay must be finite"),
     ],
 )

@@ -30,6 +30,8 @@ from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, as_shaped
 
+MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
+
 
 @dataclass(frozen=True)
 class StateThresholds:
@@ -55,6 +57,8 @@ class StateThresholds:
 
     def __post_init__(self) -> None:
         n = len(self.a)
+        if n < 1:
+            raise ValueError("StateThresholds.a must have one entry per joint, got none")
         for name in ("b", "c", "coulomb"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"StateThresholds.{name} must have {n} entries like a")
@@ -67,8 +71,21 @@ class StateThresholds:
                 raise ValueError(f"StateThresholds.{name} must be > 0, got {v!r}")
         if self.collision_factor <= 1:
             raise ValueError("StateThresholds.collision_factor must be > 1")
-        if self.hold_samples < 1:
-            raise ValueError("StateThresholds.hold_samples must be >= 1")
+        if isinstance(self.hold_samples, bool) or not isinstance(self.hold_samples, int):
+            raise ValueError(
+                f"StateThresholds.hold_samples must be an integer, got {self.hold_samples!r}"
+            )
+        if not 1 <= self.hold_samples <= MAX_HOLD:
+            raise ValueError(
+                f"StateThresholds.hold_samples must be in 1..{MAX_HOLD}, got {self.hold_samples}"
+            )
+        with np.errstate(over="ignore"):
+            coefficients = np.concatenate(self.coefficients())
+        if not np.all(np.isfinite(coefficients)):
+            raise ValueError(
+                "StateThresholds: margin × (a, b, c) and beta × coulomb must be finite (they"
+                " overflow; a level of inf × 0 at rest would read nan: no contact)"
+            )
 
     @property
     def n(self) -> int:

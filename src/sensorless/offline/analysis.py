@@ -9,7 +9,7 @@ events. Times are relative to each log's first sample.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -136,6 +136,9 @@ class CalibrationSettings:
     collision_factor: float = 2.0
 
 
+MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold windows
+
+
 def calibrate(
     cfg: RobotConfig, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
 ) -> StateThresholds:
@@ -148,6 +151,13 @@ def calibrate(
     steps = np.concatenate([np.diff(s.t) for s in runs])
     hold_s = settings.hold if settings.hold is not None else 3.0 / K
     hold_samples = max(1, round(hold_s / float(np.median(steps))))
+    total = sum(len(s.t) for s in runs)
+    if total < MIN_CALIBRATION_HOLDS * hold_samples:
+        raise LogError(
+            f"calibration needs at least {MIN_CALIBRATION_HOLDS * hold_samples} samples"
+            f" ({MIN_CALIBRATION_HOLDS} peak holds of {hold_samples}); the logs have {total}:"
+            " an envelope over fewer says nothing about the next motion"
+        )
     if cfg.friction is None:
         raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
     coulomb = np.asarray(cfg.friction.coulomb)
@@ -241,9 +251,18 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
             f"observer_K = {K!r} in {name} differs from the robot's observer.K ="
             f" {list(cfg.observer.K)}: calibrate again"
         )
+    missing = [f.name for f in fields(StateThresholds) if f.name not in data["thresholds"]]
+    if missing:  # a default would silently stand in for what calibrate chose
+        raise ConfigError(f"missing key thresholds.{missing[0]} in {name}: calibrate again")
     th = build_table(StateThresholds, data["thresholds"], "thresholds")
     if th.n != n:
         raise ConfigError(f"thresholds.a has {th.n} entries in {name}, the robot {n} joints")
+    if cfg.friction is None or not np.allclose(th.coulomb, cfg.friction.coulomb, rtol=1e-5):
+        robot = list(cfg.friction.coulomb) if cfg.friction else None
+        raise ConfigError(
+            f"thresholds.coulomb = {list(th.coulomb)} in {name} is not the robot's"
+            f" friction.coulomb = {robot}: the friction model changed, calibrate again"
+        )
     return th
 
 

@@ -127,6 +127,16 @@ class Scenario:
                 f"simulation.control_period ({sim.control_period}) must be a whole number of"
                 f" plant.step ({plant.step})"
             )
+        if ratio > MAX_SUBSTEPS:
+            raise ConfigError(
+                f"plant.step ({plant.step} s) gives {ratio:.3g} plant steps per control period;"
+                f" at most {MAX_SUBSTEPS} (plant.step >= {sim.control_period / MAX_SUBSTEPS:g} s)"
+            )
+        if self.detection.arming_delay >= sim.duration:
+            raise ConfigError(
+                f"detection.arming_delay ({self.detection.arming_delay} s) must be shorter than"
+                f" simulation.duration ({sim.duration} s): the run could detect nothing"
+            )
         if not self.obstacles:
             raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
         planar = self.robot.model == "planar2r"
@@ -204,6 +214,9 @@ def resolve_urdf(spec: str, base: Path) -> Path:
     if not path.is_file():
         raise ConfigError(f"robot.urdf: no file {path}")
     return path
+
+
+MAX_SUBSTEPS = 10_000  # plant steps per control period: beyond, a run would not end
 
 
 def count_joints(robot: RobotConfig, urdf: Path | None) -> int:

@@ -256,6 +256,16 @@ class ObstacleTable:
 
     def build(self, path: str) -> Obstacle:
         center: Any = self.center  # length checked by each obstacle type
+        size_key = {"circle": "radius", "sphere": "radius", "box": "half_size"}.get(self.type)
+        for key in ("radius", "half_size"):
+            if (
+                size_key is not None
+                and key != size_key
+                and getattr(self, key) != getattr(ObstacleTable, key)
+            ):
+                raise ConfigError(
+                    f"{path}.{key} is not a key of type = {self.type!r} (its size is {size_key})"
+                )
         try:
             if self.type == "circle":
                 if not math.isfinite(self.stiffness):
