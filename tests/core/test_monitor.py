@@ -562,3 +562,11 @@ def test_hybrid_waits_for_a_trusted_direction() -> None:
     recs = drive_at_rest(mon, const(0.0, 0.3), range(0, 400))
     assert recs[-1].phase is Phase.HYBRID
     assert all(r.control is not None and r.control.s is None for r in recs)
+
+
+def test_numpy_scalars_are_numbers() -> None:
+    mon = CollisionMonitor(
+        Planar2R(), np.float32(50.0), ThresholdDetector(0.1, 2), np.float32(1e-3)
+    )
+    rec = mon.step(np.float64(0.0), Q_STAR, ZERO, mon.model.g(Q_STAR))
+    assert rec.fault is None and mon.period == pytest.approx(1e-3)

@@ -77,6 +77,8 @@ class ThresholdDetector:
     def __init__(
         self, thresholds: float | FloatArray, n: int, collision_factor: float = 1.0
     ) -> None:
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"n must be an integer >= 1 (joints), got {n!r}")
         self.thresholds = check_positive_vector("thresholds", thresholds, n).copy()
         self.thresholds.flags.writeable = False  # our own copy, handed out read-only
         if not (math.isfinite(collision_factor) and collision_factor >= 1.0):

@@ -54,7 +54,10 @@ def check_vector(name: str, value: object, n: int) -> FloatArray:
 
     The message names the argument, the expected shape and what was received.
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} numbers, got {value!r}") from None
     if arr.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
     if not np.isfinite(arr).all():
@@ -91,10 +94,21 @@ def as_shaped(name: str, value: object, n: int) -> FloatArray:
     return arr
 
 
+def check_time(t: object, name: str = "t") -> float:
+    """``t`` as a float if it is a finite number [s], else ``ValueError`` naming it."""
+    number = isinstance(t, int | float | np.integer | np.floating) and not isinstance(t, bool)
+    if number and math.isfinite(t):  # type: ignore[arg-type]
+        return float(t)  # type: ignore[arg-type]
+    raise ValueError(f"{name} must be a finite number [s], got {t!r}")
+
+
 def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = False) -> float:
     """Return ``value`` as a float if it is a finite number ``> 0`` (``>= 0`` with
-    ``allow_zero``), else raise ``ValueError`` naming ``name``, the bound and ``unit``."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
+    ``allow_zero``), numpy scalars included, else raise ``ValueError`` naming ``name``, the
+    bound and ``unit``."""
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    ):
         v = float(value)
         if math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0):
             return v
@@ -104,7 +118,10 @@ def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = Fa
 
 def check_positive_vector(name: str, value: object, n: int) -> FloatArray:
     """Like :func:`check_vector`, additionally requiring every entry to be ``> 0``."""
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} numbers > 0, got {value!r}") from None
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     arr = check_vector(name, arr, n)

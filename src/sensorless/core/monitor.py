@@ -32,7 +32,7 @@ from sensorless.core.detection import Detector
 from sensorless.core.events import MERGE_GAP, CollisionEvent, EventTracker
 from sensorless.core.faults import FaultCheck, FaultRecord, SensorLimits
 from sensorless.core.filters import LowPass
-from sensorless.core.model import FloatArray, RobotModel, as_shaped, check_scalar
+from sensorless.core.model import FloatArray, RobotModel, as_shaped, check_scalar, check_time
 from sensorless.core.observer import MomentumObserver
 from sensorless.core.supervisor import Phase, Supervisor
 from sensorless.core.trajectory import ControlledStop, JointReference, StraightPath
@@ -324,8 +324,14 @@ class CollisionMonitor:
         supervisor back to FREE, so that phase and latch agree. A reaction the controller
         has applied stays applied (a stopped arm stays stopped: restart the task with
         :meth:`TaskController.restart`)."""
+        t = check_time(t)
+        if not isinstance(reason, str):
+            raise ValueError(f"reason must be a string, got {reason!r}")
         if not self._latched:
             return
+        latched_at = self._collisions[-1].t_s
+        if math.isfinite(latched_at) and t < latched_at:
+            raise ValueError(f"recover at t = {t} s, before the latch at {latched_at} s")
         self._collisions[-1] = replace(self._collisions[-1], recovered_s=t, recovered_by=reason)
         self._latched = False
         self._link = 0

@@ -37,6 +37,7 @@ from sensorless.core.model import (
     RobotModel,
     as_vector,
     check_positive_vector,
+    check_time,
     check_vector,
 )
 
@@ -118,7 +119,7 @@ class MomentumObserver:
         """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
         n = self.model.n
         self.state = observer_init(
-            self.model, t, check_vector("q", q, n), check_vector("qd", qd, n)
+            self.model, check_time(t), check_vector("q", q, n), check_vector("qd", qd, n)
         )
 
     def update(self, t: float, q: FloatArray, qd: FloatArray, tau_prev: FloatArray) -> FloatArray:
@@ -127,6 +128,8 @@ class MomentumObserver:
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
         n = self.model.n
+        if self.state is not None and not check_time(t) > self.state.t:
+            raise ValueError(f"sample time must increase: t={t!r} after t={self.state.t!r}")
         r = self.step(
             t, as_vector("q", q, n), as_vector("qd", qd, n), as_vector("tau_prev", tau_prev, n)
         )

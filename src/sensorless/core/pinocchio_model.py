@@ -131,7 +131,15 @@ class PinocchioModel:
                     raise ValueError(f"locked joint {name!r} is not in {path.name}")
                 jid = full.getJointId(name)
                 ids.append(jid)
-                q_ref[full.joints[jid].idx_q] = value
+                iq = full.joints[jid].idx_q
+                lo, hi = float(full.lowerPositionLimit[iq]), float(full.upperPositionLimit[iq])
+                bounded = hi > lo and max(abs(lo), abs(hi)) < 1e8  # continuous: ±1e9
+                if not math.isfinite(value) or (bounded and not lo <= value <= hi):
+                    raise ValueError(
+                        f"locked joint {name!r} = {value!r} is outside its URDF limits"
+                        f" [{lo:g}, {hi:g}]"
+                    )
+                q_ref[iq] = value
             full = pin.buildReducedModel(full, ids, q_ref)
         self.model = full
         self.urdf = path

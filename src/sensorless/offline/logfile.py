@@ -133,8 +133,16 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
     for i, line in enumerate(lines):
         if line.count(d) != want:
             got = line.count(d) + 1
+            hint = next(
+                (
+                    f" (it holds {other!r}: is log.delimiter = {other!r}?)"
+                    for other in (";", "\t", ",", " ")
+                    if other != d and line.strip().count(other) >= want
+                ),
+                "",
+            )
             raise LogError(
-                f"{path.name}: row {first_row + i} has {got} columns, expected {fmt.columns}"
+                f"{path.name}: row {first_row + i} has {got} columns, expected {fmt.columns}{hint}"
             )
     try:
         data = np.loadtxt(lines, delimiter=d, dtype=float, ndmin=2)
