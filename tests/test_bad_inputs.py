@@ -248,7 +248,12 @@ ROBOT_CASES = [
     ),
     robot("gravity short", "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]", r"gravity"),
     robot("drive gains short", "drive_gains = [10.0, ", "drive_gains = [", r"drive_gains"),
-    robot("drive gains zero", "drive_gains = [10.0, ", "drive_gains = [0.0, ", r"drive_gains"),
+    robot(
+        "drive gains zero",
+        "drive_gains = [10.0, ",
+        "drive_gains = [0.0, ",
+        r"drive_gains must be nonzero",
+    ),
     robot("armature negative", "armature = [0.0, ", "armature = [-1.0, ", r"armature"),
     robot("K length", "K = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]", "K = [10.0]", r"observer\.K"),
     robot("K zero", "K = [10.0, 10.0,", "K = [0.0, 10.0,", r"observer\.K must be > 0"),

@@ -140,7 +140,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 "roc": rows,
             }
             write_summary(summary, stage / "summary.json")
-    write_thresholds(th, cfg, out, f"calibrated on {names}")
+    write_thresholds(th, cfg, out, f"calibrated on {names}", runs[0].K)
     print(f"wrote {out}")
     if args.report:
         print(f"wrote {args.report}/summary.json and roc.png")
@@ -150,7 +150,13 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from sensorless.offline.analysis import find_events, load_thresholds, signals, summarize_log
+    from sensorless.offline.analysis import (
+        check_gains,
+        find_events,
+        load_thresholds,
+        signals,
+        summarize_log,
+    )
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.robot import load_robot
     from sensorless.report.files import staged_folder, write_columns_csv, write_summary
@@ -162,6 +168,7 @@ def _analyze(args: argparse.Namespace) -> int:
     inputs = (args.robot, args.thresholds, args.log)
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
+        check_gains(sig, args.thresholds)
         level = th.levels(sig.qd, sig.qdd)
         events = find_events(sig, level, th.collision_factor)
         cols = {"t": sig.t}

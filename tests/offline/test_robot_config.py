@@ -67,7 +67,7 @@ def test_ur10e_model_uses_the_identified_links() -> None:
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (("drive_gains = [10.0,", "drive_gains = [-10.0,"), r"robot\.drive_gains must be > 0"),
+        (("drive_gains = [10.0,", "drive_gains = [0.0,"), r"robot\.drive_gains must be nonzero"),
         (
             ('joint = "elbow_joint"', 'joint = "knee_joint"'),
             "'knee_joint' is not an unlocked joint",
@@ -85,3 +85,64 @@ def test_bad_robot_files_name_the_key(tmp_path: Path, edit, message: str) -> Non
     bad.write_text(text.replace(edit[0], edit[1], 1), encoding="utf-8")
     with pytest.raises(ConfigError, match=message):
         load_robot(bad).build_model()
+
+
+def _variant(tmp_path: Path, edits: list[tuple[str, str]], log_edit=None) -> Path:
+    text = ROBOT.read_text().replace(
+        'urdf = "data/ur10e.urdf"', f'urdf = "{ROBOT.parent}/data/ur10e.urdf"'
+    )
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_negative_drive_gain_reads_a_current_of_the_opposite_sign(tmp_path: Path) -> None:
+    from sensorless.offline.analysis import signals
+
+    log = ROBOT.parent / "data" / "static_pose_p2.csv"
+    lines = []
+    for line in log.read_text().splitlines():
+        cells = line.split(",")
+        cells[14] = repr(-float(cells[14]))  # joint 2's current, column 15, negated
+        lines.append(",".join(cells))
+    flipped = tmp_path / "flipped.csv"
+    flipped.write_text("\n".join(lines) + "\n")
+    cfg = load_robot(ROBOT)
+    neg = load_robot(_variant(tmp_path, [("10.6956", "-10.6956")]))
+    a = signals(cfg, cfg.build_model(), log)
+    b = signals(neg, neg.build_model(), flipped)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.r, a.r, rtol=0, atol=1e-9)
+
+
+def test_without_observer_gains_the_rule_of_the_sample_rate_applies(tmp_path: Path) -> None:
+    from sensorless.offline.analysis import signals
+
+    cfg = load_robot(ROBOT)  # K = 10/s, stated for the 10 ms period
+    rule = load_robot(
+        _variant(tmp_path, [("[observer]\nK = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]", "")])
+    )
+    log = ROBOT.parent / "data" / "moving_20_02_05-20sec_12harm.csv"
+    a, b = signals(cfg, cfg.build_model(), log), signals(rule, rule.build_model(), log)
+    steps = np.diff(a.t)
+    np.testing.assert_allclose(b.K, 1.0 / (10 * np.median(steps)))
+    assert np.median(steps) == pytest.approx(0.01, abs=1e-9)  # so the rule gives the stated K
+    np.testing.assert_allclose(b.r, a.r, atol=1e-6)
+
+
+def test_load_dependent_friction_and_scale() -> None:
+    from sensorless.core.pinocchio_model import JointFriction
+
+    f = JointFriction((1.0, 2.0), (3.0, 4.0), (0.5, -0.5), 0.01, load=(0.1, 0.0), scale=(2.0, 1.0))
+    qd, g = np.array([10.0, -10.0]), np.array([-50.0, 80.0])  # tanh(±1000) = ±1
+    # by hand: s (F_v q̇ + (F_c + F_l |g|) sign(q̇) + τ_0)
+    expected = np.array([2.0 * (10.0 + (3.0 + 5.0) + 0.5), 1.0 * (-20.0 - 4.0 - 0.5)])
+    np.testing.assert_allclose(f.torque(qd, g), expected)
+    assert f.load_dependent
+    with pytest.raises(ValueError, match="needs g"):
+        f.torque(qd)
+    with pytest.raises(ValueError, match="scale must be > 0"):
+        JointFriction((1.0,), (1.0,), (0.0,), scale=(0.0,))

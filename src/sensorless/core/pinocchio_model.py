@@ -31,7 +31,11 @@ from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 @dataclass(frozen=True)
 class JointFriction:
-    """Per-joint friction ``τ_f = F_v q̇ + F_c tanh(q̇ / v_s) + τ_0`` [N·m] (opposes motion).
+    """Per-joint friction ``τ_f = s (F_v q̇ + (F_c + F_l |g(q)|) tanh(q̇ / v_s) + τ_0)`` [N·m].
+
+    Gear friction grows with the transmitted torque; the gravity load ``|g_i(q)|`` is the
+    part of it known without acceleration, so the Coulomb level rises by ``F_l`` per N·m of
+    it (a joint reversing under 143 N·m of load holds more than one reversing unloaded).
 
     Attributes
     ----------
@@ -39,32 +43,62 @@ class JointFriction:
     coulomb : (n,) — ``F_c`` [N·m], >= 0
     offset : (n,) — ``τ_0`` [N·m]
     smooth_velocity : float — ``v_s`` [rad/s], width of the smooth sign, > 0
+    load : (n,), optional — ``F_l`` [-], >= 0 (default 0: no load dependence)
+    scale : (n,), optional — ``s`` [-], > 0 (default 1)
     """
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
     offset: tuple[float, ...]
     smooth_velocity: float = 0.01
+    load: tuple[float, ...] = ()
+    scale: tuple[float, ...] = ()
     _fv: FloatArray = field(init=False, repr=False, compare=False)
     _fc: FloatArray = field(init=False, repr=False, compare=False)
     _off: FloatArray = field(init=False, repr=False, compare=False)
+    _fl: FloatArray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = len(self.viscous)
-        for name in ("coulomb", "offset"):
-            if len(getattr(self, name)) != n:
+        for name in ("coulomb", "offset", "load", "scale"):
+            values = getattr(self, name)
+            if (values or name in ("coulomb", "offset")) and len(values) != n:
                 raise ValueError(f"JointFriction.{name} must have {n} entries like viscous")
-        if any(not (v >= 0) for v in self.viscous + self.coulomb):
-            raise ValueError("JointFriction.viscous and .coulomb must be >= 0")
+        if any(not (v >= 0) for v in self.viscous + self.coulomb + self.load):
+            raise ValueError("JointFriction.viscous, .coulomb and .load must be >= 0")
+        if any(not (v > 0 and math.isfinite(v)) for v in self.scale):
+            raise ValueError(f"JointFriction.scale must be > 0, got {list(self.scale)}")
         check_scalar("JointFriction.smooth_velocity", self.smooth_velocity, "rad/s")
         # the coefficient arrays, built once (the torque is evaluated every sample)
-        object.__setattr__(self, "_fv", np.asarray(self.viscous, dtype=float))
-        object.__setattr__(self, "_fc", np.asarray(self.coulomb, dtype=float))
-        object.__setattr__(self, "_off", np.asarray(self.offset, dtype=float))
+        s = np.asarray(self.scale, dtype=float) if self.scale else np.ones(n)
+        object.__setattr__(self, "_fv", s * np.asarray(self.viscous, dtype=float))
+        object.__setattr__(self, "_fc", s * np.asarray(self.coulomb, dtype=float))
+        object.__setattr__(self, "_off", s * np.asarray(self.offset, dtype=float))
+        fl = s * np.asarray(self.load, dtype=float) if any(self.load) else None
+        object.__setattr__(self, "_fl", fl)
 
-    def torque(self, qd: FloatArray) -> FloatArray:
-        """Friction torque ``(n,)`` [N·m] at joint velocity ``qd`` ``(n,)`` [rad/s]."""
-        return self._fv * qd + self._fc * np.tanh(qd / self.smooth_velocity) + self._off
+    @property
+    def load_dependent(self) -> bool:
+        """Whether the torque depends on the gravity load (then :meth:`torque` needs it)."""
+        return self._fl is not None
+
+    def torque(self, qd: FloatArray, gravity: FloatArray | None = None) -> FloatArray:
+        """Friction torque ``(n,)`` or ``(N, n)`` [N·m] at joint velocity ``qd`` [rad/s] of the
+        same shape, with the gravity torque ``gravity`` = ``g(q)`` [N·m] (same shape; needed
+        only if :attr:`load_dependent`)."""
+        level = self._fc
+        if self._fl is not None:
+            if gravity is None:
+                raise ValueError("a load-dependent friction needs g(q)")
+            level = level + self._fl * np.abs(gravity)
+        return self._fv * qd + level * np.tanh(qd / self.smooth_velocity) + self._off
+
+    def coulomb_level(self, gravity: FloatArray | None = None) -> FloatArray:
+        """``s (F_c + F_l |g|)`` [N·m], the stiction band's scale (same shape as ``gravity``,
+        or ``(n,)``)."""
+        if self._fl is None or gravity is None:
+            return self._fc
+        return self._fc + self._fl * np.abs(gravity)
 
 
 def inertia_problem(inertia: pin.Inertia, tol: float = 1e-4) -> str | None:
@@ -222,7 +256,7 @@ class PinocchioModel:
         g = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, q), dtype=float)
         a = g - C.T @ qd
         if self.friction is not None:
-            a = a + self.friction.torque(qd)
+            a = a + self.friction.torque(qd, g)
         return a
 
     def set_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> None:
@@ -284,13 +318,15 @@ class PinocchioModel:
         gravity = pin.computeGeneralizedGravity
         N = len(q)
         p, a = np.empty((N, self.n)), np.empty((N, self.n))
+        g = np.empty((N, self.n))
         zero = np.zeros(self.n)
         for k in range(N):
             qk, vk = q[k], qd[k]
             p[k] = rnea(m0, d0, qk, zero, vk)  # zero gravity, q̇ = 0, q̈ = v: exactly M(q) v
-            a[k] = gravity(m, d, qk) - vk @ coriolis(m, d, qk, vk)  # vᵀC = (Cᵀ v)ᵀ
+            g[k] = gravity(m, d, qk)
+            a[k] = g[k] - vk @ coriolis(m, d, qk, vk)  # vᵀC = (Cᵀ v)ᵀ
         if self.friction is not None:
-            a += self.friction.torque(qd)
+            a += self.friction.torque(qd, g)
         return p, a
 
     def frame_id(self, frame: str) -> int:

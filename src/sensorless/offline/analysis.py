@@ -29,7 +29,8 @@ from sensorless.offline.robot import RobotConfig
 @dataclass(frozen=True)
 class Signals:
     """What the analysis needs from one log: ``t`` (N,) [s]; ``qd``, ``qdd``, ``tau`` and
-    residual ``r``, each (N, n) [rad/s, rad/s², N·m, N·m]; ``faults``: the sensor faults,
+    residual ``r``, each (N, n) [rad/s, rad/s², N·m, N·m]; ``K`` (n,) [1/s] the observer gains
+    used (the robot's, or the rule of its log's rate); ``faults``: the sensor faults,
     ``[(row, what is wrong)]`` with ``row`` the 1-based line of the file. A faulty sample is
     not integrated: its ``r`` is nan, its ``qd`` and ``tau`` are those of the previous valid
     sample (the thresholds must not hold its values either)."""
@@ -40,6 +41,7 @@ class Signals:
     qdd: FloatArray
     tau: FloatArray
     r: FloatArray
+    K: FloatArray
     faults: tuple[tuple[int, str], ...] = ()
 
 
@@ -62,7 +64,7 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     if log.q.shape[1] != n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
-    K = np.asarray(cfg.observer.K)
+    K = cfg.gains(log.t, n)
     check_units(log, cfg)
     faults = log_faults(log.t, log.q, log.qd, tau, sensor_limits(model))
     ok = np.ones(len(log.t), dtype=bool)
@@ -82,7 +84,7 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     qdd = np.zeros_like(qd)
     qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
     rows = tuple((log.first_row + k, message) for k, message in faults)
-    return Signals(log, log.t, qd, qdd, tau, r, rows)
+    return Signals(log, log.t, qd, qdd, tau, r, K, rows)
 
 
 def check_units(log: JointLog, cfg: RobotConfig, speed: float = 0.05) -> None:
@@ -147,7 +149,14 @@ def calibrate(
         raise ValueError("calibrate needs at least one contact-free log")
     for run in runs:
         refuse_faults(run, "calibration")
-    K = float(np.max(cfg.observer.K))
+    K = float(np.max(runs[0].K))
+    for run in runs[1:]:
+        if not np.allclose(run.K, runs[0].K, rtol=1e-6):
+            raise ConfigError(
+                f"{run.log.path.name}: its observer gains {run.K.tolist()} differ from"
+                f" {runs[0].K.tolist()} of {runs[0].log.path.name} (logs at other rates): give"
+                " observer.K in the robot file, or calibrate on logs of one rate"
+            )
     steps = np.concatenate([np.diff(s.t) for s in runs])
     hold_s = settings.hold if settings.hold is not None else 3.0 / K
     hold_samples = max(1, round(hold_s / float(np.median(steps))))
@@ -192,16 +201,22 @@ def false_alarm_time(run: Signals, level: FloatArray) -> float:
 
 
 # -------------------------------------------------------------- thresholds TOML file
-def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: str) -> None:
-    """Write ``th`` as TOML (``[thresholds]``, with the robot name and observer gains it was
-    calibrated for), atomically."""
+def write_thresholds(
+    th: StateThresholds, cfg: RobotConfig, path: Path, note: str, K: FloatArray | None = None
+) -> None:
+    """Write ``th`` as TOML (``[thresholds]``, with the robot name, joint names and the
+    observer gains ``K`` (n,) [1/s] it was calibrated with — default the robot's), atomically."""
+    if K is None:
+        if not cfg.observer.K:
+            raise ValueError("write_thresholds needs K: the robot file gives none")
+        K = np.asarray(cfg.observer.K, dtype=float)
     vec = lambda v: "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"  # noqa: E731
     joints = cfg.build_model().joint_names
     text = (
         f"# sensorless calibrate: {note}\n"
         f'robot = "{cfg.name}"\n'
         f"joints = [{', '.join(json.dumps(j) for j in joints)}]   # analyze refuses others\n"
-        f"observer_K = {vec(cfg.observer.K)}   # 1/s; analyze refuses other gains\n\n"
+        f"observer_K = {vec(K)}   # 1/s; analyze refuses other gains\n\n"
         "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖) + beta coulomb H(exp(−(q̇/v_band)²))\n"
         f"a = {vec(th.a)}   # N·m\n"
         f"b = {vec(th.b)}   # N·m·s/rad\n"
@@ -216,6 +231,25 @@ def write_thresholds(th: StateThresholds, cfg: RobotConfig, path: Path, note: st
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
+
+
+def thresholds_gains(path: str | Path) -> FloatArray:
+    """The observer gains ``(n,)`` [1/s] a thresholds file was calibrated with (a file
+    :func:`load_thresholds` accepted)."""
+    return np.asarray(read_toml(path)["observer_K"], dtype=float)
+
+
+def check_gains(run: Signals, path: str | Path) -> None:
+    """The log must be analyzed with the gains its thresholds were calibrated with: with
+    gains by rule, a log at another rate gets others (and the peak hold, in samples, would
+    not fit it either)."""
+    K = thresholds_gains(path)
+    if not np.allclose(run.K, K, rtol=1e-6):
+        raise ConfigError(
+            f"{run.log.path.name}: analyzed with observer gains {np.round(run.K, 6).tolist()}"
+            f" (its rate, by the rule), but {Path(path).name} was calibrated with"
+            f" {np.round(K, 6).tolist()}: a log at another rate needs its own calibration"
+        )
 
 
 def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
@@ -240,12 +274,12 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
             f" {joints}: thresholds hold for the joints they were calibrated on; calibrate again"
         )
     K = data.get("observer_K")
-    n = len(cfg.observer.K)
+    n = len(joints)
     if (
         not isinstance(K, list)
         or len(K) != n
-        or not all(isinstance(k, int | float) and not isinstance(k, bool) for k in K)
-        or not np.allclose(K, cfg.observer.K, rtol=1e-6)
+        or not all(isinstance(k, int | float) and not isinstance(k, bool) and k > 0 for k in K)
+        or (cfg.observer.K and not np.allclose(K, cfg.observer.K, rtol=1e-6))
     ):
         raise ConfigError(
             f"observer_K = {K!r} in {name} differs from the robot's observer.K ="

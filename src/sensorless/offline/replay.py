@@ -38,13 +38,18 @@ class ReplayCost:
     max_us: float
 
 
-def monitor_for(cfg: RobotConfig, th: StateThresholds, period: float) -> CollisionMonitor:
+def monitor_for(
+    cfg: RobotConfig, th: StateThresholds, period: float, K: np.ndarray | None = None
+) -> CollisionMonitor:
     """The live-robot monitor of a robot file and its calibrated thresholds, checking every
-    sample against the robot's limits."""
+    sample against the robot's limits; gains ``K`` (n,) [1/s], default the robot's or the
+    rule's for ``period`` [s]."""
     model = cfg.build_model()
+    if K is None:
+        K = cfg.gains(np.array([0.0, period]), model.n)
     return CollisionMonitor(
         model,
-        np.asarray(cfg.observer.K),
+        K,
         TwoLevelDetector(th),
         period,
         limits=sensor_limits(model),

@@ -3,14 +3,18 @@
 Tables (see ``examples/ur10e/robot.toml``)::
 
     name = "ur10e"
-    [robot]     urdf (relative to this file), gravity (3,) [m/s²], drive_gains (n,) [N·m/A],
+    [robot]     urdf (relative to this file), gravity (3,) [m/s²], drive_gains (n,) [N·m/A]
+                (signed: a negative gain where the drive's current has the opposite sign),
                 armature (n,) [kg·m²], locked_joints {name = value}
     [friction]  viscous (n,) [N·m·s/rad], coulomb (n,) [N·m], offset (n,) [N·m],
-                smooth_velocity [rad/s]: τ_f = F_v q̇ + F_c tanh(q̇ / v_s) + τ_0
+                smooth_velocity [rad/s], optional load (n,) [-] and scale (n,) [-]:
+                τ_f = s (F_v q̇ + (F_c + F_l |g(q)|) tanh(q̇ / v_s) + τ_0)
     [[links]]   joint = "<name>", standard = [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz,
                 m c_x, m c_y, m c_z, m] in the joint frame, inertia about its origin —
                 overrides the URDF inertia of the body that joint moves
-    [observer]  K (n,) [1/s]
+    [observer]  K (n,) [1/s]; optional: without it K_i = 1 / (10 T_s), T_s the median step of
+                the log (the residual's time constant spans 10 samples: noise averaged over
+                ten, a contact seen within ten — the UR10e's K = 10/s at 100 Hz)
     [log]       the CSV layout, see :mod:`sensorless.offline.logfile`
 
 Every error is a :class:`~sensorless.config.ConfigError` naming the key.
@@ -18,6 +22,7 @@ Every error is a :class:`~sensorless.config.ConfigError` naming the key.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,6 +56,8 @@ class FrictionTable:
     coulomb: tuple[float, ...]
     offset: tuple[float, ...]
     smooth_velocity: float = 0.01
+    load: tuple[float, ...] = ()
+    scale: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -63,9 +70,18 @@ class LinkTable:
 
 @dataclass(frozen=True)
 class ObserverTable:
-    """``[observer]``: diagonal gains ``K`` (n,) [1/s]."""
+    """``[observer]``: diagonal gains ``K`` (n,) [1/s]; empty: by the rule of :func:`gain_rule`."""
 
-    K: tuple[float, ...]
+    K: tuple[float, ...] = ()
+
+
+SAMPLES_PER_TIME_CONSTANT = 10
+
+
+def gain_rule(period: float, n: int) -> FloatArray:
+    """Observer gains ``(n,)`` [1/s] for a sample period [s] when none are given: the residual's
+    time constant ``1/K`` spans :data:`SAMPLES_PER_TIME_CONSTANT` samples."""
+    return np.full(n, 1.0 / (SAMPLES_PER_TIME_CONSTANT * period))
 
 
 def inertia_from_standard(standard: np.ndarray | tuple[float, ...]) -> pin.Inertia:
@@ -115,7 +131,9 @@ class RobotConfig:
                 self.urdf,
                 rob.locked_joints,
                 armature=(rob.armature or None) if identified else None,
-                friction=JointFriction(fr.viscous, fr.coulomb, fr.offset, fr.smooth_velocity)
+                friction=JointFriction(
+                    fr.viscous, fr.coulomb, fr.offset, fr.smooth_velocity, fr.load, fr.scale
+                )
                 if fr
                 else None,
                 gravity=rob.gravity,
@@ -152,6 +170,13 @@ class RobotConfig:
                 raise ConfigError(f"links: {exc}") from exc
         return model
 
+    def gains(self, t: FloatArray, n: int) -> FloatArray:
+        """Observer gains ``(n,)`` [1/s]: ``observer.K`` if given, else :func:`gain_rule` of
+        the median step of sample times ``t`` (N,) [s]."""
+        if self.observer.K:
+            return np.asarray(self.observer.K, dtype=float)
+        return gain_rule(float(np.median(np.diff(t))), n)
+
     def torque_from(self, current: FloatArray) -> FloatArray:
         """Joint torque ``(N, n)`` [N·m] = drive gain × motor current ``(N, n)`` [A]."""
         if not self.robot.drive_gains:
@@ -167,15 +192,18 @@ def load_robot(path: str | Path) -> RobotConfig:
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
-    for key in ("robot", "observer", "log"):
+    for key in ("robot", "log"):
         if key not in data:
             raise ConfigError(f"missing table [{key}]")
     links = data.get("links", [])
     if not isinstance(links, list):
         raise ConfigError("links must be an array of tables [[links]]")
     gains = build_table(RobotTable, data["robot"], "robot")
-    if any(not g > 0 for g in gains.drive_gains):
-        raise ConfigError(f"robot.drive_gains must be > 0 N·m/A, got {list(gains.drive_gains)}")
+    if any(not (g != 0 and math.isfinite(g)) for g in gains.drive_gains):
+        raise ConfigError(
+            f"robot.drive_gains must be nonzero N·m/A (negative where the current's sign is the"
+            f" joint's opposite), got {list(gains.drive_gains)}"
+        )
     return RobotConfig(
         name=str(data.get("name", path.stem)),
         path=path,
@@ -184,6 +212,6 @@ def load_robot(path: str | Path) -> RobotConfig:
         if "friction" in data
         else None,
         links=tuple(build_table(LinkTable, t, f"links[{i}]") for i, t in enumerate(links)),
-        observer=build_table(ObserverTable, data["observer"], "observer"),
+        observer=build_table(ObserverTable, data.get("observer", {}), "observer"),
         log=build_table(LogFormat, data["log"], "log"),
     )
