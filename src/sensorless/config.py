@@ -93,28 +93,32 @@ def build_table(cls: type, table: Any, path: str) -> Any:
         raise ConfigError(message if path in message else f"[{path}] {message}") from exc
 
 
-GZIP_MAGIC = b"\x1f\x8b"
+COMPRESSED = {b"\x1f\x8b": "gzip", b"\xfd7zXZ\x00": "xz", b"BZh": "bzip2"}  # magic → format
 
 
-def read_text(path: Path, error: type[InputError] = InputError, gzip_ok: bool = False) -> str:
-    """The text of ``path`` (UTF-8, a byte-order mark skipped; gzip-compressed when
-    ``gzip_ok``). Errors name the file: unreadable, compressed where text is expected, or not
-    UTF-8 (with the byte offset)."""
+def read_text(path: Path, error: type[InputError] = InputError, compressed_ok: bool = False) -> str:
+    """The text of ``path`` (UTF-8, a byte-order mark skipped; gzip-, xz- or
+    bzip2-compressed when ``compressed_ok``, recognised by content). Errors name the file:
+    unreadable, compressed where text is expected, or not UTF-8 (with the byte offset)."""
     try:
         raw = path.read_bytes()
     except IsADirectoryError:
         raise error(f"{path}: is a folder, expected a file") from None
     except OSError as exc:
         raise error(f"cannot read {path}: {exc.strerror}") from exc
-    if raw[:2] == GZIP_MAGIC:
-        if not gzip_ok:
-            raise error(f"{path}: is gzip-compressed; expected plain text (gunzip it first)")
+    kind = next((k for magic, k in COMPRESSED.items() if raw.startswith(magic)), None)
+    if kind is not None:
+        if not compressed_ok:
+            raise error(f"{path}: is {kind}-compressed; expected plain text (decompress it)")
+        import bz2
         import gzip
+        import lzma
 
+        decompress = {"gzip": gzip.decompress, "xz": lzma.decompress, "bzip2": bz2.decompress}
         try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as exc:
-            raise error(f"{path}: is a damaged gzip file ({exc})") from exc
+            raw = decompress[kind](raw)
+        except (OSError, EOFError, lzma.LZMAError, ValueError) as exc:
+            raise error(f"{path}: is a damaged {kind} file ({exc})") from exc
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

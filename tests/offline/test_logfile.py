@@ -43,7 +43,12 @@ def test_degrees_and_milliseconds(tmp_path: Path) -> None:
         (["0,1,2,3,4", "1,1,2,3"], "row 2 has 4 columns, expected 5"),
         (["0,1,2,3,4", "1,1,nan,3,4"], "row 2, column 3 is nan"),
         (["0,1,2,3,4", "1,1,x,3,4"], "row 2, column 3: 'x' is not a number"),
-        (["0,1,2,3,4", "1,1,2,3,4", "1,1,2,3,4"], "row 3, column 1: time 1.0 s does not increase"),
+        (["0,1,2,3,4", "1,1,2,3,4", "1,1,2,3,4"], "row 3, column 1: time 1.0 s repeats row 2's"),
+        (
+            ["0,1,2,3,4", "2,1,2,3,4", "1,1,2,3,4"],
+            r"row 3, column 1: time 1.0 s does not increase"
+            r" \(previous 2.0 s\) \(log.sort_time = true puts rows in time order\)",
+        ),
         (["0,1,2,3,4"], "needs at least 2 rows"),
     ],
 )
@@ -59,3 +64,41 @@ def test_bad_formats() -> None:
         LogFormat(columns=5, time=1, q=(2, 3))
     with pytest.raises(ConfigError, match=r"log\.qd must have 2 columns"):
         LogFormat(columns=5, time=1, q=(2, 3), qd=(4,), torque=(4, 5))
+
+
+ROWS = ["0.00,0.10,0.20,1.0,2.0", "0.01,0.11,0.21,1.1,2.1", "0.02,0.12,0.22,1.2,2.2"]
+
+
+def test_whitespace_delimited_with_trailing_spaces(tmp_path: Path) -> None:
+    fmt = LogFormat(columns=5, time=1, q=(2, 3), current=(4, 5), delimiter="whitespace")
+    rows = ["  " + r.replace(",", " \t ") + "   " for r in ROWS]
+    log = read_log(_write(tmp_path, rows), fmt)
+    ref = read_log(_write(tmp_path, ROWS), FMT)
+    np.testing.assert_array_equal(log.q, ref.q)
+    np.testing.assert_array_equal(log.effort, ref.effort)
+    with pytest.raises(LogError, match="row 2 has 4 columns, expected 5"):
+        read_log(_write(tmp_path, [rows[0], "0.01 0.11 0.21 1.1", rows[2]]), fmt)
+
+
+@pytest.mark.parametrize("kind", ["gzip", "xz", "bz2"])
+def test_compressed_logs_are_read_by_content(tmp_path: Path, kind: str) -> None:
+    import bz2
+    import gzip
+    import lzma
+
+    compress = {"gzip": gzip.compress, "xz": lzma.compress, "bz2": bz2.compress}[kind]
+    p = tmp_path / "log.dat"  # no telling suffix: the content says what it is
+    p.write_bytes(compress(("\n".join(ROWS) + "\n").encode()))
+    ref = read_log(_write(tmp_path, ROWS), FMT)
+    np.testing.assert_array_equal(read_log(p, FMT).q, ref.q)
+
+
+def test_sort_time_repairs_order_and_reports_it(tmp_path: Path) -> None:
+    fmt = LogFormat(columns=5, time=1, q=(2, 3), current=(4, 5), sort_time=True)
+    shuffled = [ROWS[0], ROWS[2], ROWS[1]]
+    log = read_log(_write(tmp_path, shuffled), fmt)
+    ref = read_log(_write(tmp_path, ROWS), FMT)
+    np.testing.assert_array_equal(log.q, ref.q)
+    assert log.rows_moved == 2 and [log.row(k) for k in range(3)] == [1, 3, 2]
+    with pytest.raises(LogError, match=r"row 3, column 1: time 0\.01 s repeats row 2's"):
+        read_log(_write(tmp_path, [ROWS[0], ROWS[1], ROWS[1]]), fmt)

@@ -73,7 +73,7 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         row, message = faults[0]
         raise LogError(
             f"{log.path.name}: {len(faults)} of {len(log.t)} samples are sensor faults (first:"
-            f" row {log.first_row + row}: {message}): rather a wrong unit or column in [log]"
+            f" row {log.row(row)}: {message}): rather a wrong unit or column in [log]"
             " (angle_unit, time_unit, the columns) or robot.drive_gains than faults"
         )
     r = np.full_like(log.qd, np.nan)
@@ -83,7 +83,7 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     qd, tau = log.qd[held], tau[held]
     qdd = np.zeros_like(qd)
     qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
-    rows = tuple((log.first_row + k, message) for k, message in faults)
+    rows = tuple((log.row(k), message) for k, message in faults)
     return Signals(log, log.t, qd, qdd, tau, r, K, rows)
 
 
@@ -354,14 +354,22 @@ def summarize_log(
                 f" were skipped; first: row {first[0]}: {first[1]}",
             }
         )
+    if run.log.rows_moved:
+        warnings.append(
+            {
+                "code": "rows_sorted",
+                "message": f"{run.log.rows_moved} row(s) were out of time order and were put in"
+                " order (log.sort_time = true)",
+            }
+        )
     steps = np.diff(run.t)
     gap = int(np.argmax(steps))
     if steps[gap] > 10 * float(np.median(steps)):
         warnings.append(
             {
                 "code": "time_gap",
-                "message": f"{steps[gap]:.4g} s between rows {run.log.first_row + gap} and"
-                f" {run.log.first_row + gap + 1} (median step {float(np.median(steps)):.3g} s):"
+                "message": f"{steps[gap]:.4g} s between rows {run.log.row(gap)} and"
+                f" {run.log.row(gap + 1)} (median step {float(np.median(steps)):.3g} s):"
                 " the residual across it is unreliable",
             }
         )

@@ -2,11 +2,14 @@
 
 ``[log]`` keys: ``columns`` (how many every row has), ``time``, ``q``, and either ``current``
 [A] or ``torque`` [N·m] — 1-based column numbers —, optional ``qd`` (absent: the velocity is
-differentiated from ``q`` over the actual time steps), ``delimiter``, ``header_rows``,
-``time_unit`` (``"s"`` or ``"ms"``), ``angle_unit`` (``"rad"`` or ``"deg"``).
+differentiated from ``q`` over the actual time steps), ``delimiter`` (one character, or
+``"whitespace"``: any run of spaces or tabs, leading and trailing ones ignored),
+``header_rows``, ``time_unit`` (``"s"`` or ``"ms"``), ``angle_unit`` (``"rad"`` or ``"deg"``),
+``sort_time`` (``true``: rows logged out of time order are put in order — how many moved is
+reported —, equal time stamps are still refused).
 
 A file is UTF-8 text (a byte-order mark is skipped, CRLF line ends are fine) or the same
-gzip-compressed (``.csv.gz``: recognised by its content, not its name).
+compressed with gzip, xz or bzip2 (recognised by its content, not its name).
 
 Nothing is dropped silently: a row with the wrong number of columns, a value that is not a
 number or not finite, or a time stamp that does not increase raises :class:`LogError` naming
@@ -26,6 +29,7 @@ from sensorless.config import ConfigError, InputError, read_text
 from sensorless.core.model import FloatArray
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+WHITESPACE = "whitespace"
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 
@@ -47,6 +51,7 @@ class LogFormat:
     header_rows: int = 0
     time_unit: str = "s"
     angle_unit: str = "rad"
+    sort_time: bool = False
 
     def __post_init__(self) -> None:
         if self.columns < 2:
@@ -79,10 +84,12 @@ class LogFormat:
             raise ConfigError(f"log.angle_unit must be one of {sorted(ANGLE_UNITS)}")
         if self.header_rows < 0:
             raise ConfigError(f"log.header_rows must be >= 0, got {self.header_rows}")
-        if len(self.delimiter) != 1 or self.delimiter in "0123456789.-+eE\n\r":
+        if self.delimiter != WHITESPACE and (
+            len(self.delimiter) != 1 or self.delimiter in "0123456789.-+eE\n\r"
+        ):
             raise ConfigError(
-                f"log.delimiter must be one character that cannot be part of a number,"
-                f" got {self.delimiter!r}"
+                f"log.delimiter must be one character that cannot be part of a number, or"
+                f" {WHITESPACE!r}, got {self.delimiter!r}"
             )
 
 
@@ -100,7 +107,16 @@ class JointLog:
     effort_is_current: bool
     qd_measured: bool
     first_row: int = 1
-    """1-based line of the file that holds sample 0 (sample k is on line first_row + k)."""
+    """1-based line of the file that holds the first row read."""
+    rows: np.ndarray | None = None
+    """(N,) 1-based line of the file of each sample (they differ from ``first_row + k`` once
+    ``sort_time`` moved rows); see :meth:`row`."""
+    rows_moved: int = 0
+    """How many rows ``sort_time`` moved."""
+
+    def row(self, k: int) -> int:
+        """The file line of sample ``k``."""
+        return int(self.rows[k]) if self.rows is not None else self.first_row + k
 
 
 NUMBER = re.compile(
@@ -109,9 +125,13 @@ NUMBER = re.compile(
 )  # what numpy reads as a float: no "1_000", no full-width digits (Python's float takes both)
 
 
+def _fields(line: str, delim: str) -> list[str]:
+    return line.split() if delim == WHITESPACE else line.split(delim)
+
+
 def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) -> LogError:
     for i, line in enumerate(lines):
-        for j, field in enumerate(line.split(delim)):
+        for j, field in enumerate(_fields(line, delim)):
             if not NUMBER.fullmatch(field):
                 where = f"{path.name}: row {first_row + i}, column {j + 1}"
                 return LogError(f"{where}: {field.strip()!r} is not a number")
@@ -121,7 +141,7 @@ def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) 
 def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
     """Read a CSV log; see the module docstring for what is checked."""
     path = Path(path)
-    text = read_text(path, LogError, gzip_ok=True)
+    text = read_text(path, LogError, compressed_ok=True)
     lines = text.splitlines()[fmt.header_rows :]
     while lines and not lines[-1].strip():
         lines.pop()  # a trailing newline, not a row
@@ -131,8 +151,8 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
     d = fmt.delimiter
     want = fmt.columns - 1
     for i, line in enumerate(lines):
-        if line.count(d) != want:
-            got = line.count(d) + 1
+        got = len(line.split()) if d == WHITESPACE else line.count(d) + 1
+        if got != fmt.columns:
             hint = next(
                 (
                     f" (it holds {other!r}: is log.delimiter = {other!r}?)"
@@ -145,7 +165,7 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
                 f"{path.name}: row {first_row + i} has {got} columns, expected {fmt.columns}{hint}"
             )
     try:
-        data = np.loadtxt(lines, delimiter=d, dtype=float, ndmin=2)
+        data = np.loadtxt(lines, delimiter=None if d == WHITESPACE else d, dtype=float, ndmin=2)
     except ValueError:
         raise _locate_bad_value(lines, first_row, d, path) from None
     bad = np.argwhere(~np.isfinite(data))
@@ -154,13 +174,25 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
         raise LogError(
             f"{path.name}: row {first_row + i}, column {j + 1} is {data[i, j]} (not finite)"
         )
+    rows = np.arange(first_row, first_row + len(data))
     t = data[:, fmt.time - 1] * TIME_UNITS[fmt.time_unit]
+    moved = 0
+    if fmt.sort_time:
+        order = np.argsort(t, kind="stable")
+        moved = int(np.count_nonzero(order != np.arange(len(t))))
+        data, rows, t = data[order], rows[order], t[order]
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
+        repair = "" if fmt.sort_time else " (log.sort_time = true puts rows in time order)"
+        if steps[i - 1] == 0:
+            raise LogError(
+                f"{path.name}: row {rows[i]}, column {fmt.time}: time {float(t[i])!r} s repeats"
+                f" row {rows[i - 1]}'s: two samples at one time"
+            )
         raise LogError(
-            f"{path.name}: row {first_row + i}, column {fmt.time}: time {float(t[i])!r} s does not"
-            f" increase (previous {float(t[i - 1])!r} s)"
+            f"{path.name}: row {rows[i]}, column {fmt.time}: time {float(t[i])!r} s does not"
+            f" increase (previous {float(t[i - 1])!r} s){repair}"
         )
 
     def cols(c: tuple[int, ...]) -> FloatArray:
@@ -183,4 +215,6 @@ def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
         effort_is_current=bool(fmt.current),
         qd_measured=bool(fmt.qd),
         first_row=first_row,
+        rows=rows,
+        rows_moved=moved,
     )

@@ -74,7 +74,7 @@ def replay(
     tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):
         if k in faults:
-            yield _fault_line(log.first_row + k, float(log.t[k]), faults[k])
+            yield _fault_line(log.row(k), float(log.t[k]), faults[k])
             continue
         t0 = time.perf_counter()
         rec = mon.step(
@@ -83,7 +83,7 @@ def replay(
         if costs is not None:
             costs.append(time.perf_counter() - t0)
         if rec.fault is not None:  # what the monitor's own check refused (none expected)
-            yield _fault_line(log.first_row + k, float(log.t[k]), rec.fault)
+            yield _fault_line(log.row(k), float(log.t[k]), rec.fault)
             mon.recover(float(log.t[k]), "replay: sensor fault reported")
             continue
         tau_prev = tau[k]
