@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,9 @@ ALLOW_INF = {"allow_inf": True}  # dataclass field metadata: ``inf`` is a valid 
 def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
     """Check/convert a TOML value against a type hint (float, int, str, bool, tuple[float...])."""
     origin = typing.get_origin(hint)
+    if origin in (types.UnionType, typing.Union):  # ``X | None``: a given value is an X
+        (inner,) = (a for a in typing.get_args(hint) if a is not type(None))
+        return _convert(path, value, inner, allow_inf)
     if dataclasses.is_dataclass(hint) and isinstance(hint, type):
         return build_table(hint, value, path)
     if origin is tuple:

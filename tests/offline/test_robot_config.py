@@ -146,3 +146,31 @@ def test_load_dependent_friction_and_scale() -> None:
         f.torque(qd)
     with pytest.raises(ValueError, match="scale must be > 0"):
         JointFriction((1.0,), (1.0,), (0.0,), scale=(0.0,))
+
+
+def test_a_payload_adds_its_gravity_torque(tmp_path: Path) -> None:
+    # 5 kg at 0.1 m along tool0's z (the flange normal): the gravity torque grows by
+    # J_pᵀ (m g) at that point — Pinocchio's frame Jacobian as the independent reference
+    import pinocchio as pin
+
+    base = load_robot(ROBOT).build_model()
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        ROBOT.read_text().replace(
+            'urdf = "data/ur10e.urdf"', f'urdf = "{ROBOT.parent}/data/ur10e.urdf"'
+        )
+        + '\n[[payloads]]\nlink = "tool0"\nmass = 5.0\ncom = [0.0, 0.0, 0.1]\n'
+    )
+    loaded = load_robot(path).build_model()
+    q = np.array([0.3, -1.1, 1.2, -0.4, 0.9, 0.2])
+    m = pin.Model(base.model)
+    fid = m.getFrameId("tool0")
+    tool = m.frames[fid]
+    at_com = tool.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.1]))
+    pid = m.addFrame(pin.Frame("com", tool.parentJoint, fid, at_com, pin.FrameType.OP_FRAME))
+    d = m.createData()
+    J = pin.computeFrameJacobian(m, d, q, pid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+    extra = -J.T @ (5.0 * np.array([0.0, 0.0, -9.81]))
+    np.testing.assert_allclose(loaded.g(q) - base.g(q), extra, atol=1e-9)
+    with pytest.raises(ValueError, match="fixed to the base"):
+        base.add_payload("base_link", 1.0, (0.0, 0.0, 0.0))

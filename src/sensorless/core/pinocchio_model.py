@@ -280,6 +280,47 @@ class PinocchioModel:
             self.data = self.model.createData()
             raise ValueError(problem)
 
+    def add_payload(
+        self,
+        link: str,
+        mass: float,
+        com: Sequence[float],
+        inertia: Sequence[float] | None = None,
+    ) -> None:
+        """Attach a rigid payload (a tool, a gripped part) to URDF ``link``: ``mass`` [kg] > 0,
+        centre of mass ``com`` (3,) [m] in the link's frame, rotational inertia about it
+        ``inertia`` = ``[I_xx, I_xy, I_xz, I_yy, I_yz, I_zz]`` [kg·m²] in the link's axes
+        (default: a point mass). It adds to the body of the joint that moves the link, moved
+        there through the link's placement; ``ValueError`` naming what is wrong."""
+        fid = self.frame_id(link)
+        frame = self.model.frames[fid]
+        jid = int(frame.parentJoint)
+        if jid == 0:
+            raise ValueError(f"payload link {link!r} is fixed to the base: no joint carries it")
+        c = np.asarray(com, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"payload com must be 3 finite numbers [m], got {list(com)!r}")
+        if not (math.isfinite(mass) and mass > 0):
+            raise ValueError(f"payload mass must be > 0 kg, got {mass!r}")
+        I6 = np.zeros(6) if inertia is None else np.asarray(inertia, dtype=float)
+        if I6.shape != (6,) or not np.all(np.isfinite(I6)):
+            raise ValueError(f"payload inertia must be 6 finite numbers [kg·m²], got {inertia!r}")
+        Ixx, Ixy, Ixz, Iyy, Iyz, Izz = I6
+        I_c = np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
+        body = pin.Inertia(float(mass), c, I_c)
+        problem = inertia_problem(body)
+        if problem:
+            raise ValueError(f"payload on {link!r}: {problem}")
+        old = self.model.inertias[jid]
+        self.model.inertias[jid] = old + frame.placement.act(body)
+        self.data = self.model.createData()
+        self._m0 = None
+        problem = self._mass_matrix_problem()
+        if problem:
+            self.model.inertias[jid] = old
+            self.data = self.model.createData()
+            raise ValueError(problem)
+
     def _mass_matrix_problem(self) -> str | None:
         """Whether ``M(q)`` is positive definite at a few configurations (zero, and two
         fixed pseudo-random ones inside the limits), else what is wrong."""

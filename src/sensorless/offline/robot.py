@@ -12,6 +12,9 @@ Tables (see ``examples/ur10e/robot.toml``)::
     [[links]]   joint = "<name>", standard = [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz,
                 m c_x, m c_y, m c_z, m] in the joint frame, inertia about its origin —
                 overrides the URDF inertia of the body that joint moves
+    [[payloads]] link = "<URDF link>", mass [kg], com (3,) [m] in the link frame, optional
+                inertia [I_xx, I_xy, I_xz, I_yy, I_yz, I_zz] [kg·m²] about the com: a tool
+                or a held part, added to the body of the joint that moves the link
     [observer]  K (n,) [1/s]; optional: without it K_i = 1 / (10 T_s), T_s the median step of
                 the log (the residual's time constant spans 10 samples: noise averaged over
                 ten, a contact seen within ten — the UR10e's K = 10/s at 100 Hz)
@@ -69,6 +72,16 @@ class LinkTable:
 
 
 @dataclass(frozen=True)
+class PayloadTable:
+    """``[[payloads]]``: a rigid payload on ``link`` (see the module docstring)."""
+
+    link: str
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
 class ObserverTable:
     """``[observer]``: diagonal gains ``K`` (n,) [1/s]; empty: by the rule of :func:`gain_rule`."""
 
@@ -112,6 +125,7 @@ class RobotConfig:
     links: tuple[LinkTable, ...]
     observer: ObserverTable
     log: LogFormat
+    payloads: tuple[PayloadTable, ...] = ()
 
     @property
     def urdf(self) -> Path:
@@ -168,6 +182,11 @@ class RobotConfig:
                 model.set_link_inertias(inertias)
             except ValueError as exc:
                 raise ConfigError(f"links: {exc}") from exc
+        for i, pl in enumerate(self.payloads):  # the payload is part of the setup: always
+            try:
+                model.add_payload(pl.link, pl.mass, pl.com, pl.inertia)
+            except ValueError as exc:
+                raise ConfigError(f"payloads[{i}]: {exc}") from exc
         return model
 
     def gains(self, t: FloatArray, n: int) -> FloatArray:
@@ -184,11 +203,18 @@ class RobotConfig:
         return current * np.asarray(self.robot.drive_gains, dtype=float)
 
 
+def _array_of_tables(data: dict[str, Any], key: str) -> list[Any]:
+    tables = data.get(key, [])
+    if not isinstance(tables, list):
+        raise ConfigError(f"{key} must be an array of tables [[{key}]]")
+    return tables
+
+
 def load_robot(path: str | Path) -> RobotConfig:
     """Read and validate a robot TOML file."""
     path = Path(path).resolve()
     data: dict[str, Any] = read_toml(path)
-    allowed = {"name", "robot", "friction", "links", "observer", "log"}
+    allowed = {"name", "robot", "friction", "links", "payloads", "observer", "log"}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
@@ -213,5 +239,9 @@ def load_robot(path: str | Path) -> RobotConfig:
         else None,
         links=tuple(build_table(LinkTable, t, f"links[{i}]") for i, t in enumerate(links)),
         observer=build_table(ObserverTable, data.get("observer", {}), "observer"),
+        payloads=tuple(
+            build_table(PayloadTable, t, f"payloads[{i}]")
+            for i, t in enumerate(_array_of_tables(data, "payloads"))
+        ),
         log=build_table(LogFormat, data["log"], "log"),
     )
