@@ -118,6 +118,10 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     cfg = load_robot(args.robot)
     inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *args.contact)
+    if args.labels:
+        inputs = (*inputs, args.labels)
+        if not args.report:
+            raise ConfigError("--labels scores the ROC of --report: give --report too")
     out = _output_file(args.out, inputs, THRESHOLDS_MARKER)
     if args.report:
         check_output_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report")
@@ -127,7 +131,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     contact = [signals(cfg, model, p) for p in args.contact]
     settings = CalibrationSettings(margin=args.margin, collision_factor=args.collision_factor)
     th = calibrate(cfg, model, runs, settings)
-    rows = roc(th, runs, holdout, contact) if args.report else []
+    labels = _labels(args.labels, [*args.holdout, *args.contact])
+    rows = roc(th, runs, holdout, contact, labels=labels) if args.report else []
     names = ", ".join(Path(p).name for p in args.logs)
     if args.report:  # every result is computed: now write, the report first
         with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
@@ -158,6 +163,7 @@ def _analyze(args: argparse.Namespace) -> int:
         summarize_log,
     )
     from sensorless.offline.figures import analysis_figures
+    from sensorless.offline.labels import score
     from sensorless.offline.robot import load_robot
     from sensorless.report.files import staged_folder, write_columns_csv, write_summary
 
@@ -165,7 +171,7 @@ def _analyze(args: argparse.Namespace) -> int:
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
     th = load_thresholds(args.thresholds, cfg)
     out = Path(args.out)
-    inputs = (args.robot, args.thresholds, args.log)
+    inputs = (args.robot, args.thresholds, args.log, *([args.labels] if args.labels else []))
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
         check_gains(sig, args.thresholds)
@@ -179,11 +185,26 @@ def _analyze(args: argparse.Namespace) -> int:
             sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, stage
         )
         summary = summarize_log(sig, th, events)
+        if args.labels:
+            labels = _labels(args.labels, [args.log])
+            assert labels is not None
+            mine = labels.get(sig.log.path.name, [])
+            duration = float(sig.t[-1])
+            summary["labels"] = {
+                "contact": score(events, mine, duration),
+                "collision": score(events, mine, duration, collisions_only=True),
+            }
         write_summary(summary, stage / "summary.json")
     print(f"wrote {out}/summary.json, residuals.csv, residuals.png, torques.png")
     for e in events:
         span = f"{e['start_s']:.3f}–{e['end_s']:.3f} s"
         print(f"  event {span}, link {e['link']}, collision {e['collision']}")
+    for level, sc in summary.get("labels", {}).items():
+        print(
+            f"  labels ({level} level, ±{sc['tolerance_s']} s): {sc['detected']}/{sc['labels']}"
+            f" detected, {sc['false_alarms']} false alarm(s), {sc['false_alarms_per_min']}/min"
+            f" of contact-free time, delay {sc['delay_s']}"
+        )
     _print_warnings(summary)
     return 0
 
@@ -212,6 +233,24 @@ def _monitor(args: argparse.Namespace) -> int:
         )
     )
     return 0
+
+
+def _labels(path: str | None, logs: list[str]) -> dict | None:
+    """The labels file (or None); a log it does not name is scored as contact-free, which
+    is said on stderr (a misspelled name would make every event a false alarm)."""
+    if not path:
+        return None
+    from sensorless.offline.labels import read_labels
+
+    labels = read_labels(path)
+    for log in logs:
+        if Path(log).name not in labels:
+            print(
+                f"sensorless: warning: labels: {Path(path).name} has no row for"
+                f" {Path(log).name}: scored as contact-free",
+                file=sys.stderr,
+            )
+    return labels
 
 
 def _count(text: str) -> int:
@@ -278,12 +317,16 @@ def _parser() -> argparse.ArgumentParser:
     p_cal.add_argument("--report", help="folder for the ROC (roc.png, summary.json)")
     p_cal.add_argument("--holdout", nargs="*", default=[], help="held-out contact-free logs")
     p_cal.add_argument("--contact", nargs="*", default=[], help="logs with contacts (ROC)")
+    p_cal.add_argument(
+        "--labels", help="labelled contacts (file,start_s,end_s): the ROC's detection rate"
+    )
     p_cal.set_defaults(func=_calibrate)
     p_an = sub.add_parser("analyze", help="collision events in a log")
     p_an.add_argument("--robot", required=True, help="robot TOML")
     p_an.add_argument("--thresholds", required=True, help="thresholds TOML from calibrate")
     p_an.add_argument("log", help="CSV log")
     p_an.add_argument("--out", required=True, help="output folder")
+    p_an.add_argument("--labels", help="labelled contacts (file,start_s,end_s) to score against")
     p_an.set_defaults(func=_analyze)
     p_sc = sub.add_parser("scenario", help="make scenario files")
     sc_sub = p_sc.add_subparsers(dest="scenario_command", required=True)

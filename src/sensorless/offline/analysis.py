@@ -22,6 +22,7 @@ from sensorless.core.faults import SensorLimits, log_faults
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
+from sensorless.offline.labels import Label, combine, score
 from sensorless.offline.logfile import JointLog, LogError, read_log
 from sensorless.offline.robot import RobotConfig
 
@@ -399,10 +400,14 @@ def roc(
     holdout: list[Signals],
     contact: list[Signals],
     margins: tuple[float, ...] = MARGINS,
+    labels: dict[str, list[Label]] | None = None,
 ) -> list[dict[str, float]]:
     """Per margin: false-alarm time [s] summed over the held-out contact-free logs, and the
     number of events found in logs with contacts, for the state-dependent thresholds and for
-    the constant baseline (``margin × max |r|`` of the calibration logs)."""
+    the constant baseline (``margin × max |r|`` of the calibration logs). With ``labels``
+    (file name → labelled contacts; a log without any is contact-free) also the real ROC
+    over the held-out and contact logs: detection rate and false alarms per minute of
+    contact-free time (:mod:`sensorless.offline.labels`, collision level)."""
     rows = []
     for m in margins:
         state = replace(th, margin=m)
@@ -421,6 +426,23 @@ def roc(
             row["events_constant"] = sum(
                 len(find_events(s, const, th.collision_factor)) for s in contact
             )
+        if labels is not None:
+            for kind, level_of in (
+                ("state", lambda s, state=state: state.levels(s.qd, s.qdd)),
+                ("constant", lambda s, const=const: const),
+            ):
+                scores = [
+                    score(
+                        find_events(s, level_of(s), th.collision_factor),
+                        labels.get(s.log.path.name, []),
+                        float(s.t[-1]),
+                        collisions_only=True,
+                    )
+                    for s in holdout + contact
+                ]
+                total = combine(scores)
+                row[f"detection_rate_{kind}"] = total["detection_rate"]
+                row[f"false_alarms_per_min_{kind}"] = total["false_alarms_per_min"]
         rows.append(row)
     return rows
 
