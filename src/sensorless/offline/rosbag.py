@@ -157,6 +157,12 @@ def _messages(
     return messages
 
 
+def _first_bad(data: FloatArray) -> list[tuple[int, int]]:
+    """(message, joint) of the first non-finite value in ``data`` (N, n), if any."""
+    bad = np.argwhere(~np.isfinite(data))
+    return [(int(bad[0][0]), int(bad[0][1]))] if bad.size else []
+
+
 def _to_log(
     path: Path,
     name: str,
@@ -225,16 +231,16 @@ def _to_log(
             f"{name}: message {k + 1} ({label} {_stamp(ns[k])}) {state}{tail}; give velocities"
             " in every message or in none"
         )
-    for field, data in (("position", q), ("velocity", qd), ("effort", effort)):
-        if field == "velocity" and not qd_measured:
-            continue
-        bad = np.argwhere(~np.isfinite(data))
-        if bad.size:
-            k, j = (int(x) for x in bad[0])
-            raise LogError(
-                f"{name}: message {k + 1} ({label} {_stamp(ns[k])}), joint {names[j]!r}:"
-                f" {field} is {data[k, j]} (not finite)"
-            )
+    fields = {"position": q, "velocity": qd, "effort": effort}
+    if not qd_measured:
+        del fields["velocity"]
+    bad = [(k, j, f) for f, data in fields.items() for k, j in _first_bad(data)]
+    if bad:
+        k, j, field = min(bad)  # the earliest message
+        raise LogError(
+            f"{name}: message {k + 1} ({label} {_stamp(ns[k])}), joint {names[j]!r}:"
+            f" {field} is {fields[field][k, j]} (not finite)"
+        )
 
     relative = np.array([s - ns[0] for s in ns], dtype=np.int64)
     steps_ns = np.diff(relative)
