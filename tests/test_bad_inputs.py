@@ -310,6 +310,16 @@ ROBOT_CASES = [
     robot("log delimiter", "time = 1", 'time = 1\ndelimiter = ",,"', r"log\.delimiter must be one"),
     robot("log header negative", "time = 1", "time = 1\nheader_rows = -1", r"log\.header_rows"),
     robot("robot toml syntax", "[observer]", "[observer", r"r\.toml is not valid TOML"),
+    robot(
+        "log format", "columns = 31", 'columns = 31\nformat = "hdf5"', r"log\.format must be one"
+    ),
+    robot(
+        "bag with CSV keys",
+        "columns = 31",
+        'columns = 31\nformat = "rosbag"\ntopic = "/joint_states"\neffort = "current"',
+        r"log\.columns is for CSV logs",
+    ),
+    robot("CSV with a topic", "columns = 31", 'columns = 31\ntopic = "/js"', r"log\.topic is for"),
     robot("links not array", "[[links]]", "[links]", r"r\.toml is not valid TOML"),
 ]
 

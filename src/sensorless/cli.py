@@ -347,7 +347,11 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-EXTRAS = {"matplotlib": "plot", "mujoco": "sim"}  # optional module → the extra that installs it
+EXTRAS = {
+    "matplotlib": "plot",
+    "mujoco": "sim",
+    "rosbags": "ros",
+}  # optional module → the extra that installs it
 
 
 def main(argv: list[str] | None = None) -> int:

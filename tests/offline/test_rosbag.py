@@ -394,3 +394,48 @@ def test_without_rosbags_the_import_error_names_it(
     with pytest.raises(ModuleNotFoundError) as err:
         read_bag(tmp_path / "run.bag", "/joint_states", URDF)
     assert (err.value.name or "").split(".")[0] == "rosbags"  # the CLI maps it to the extra
+
+
+def test_a_robot_file_reads_a_bag_as_its_csv(tmp_path: Path) -> None:
+    """The UR10e push log written as a ROS 2 mcap bag (joints by name, shuffled, currents as
+    effort): the robot file with ``format = "rosbag"`` gives the CSV's residual."""
+    from sensorless.offline.analysis import signals
+    from sensorless.offline.robot import load_robot
+
+    ex = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
+    cfg = load_robot(ex / "robot.toml")
+    model = cfg.build_model()
+    csv_log = ex / "data" / "collision_push_pose_1.csv"
+    ref = signals(cfg, model, csv_log)
+    data = np.loadtxt(csv_log, delimiter=",")[:400]
+    names = list(model.joint_names)
+    order = [3, 0, 5, 1, 4, 2]
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    bag = tmp_path / "push"
+    with Writer2(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/joint_states", JOINT_STATE, typestore=ts)
+        for row in data:
+            stamp = EPOCH_NS + round((row[0] - data[0, 0]) * 1e9)
+            m = {
+                "stamp": stamp,
+                "names": [names[i] for i in order],
+                "position": row[1:7][order],
+                "velocity": row[7:13][order],
+                "effort": row[13:19][order],
+            }
+            writer.write(conn, stamp, _serialize(ts, "ros2", m))
+    text = (ex / "robot.toml").read_text()
+    text = text.replace('urdf = "data/ur10e.urdf"', f'urdf = "{ex}/data/ur10e.urdf"')
+    start = text.index("[log]")
+    end = text.index("\n[", start + 1)
+    text = (
+        text[:start]
+        + '[log]\nformat = "rosbag"\ntopic = "/joint_states"\neffort = "current"\n'
+        + text[end:]
+    )
+    (tmp_path / "robot.toml").write_text(text)
+    bag_cfg = load_robot(tmp_path / "robot.toml")
+    got = signals(bag_cfg, bag_cfg.build_model(), bag)
+    np.testing.assert_allclose(got.t, ref.t[:400], atol=1e-9)
+    np.testing.assert_allclose(got.tau, ref.tau[:400], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.r, ref.r[:400], atol=1e-6)

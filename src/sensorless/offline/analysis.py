@@ -60,7 +60,7 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     would delay the acceleration term of the threshold behind the residual, which reacts to
     an abrupt stop within one sample (cross-validation on the UR10e logs: with a 0.1 s
     filter the stop at the end of a fast trajectory crosses the threshold)."""
-    log = read_log(path, cfg.log)
+    log = read_log(path, cfg.log, model.joint_names)
     n = model.n
     if log.q.shape[1] != n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")

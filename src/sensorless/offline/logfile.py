@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +31,7 @@ from sensorless.core.model import FloatArray
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 WHITESPACE = "whitespace"
+FORMATS = ("csv", "rosbag")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 
@@ -41,9 +43,9 @@ class LogError(InputError):
 class LogFormat:
     """The ``[log]`` table (see module docstring)."""
 
-    columns: int
-    time: int
-    q: tuple[int, ...]
+    columns: int = 0
+    time: int = 0
+    q: tuple[int, ...] = ()
     qd: tuple[int, ...] = ()
     current: tuple[int, ...] = ()
     torque: tuple[int, ...] = ()
@@ -52,8 +54,21 @@ class LogFormat:
     time_unit: str = "s"
     angle_unit: str = "rad"
     sort_time: bool = False
+    format: str = "csv"
+    topic: str = ""
+    effort: str = ""
 
     def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise ConfigError(f"log.format must be one of {FORMATS}, got {self.format!r}")
+        if self.format == "rosbag":
+            self._check_bag()
+            return
+        for key in ("topic", "effort"):
+            if getattr(self, key):
+                raise ConfigError(f"log.{key} is for format = 'rosbag', not a CSV log")
+        if not self.q or not self.time:
+            raise ConfigError("log: a CSV log needs columns, time and q (1-based columns)")
         if self.columns < 2:
             raise ConfigError(f"log.columns must be >= 2, got {self.columns}")
         if bool(self.current) == bool(self.torque):
@@ -91,6 +106,33 @@ class LogFormat:
                 f"log.delimiter must be one character that cannot be part of a number, or"
                 f" {WHITESPACE!r}, got {self.delimiter!r}"
             )
+
+    def _check_bag(self) -> None:
+        """``format = "rosbag"``: ``topic`` (sensor_msgs/JointState) and ``effort``; joints
+        are matched by name, so no column keys."""
+        defaults = LogFormat.__dataclass_fields__
+        csv_keys = [
+            k
+            for k in ("columns", "time", "q", "qd", "current", "torque", "delimiter",
+                      "header_rows", "time_unit", "angle_unit", "sort_time")
+            if getattr(self, k) != defaults[k].default
+        ]  # fmt: skip
+        if csv_keys:
+            raise ConfigError(
+                f"log.{csv_keys[0]} is for CSV logs; a bag's JointState messages name their"
+                " joints (matched to the URDF by name), in SI units"
+            )
+        if not self.topic:
+            raise ConfigError('log.topic is needed for format = "rosbag" (e.g. "/joint_states")')
+        if self.effort not in ("torque", "current"):
+            raise ConfigError(
+                f"log.effort must be 'torque' (N·m) or 'current' (A) for a bag, got {self.effort!r}"
+            )
+
+    @property
+    def effort_is_current(self) -> bool:
+        """Whether the log's effort is motor current [A] (else joint torque [N·m])."""
+        return bool(self.current) if self.format == "csv" else self.effort == "current"
 
 
 @dataclass(frozen=True)
@@ -138,8 +180,16 @@ def _locate_bad_value(lines: list[str], first_row: int, delim: str, path: Path) 
     return LogError(f"{path.name}: could not parse the numbers")  # pragma: no cover
 
 
-def read_log(path: str | Path, fmt: LogFormat) -> JointLog:
-    """Read a CSV log; see the module docstring for what is checked."""
+def read_log(path: str | Path, fmt: LogFormat, joint_names: Sequence[str] = ()) -> JointLog:
+    """Read a log: CSV (module docstring: what is checked), or with ``format = "rosbag"`` a
+    ROS 1/2 bag or MCAP file (:func:`sensorless.offline.rosbag.read_bag`; ``joint_names``: the
+    model's joints, in order)."""
+    if fmt.format == "rosbag":
+        from sensorless.offline.rosbag import read_bag
+
+        if not joint_names:
+            raise ValueError("read_log of a bag needs the model's joint names")
+        return read_bag(path, fmt.topic, joint_names, fmt.effort == "current")
     path = Path(path)
     text = read_text(path, LogError, compressed_ok=True)
     lines = text.splitlines()[fmt.header_rows :]

@@ -63,7 +63,7 @@ def replay(
     collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s events) when a
     contact event closes — the latch is then recovered, as an operator would once the contact
     is gone. ``costs`` (if given) receives each step's wall time [s]."""
-    log = read_log(path, cfg.log)
+    log = read_log(path, cfg.log, cfg.build_model().joint_names)
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
     mon = monitor_for(cfg, th, period)  # builds the model: the joint counts are checked
     if log.q.shape[1] != mon.n:
