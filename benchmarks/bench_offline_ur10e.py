@@ -52,7 +52,7 @@ def main() -> None:
     th = calibrate(cfg, model, [run], CalibrationSettings())
     t0 = time.perf_counter()
     full = signals(cfg, model, log)
-    find_events(full, th.levels(full.qd, full.qdd), th.collision_factor)
+    find_events(full, th.levels(full.qd, full.qdd, full.load), th.collision_factor)
     end_to_end = N / (time.perf_counter() - t0)
 
     print(f"raw Pinocchio calls (rnea, Coriolis, gravity): {raw:10.0f} samples/s")

@@ -141,7 +141,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 "calibration_logs": [Path(p).name for p in args.logs],
                 "holdout_logs": [Path(p).name for p in args.holdout],
                 "contact_logs": [Path(p).name for p in args.contact],
-                "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "coulomb", "beta")},
+                "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "d", "coulomb", "beta")},
                 "roc": rows,
             }
             write_summary(summary, stage / "summary.json")
@@ -175,7 +175,7 @@ def _analyze(args: argparse.Namespace) -> int:
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
         check_gains(sig, args.thresholds)
-        level = th.levels(sig.qd, sig.qdd)
+        level = th.levels(sig.qd, sig.qdd, sig.load)
         events = find_events(sig, level, th.collision_factor)
         cols = {"t": sig.t}
         for name, arr in (("r", sig.r), ("level", level), ("tau", sig.tau), ("qd", sig.qd)):

@@ -16,39 +16,54 @@ def test_running_max_is_the_windowed_max() -> None:
 
 
 def test_envelope_recovers_a_known_bound_and_covers_every_sample() -> None:
-    # |r| fills the band under 0.5 + 2 x1 + 3 x2 (+ the stiction term): the tightest
-    # envelope with a, b, c >= 0 is that line, so the fit must find it
+    # |r| fills the band under 0.5 + 2 x1 + 3 x2 + 1 x3 (+ the stiction term): the tightest
+    # envelope with a, b, c, d >= 0 is that plane, so the fit must find it
     rng = np.random.default_rng(2)
     N = 4000
-    x1, x2 = rng.uniform(0, 2, N), rng.uniform(0, 1, N)
+    x1, x2, x3 = rng.uniform(0, 2, N), rng.uniform(0, 1, N), rng.uniform(0, 3, N)
     w = rng.uniform(0, 1, N)
-    bound = 0.5 + 2 * x1 + 3 * x2
+    bound = 0.5 + 2 * x1 + 3 * x2 + 1.0 * x3
     r = (bound * rng.uniform(0, 1, N) ** 0.2 + 1.5 * w)[:, None]
-    r[np.argsort(-(bound))[:5], 0] = (
-        bound[np.argsort(-(bound))[:5]] + 1.5 * w[np.argsort(-(bound))[:5]]
-    )
-    feats = np.stack([x1, x2, w], axis=-1)[:, None, :]
-    a, b, c = fit_envelope(r, feats, np.array([1.5]), beta=1.0)
-    env = a + b * x1 + c * x2 + 1.5 * w
+    top = np.argsort(-bound)[:5]
+    r[top, 0] = bound[top] + 1.5 * w[top]
+    feats = np.stack([x1, x2, w, x3], axis=-1)[:, None, :]
+    a, b, c, d = fit_envelope(r, feats, np.array([1.5]), beta=1.0)
+    env = a + b * x1 + c * x2 + d * x3 + 1.5 * w
     assert np.all(env >= r[:, 0] - 1e-9)
-    assert (a[0], b[0], c[0]) == pytest.approx((0.5, 2.0, 3.0), abs=0.15)
+    assert (a[0], b[0], c[0], d[0]) == pytest.approx((0.5, 2.0, 3.0, 1.0), abs=0.15)
+    a0, b0, c0, d0 = fit_envelope(r, feats, np.array([1.5]), beta=1.0, load_term=False)
+    assert d0[0] == 0.0 and np.all(a0 + b0 * x1 + c0 * x2 + 1.5 * w >= r[:, 0] - 1e-9)
+    # without the load feature the same data need a larger mean threshold
+    assert np.mean(a0 + b0 * x1 + c0 * x2) > np.mean(a + b * x1 + c * x2 + d * x3)
 
 
-def test_per_sample_detector_matches_batch_levels() -> None:
+@pytest.mark.parametrize("load", [False, True])
+def test_per_sample_detector_matches_batch_levels(load: bool) -> None:
+    from sensorless.core.planar2r import Planar2R
+
+    model = Planar2R()
     th = StateThresholds(
-        a=(1.0, 0.5), b=(2.0, 0.1), c=(0.5, 0.2), coulomb=(3.0, 1.0), hold_samples=5
-    )
+        a=(1.0, 0.5), b=(2.0, 0.1), c=(0.5, 0.2), coulomb=(3.0, 1.0), hold_samples=5,
+        d=(0.05, 0.02) if load else (),
+    )  # fmt: skip
     rng = np.random.default_rng(4)
     t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 100))  # non-uniform sample times
     qd = rng.normal(0, 0.2, (100, 2))
+    q = np.cumsum(qd * 1e-3, axis=0) + np.array([0.4, -0.9])
     qdd = np.zeros_like(qd)  # backward difference over the actual steps, 0 first
     qdd[1:] = np.diff(qd, axis=0) / np.diff(t)[:, None]
-    levels = th.levels(qd, qdd)
-    det = TwoLevelDetector(th)
+    g = np.array([model.g(qk) for qk in q])
+    levels = th.levels(qd, qdd, g)
+    det = TwoLevelDetector(th, model)
     for k in range(100):
-        np.testing.assert_allclose(det.level(t[k], qd[k]), levels[k], rtol=1e-12)
+        np.testing.assert_allclose(det.level(t[k], qd[k], q[k]), levels[k], rtol=1e-12)
     det.reset()  # forgets the hold and the previous sample: the first level again
-    np.testing.assert_allclose(det.level(t[0], qd[0]), levels[0], rtol=1e-12)
+    np.testing.assert_allclose(det.level(t[0], qd[0], q[0]), levels[0], rtol=1e-12)
+    if load:
+        with pytest.raises(ValueError, match="need the model"):
+            TwoLevelDetector(th)
+        with pytest.raises(ValueError, match="need load"):
+            th.levels(qd, qdd)
 
 
 def test_thresholds_validate() -> None:

@@ -62,8 +62,8 @@ def test_a_huge_sample_in_an_analyzed_log_is_a_fault_not_an_event(tmp_path: Path
     # thresholds from all contact-free logs; the faulty sample changes no event
     runs = [signals(CFG, MODEL, p) for p in sorted(DATA.glob("[sm]*.csv"))]
     th = calibrate(CFG, MODEL, runs, CalibrationSettings())
-    ev_clean = find_events(clean, th.levels(clean.qd, clean.qdd), th.collision_factor)
-    ev_bad = find_events(bad, th.levels(bad.qd, bad.qdd), th.collision_factor)
+    ev_clean = find_events(clean, th.levels(clean.qd, clean.qdd, clean.load), th.collision_factor)
+    ev_bad = find_events(bad, th.levels(bad.qd, bad.qdd, bad.load), th.collision_factor)
     assert len(ev_clean) >= 2  # the pushes of the log
     assert [(e["start_s"], e["link"]) for e in ev_bad] == [
         (e["start_s"], e["link"]) for e in ev_clean

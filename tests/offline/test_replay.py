@@ -51,7 +51,7 @@ def calibrated():
 def test_replay_events_equal_analyze(calibrated, name: str) -> None:
     cfg, model, th = calibrated
     sig = signals(cfg, model, DATA / name)
-    expected = find_events(sig, th.levels(sig.qd, sig.qdd), th.collision_factor)
+    expected = find_events(sig, th.levels(sig.qd, sig.qdd, sig.load), th.collision_factor)
     lines = list(replay(cfg, th, DATA / name))
     events = [{k: v for k, v in e.items() if k != "type"} for e in lines if e["type"] == "event"]
     assert events == expected

@@ -57,13 +57,17 @@ def test_held_out_contact_free_logs_give_no_event(setup, fold: str) -> None:
     _, runs, _, th = setup
     for f in FOLDS[fold][1]:
         s = runs[f]
-        assert find_events(s, th[fold].levels(s.qd, s.qdd), th[fold].collision_factor) == [], f
+        assert (
+            find_events(s, th[fold].levels(s.qd, s.qdd, s.load), th[fold].collision_factor) == []
+        ), f
 
 
 @pytest.mark.parametrize("fold", sorted(FOLDS))
 def test_every_push_found_and_nothing_between(setup, fold: str) -> None:
     _, _, push, th = setup
-    events = find_events(push, th[fold].levels(push.qd, push.qdd), th[fold].collision_factor)
+    events = find_events(
+        push, th[fold].levels(push.qd, push.qdd, push.load), th[fold].collision_factor
+    )
     assert len(events) == 4
     for e, t0 in zip(events, PUSH_STARTS, strict=True):
         assert 0.0 <= e["start_s"] - t0 <= 0.5  # detection delay after the nominal start
@@ -79,7 +83,7 @@ def test_abrupt_stop_at_the_end_of_a_fast_trajectory_is_not_a_contact(setup) -> 
         for f in (h for h in held if h.startswith("moving")):
             s = runs[f]
             last = s.t >= s.t[-1] - 3.0
-            level = th[fold].levels(s.qd, s.qdd)
+            level = th[fold].levels(s.qd, s.qdd, s.load)
             assert np.all(np.abs(s.r[last]) <= level[last]), (fold, f)
 
 
@@ -90,9 +94,9 @@ def test_state_dependent_beats_constant_at_rest(setup) -> None:
     cal = [runs[f] for f in FOLDS["A"][0]]
     const = 1.5 * np.max(np.abs(np.concatenate([s.r for s in cal])), axis=0)
     s = runs["static_pose_p4.csv"]
-    rest_level = th["A"].levels(s.qd, s.qdd).max(axis=0)
+    rest_level = th["A"].levels(s.qd, s.qdd, s.load).max(axis=0)
     assert np.all(rest_level <= const + 1e-9)
-    assert false_alarm_time(s, th["A"].levels(s.qd, s.qdd)) == 0.0
+    assert false_alarm_time(s, th["A"].levels(s.qd, s.qdd, s.load)) == 0.0
 
 
 def test_friction_and_identified_inertias_each_improve_the_torque_prediction(setup) -> None:

@@ -32,17 +32,18 @@ class Detector(Protocol):
         """Forget the history (peak holds, previous sample)."""
         ...
 
-    def level(self, t: float, qd: FloatArray) -> FloatArray:
+    def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """Lower (contact) level ``(n,)`` [N·m] at time ``t`` [s] with measured velocity
-        ``qd`` (n,) [rad/s]: wrong shapes raise ``ValueError``, a sensor fault (non-finite
+        ``qd`` (n,) [rad/s] and position ``q`` (n,) [rad] (a load-dependent level needs it):
+        wrong shapes raise ``ValueError``, a sensor fault (non-finite
         values, a time stamp that does not increase) raises
         :class:`~sensorless.core.faults.SensorFault` and leaves the state as it was. The
         caller must not modify the result."""
         ...
 
-    def step(self, t: float, qd: FloatArray) -> FloatArray:
-        """:meth:`level` for a sample the caller has already checked (a float64 ``(n,)``
-        array, no fault), as :class:`~sensorless.core.monitor.CollisionMonitor` does."""
+    def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
+        """:meth:`level` for a sample the caller has already checked (float64 ``(n,)``
+        arrays, no fault), as :class:`~sensorless.core.monitor.CollisionMonitor` does."""
         ...
 
 
@@ -100,7 +101,7 @@ class ThresholdDetector:
     def reset(self) -> None:
         """Nothing to forget: the levels are constant."""
 
-    def level(self, t: float, qd: FloatArray) -> FloatArray:
+    def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """The constant lower level ``(n,)`` [N·m] (read-only); a sensor fault raises
         :class:`~sensorless.core.faults.SensorFault` (see :class:`Detector`)."""
         fault = sample_fault(t, None, self._zero, as_shaped("qd", qd, self._n), self._zero, None)
@@ -108,6 +109,6 @@ class ThresholdDetector:
             raise SensorFault(fault)
         return self.thresholds
 
-    def step(self, t: float, qd: FloatArray) -> FloatArray:
+    def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """The constant lower level, for a checked sample."""
         return self.thresholds

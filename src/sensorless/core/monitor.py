@@ -361,7 +361,7 @@ class CollisionMonitor:
             r = self._zeros.copy()
         else:
             r = self._residual_lp.update(self.observer.step(t, q, qd, tau_applied)).copy()
-        level = self.detector.step(t, qd)
+        level = self.detector.step(t, qd, q)
         abs_r = np.abs(r)
         if t - self._t0 >= self.arming_delay:
             contact = abs_r > level

@@ -5,12 +5,20 @@ acceleration, and at rest a joint holds a torque anywhere within about its Coulo
 friction, depending on how it came to rest (stiction), so a robot at rest shows offsets of
 several N·m that are not contacts. The threshold of joint ``i`` is therefore::
 
-    θ_i = m · (a_i + b_i H‖q̇‖ + c_i H‖q̈‖) + β F_c,i H(w_i),   w_i = exp(−(q̇_i / v_band)²)
+    θ_i = m · (a_i + b_i H‖q̇‖ + c_i H‖q̈‖ + d_i H|g_i(q)|) + β F_c,i H(w_i),
+    w_i = exp(−(q̇_i / v_band)²)
 
 ``H`` is a peak hold over the last ``hold_samples`` samples (the residual lags the state by
 about ``1/K``), ``w_i`` is 1 at rest and at velocity reversals and 0 in steady motion, ``F_c``
 the model's Coulomb friction, ``β`` its weight (1: the stiction band equals the Coulomb
-level), ``m`` the margin. ``a, b, c`` come from contact-free logs (:func:`fit_envelope`).
+level), ``m`` the margin. ``a, b, c, d`` come from contact-free logs (:func:`fit_envelope`).
+
+The load term ``d_i H|g_i(q)|``: a gear's friction, and the error of a friction model fitted
+at other loads, grow with the torque the joint transmits — a joint leaving a reversal under
+143 N·m of gravity load holds several N·m more than the same joint unloaded, whatever its
+speed. ``|g_i(q)|`` is that load as far as it is known without acceleration and without the
+contact itself (the measured torque would raise the level with the contact it must see).
+``d`` empty means zero (no load term).
 
 Two levels, as industrial arms use: ``|r_i| > θ_i`` flags *contact* (cleared when the
 residual falls back), ``|r_i| > collision_factor · θ_i`` flags *collision* (latched until
@@ -19,16 +27,14 @@ residual falls back), ``|r_i| > collision_factor · θ_i`` flags *collision* (la
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
-from sensorless.core.model import FloatArray, as_shaped
+from sensorless.core.model import FloatArray, RobotModel, as_shaped
 
 MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
 
@@ -40,6 +46,7 @@ class StateThresholds:
     Attributes
     ----------
     a : [N·m];  b : [N·m·s/rad];  c : [N·m·s²/rad];  coulomb : ``F_c`` [N·m]
+    d : load term [-] per N·m of ``|g_i(q)|`` (empty: none)
     beta : weight of the stiction band [-];  v_band : its velocity width [rad/s]
     hold_samples : peak-hold length [samples];  margin : ``m`` [-]
     collision_factor : upper level / lower level [-], > 1
@@ -49,6 +56,7 @@ class StateThresholds:
     b: tuple[float, ...]
     c: tuple[float, ...]
     coulomb: tuple[float, ...]
+    d: tuple[float, ...] = ()
     beta: float = 1.0
     v_band: float = 0.05
     hold_samples: int = 30
@@ -59,10 +67,10 @@ class StateThresholds:
         n = len(self.a)
         if n < 1:
             raise ValueError("StateThresholds.a must have one entry per joint, got none")
-        for name in ("b", "c", "coulomb"):
+        for name in ("b", "c", "coulomb", *(("d",) if self.d else ())):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"StateThresholds.{name} must have {n} entries like a")
-        for name in ("a", "b", "c", "coulomb"):
+        for name in ("a", "b", "c", "coulomb", "d"):
             if any(not (v >= 0 and math.isfinite(v)) for v in getattr(self, name)):
                 raise ValueError(f"StateThresholds.{name} must be finite and >= 0")
         for name in ("beta", "v_band", "margin", "collision_factor"):
@@ -92,35 +100,52 @@ class StateThresholds:
         """Number of joints."""
         return len(self.a)
 
-    def features(self, qd: FloatArray, qdd: FloatArray) -> FloatArray:
-        """Raw (unheld) features ``(…, n, 3)``: ``‖q̇‖``, ``‖q̈‖`` (all joints: the model
-        error on one joint comes from the motion of all of them) and ``w_i``."""
+    @property
+    def load_term(self) -> bool:
+        """Whether the level has a load term (then it needs ``|g(q)|``)."""
+        return any(v > 0 for v in self.d)
+
+    def features(
+        self, qd: FloatArray, qdd: FloatArray, load: FloatArray | None = None
+    ) -> FloatArray:
+        """Raw (unheld) features ``(…, n, 4)``: ``‖q̇‖``, ``‖q̈‖`` (all joints: the model
+        error on one joint comes from the motion of all of them), ``w_i`` and the load
+        ``|g_i(q)|`` (``load`` (…, n) [N·m]; zero if not given)."""
         shape = qd.shape
         v = np.broadcast_to(np.linalg.norm(qd, axis=-1, keepdims=True), shape)
         acc = np.broadcast_to(np.linalg.norm(qdd, axis=-1, keepdims=True), shape)
-        return np.stack([v, acc, np.exp(-((qd / self.v_band) ** 2))], axis=-1)
+        g = np.zeros(shape) if load is None else np.abs(load)
+        return np.stack([v, acc, np.exp(-((qd / self.v_band) ** 2)), g], axis=-1)
 
-    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(m a, m b, m c, β F_c)``, each ``(n,)``: the level is
-        ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w)``, evaluated in this order by both the
-        batch and the per-sample code, so that they agree bit for bit."""
+    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(m a, m b, m c, β F_c, m d)``, each ``(n,)``: the level is
+        ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w) + m d H|g|``, evaluated in this order by
+        both the batch and the per-sample code, so that they agree bit for bit."""
         m = self.margin
+        n = len(self.a)
         return (
             m * np.asarray(self.a, dtype=float),
             m * np.asarray(self.b, dtype=float),
             m * np.asarray(self.c, dtype=float),
             self.beta * np.asarray(self.coulomb, dtype=float),
+            m * (np.asarray(self.d, dtype=float) if self.d else np.zeros(n)),
         )
 
     def from_held(self, held: FloatArray) -> FloatArray:
-        """Lower level ``(…, n)`` [N·m] from held features ``(…, n, 3)``."""
-        ma, mb, mc, band = self.coefficients()
-        return ma + mb * held[..., 0] + mc * held[..., 1] + band * held[..., 2]
+        """Lower level ``(…, n)`` [N·m] from held features ``(…, n, 4)``."""
+        ma, mb, mc, band, md = self.coefficients()
+        level = ma + mb * held[..., 0] + mc * held[..., 1] + band * held[..., 2]
+        if self.load_term:
+            level = level + md * held[..., 3]
+        return level
 
-    def levels(self, qd: FloatArray, qdd: FloatArray) -> FloatArray:
+    def levels(self, qd: FloatArray, qdd: FloatArray, load: FloatArray | None = None) -> FloatArray:
         """Lower (contact) level ``(N, n)`` [N·m] over a log: ``qd`` [rad/s], ``qdd``
-        [rad/s²] ``(N, n)``; the upper level is ``collision_factor`` times it."""
-        return self.from_held(running_max(self.features(qd, qdd), self.hold_samples))
+        [rad/s²], ``load`` = ``g(q)`` [N·m] ``(N, n)`` (needed with a load term); the upper
+        level is ``collision_factor`` times it."""
+        if self.load_term and load is None:
+            raise ValueError("thresholds with a load term need load = g(q) per sample")
+        return self.from_held(running_max(self.features(qd, qdd, load), self.hold_samples))
 
 
 def running_max(x: FloatArray, window: int) -> FloatArray:
@@ -135,85 +160,82 @@ def running_max(x: FloatArray, window: int) -> FloatArray:
 
 
 def fit_envelope(
-    r: FloatArray, feats: FloatArray, coulomb: FloatArray, beta: float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The tightest envelope ``a + b H‖q̇‖ + c H‖q̈‖ + β F_c H(w) ≥ |r|`` on contact-free data.
+    r: FloatArray, feats: FloatArray, coulomb: FloatArray, beta: float, load_term: bool = True
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The tightest envelope ``a + b H‖q̇‖ + c H‖q̈‖ + d H|g| + β F_c H(w) ≥ |r|`` on
+    contact-free data, per joint the linear program "minimize the mean threshold over the
+    samples subject to no sample above it, ``a, b, c, d ≥ 0``" (HiGHS through
+    ``scipy.optimize.linprog``; only the samples on the upper convex hull can bind, so each
+    joint's program keeps the samples that are the largest ``y`` in their feature cell).
 
-    ``r`` (N, n) [N·m] residuals of contact-free logs, ``feats`` (N, n, 3) their *held*
-    features. Per joint the linear program "minimize the mean threshold over the samples,
-    subject to no sample above it, ``a, b, c ≥ 0``": for given ``b, c`` the best ``a`` is
-    ``max_k (y_k − b x1_k − c x2_k)`` with ``y = |r| − β F_c H(w)``, so the program is the
-    convex function ``f(b, c) = max_k(…) + b mean(x1) + c mean(x2)`` minimized over
-    ``b, c ≥ 0`` (nested golden-section search; exact to the search tolerance).
-    """
+    ``r`` (N, n) [N·m] residuals of contact-free logs, ``feats`` (N, n, 4) their *held*
+    features; ``load_term=False`` fixes ``d = 0``. Returns ``a, b, c, d``, each ``(n,)``."""
+    from scipy.optimize import linprog
+
     n = r.shape[1]
-    a, b, c = np.zeros(n), np.zeros(n), np.zeros(n)
+    out = np.zeros((4, n))
     for i in range(n):
         y = np.abs(r[:, i]) - beta * coulomb[i] * feats[:, i, 2]
-        x1, x2 = feats[:, i, 0], feats[:, i, 1]
-        cost = functools.partial(_envelope_cost, y, x1, x2, float(x1.mean()), float(x2.mean()))
-        top = float(np.max(y))  # slopes beyond top / mean(feature) cannot pay off
-        b_max = top / float(x1.mean()) if x1.mean() > 0 else 0.0
-        c_max = top / float(x2.mean()) if x2.mean() > 0 else 0.0
-
-        def best_c(bi: float, cost: Callable[..., float] = cost, c_max: float = c_max) -> float:
-            return _golden(lambda ci: cost(bi, ci), 0.0, max(c_max, 0.0))
-
-        def cost_b(
-            bi: float, cost: Callable[..., float] = cost, best_c: Callable[[float], float] = best_c
-        ) -> float:
-            return cost(bi, best_c(bi))
-
-        b[i] = _golden(cost_b, 0.0, max(b_max, 0.0))
-        c[i] = best_c(b[i])
-        a[i] = max(0.0, float(np.max(y - b[i] * x1 - c[i] * x2)))
-    return a, b, c
-
-
-def _envelope_cost(
-    y: FloatArray, x1: FloatArray, x2: FloatArray, m1: float, m2: float, bi: float, ci: float
-) -> float:
-    """Mean threshold of the tightest envelope with slopes ``bi``, ``ci`` (see fit_envelope)."""
-    return max(0.0, float(np.max(y - bi * x1 - ci * x2))) + bi * m1 + ci * m2
+        X = np.column_stack([np.ones(len(y)), feats[:, i, 0], feats[:, i, 1], feats[:, i, 3]])
+        if not load_term:
+            X = X[:, :3]
+        keep = _candidates(X[:, 1:], y)
+        cost = X.mean(axis=0)
+        res = linprog(
+            cost,
+            A_ub=-X[keep],
+            b_ub=-y[keep],
+            bounds=[(0, None)] * X.shape[1],
+            method="highs",
+        )
+        if res.status != 0:  # pragma: no cover - bounded and feasible by construction
+            raise RuntimeError(f"threshold envelope of joint {i + 1}: {res.message}")
+        coef = np.maximum(res.x, 0.0)
+        coef[0] = max(0.0, float(np.max(y - X[:, 1:] @ coef[1:])))  # no sample above, exactly
+        out[: X.shape[1], i] = coef
+    return out[0], out[1], out[2], out[3]
 
 
-def _golden(f: Callable[[float], float], lo: float, hi: float, iters: int = 40) -> float:
-    """Minimizer of a convex ``f`` on ``[lo, hi]`` (golden-section search)."""
-    if hi <= lo:
-        return lo
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = f(x1), f(x2)
-    for _ in range(iters):
-        if f1 <= f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - g * (hi - lo)
-            f1 = f(x1)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + g * (hi - lo)
-            f2 = f(x2)
-    x = 0.5 * (lo + hi)
-    return min((lo, x, hi), key=f) if f(lo) < f(x) else x
+def _candidates(x: FloatArray, y: FloatArray, cells: int = 64) -> np.ndarray:
+    """Indices of the samples that can bind the envelope: the largest ``y`` in each cell of
+    a ``cells``-per-feature grid over ``x`` (N, k) [features >= 0], plus the largest ``y``
+    overall. Every other sample lies under one of these in every feature and in ``y``... not
+    exactly (a cell is not a point), so the envelope is re-checked against all samples by
+    raising ``a`` (see :func:`fit_envelope`)."""
+    span = x.max(axis=0)
+    span[span <= 0] = 1.0
+    idx = np.minimum((x / span * cells).astype(int), cells - 1)
+    key = np.ravel_multi_index(idx.T, (cells,) * x.shape[1])
+    order = np.lexsort((-y, key))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = key[order][1:] != key[order][:-1]
+    return np.union1d(order[first], [int(np.argmax(y))])
 
 
 class TwoLevelDetector:
     """The state-dependent thresholds one sample at a time, for a live robot.
 
-    ``level(t, qd)`` takes the time [s] and measured velocity ``qd`` (n,) [rad/s]; ``q̈`` is
-    the backward difference of ``q̇`` over the actual step (0 at the first sample), as
-    :func:`sensorless.offline.analysis.signals` has it over a log, and the peak hold ``H`` is
-    a :class:`~sensorless.core.filters.SlidingMax` of ``hold_samples`` (constant work per
+    ``level(t, qd, q)`` takes the time [s], measured velocity ``qd`` (n,) [rad/s] and position
+    ``q`` (n,) [rad] (used only by a load term, through ``model.g(q)``: then give ``model``);
+    ``q̈`` is the backward difference of ``q̇`` over the actual step (0 at the first sample),
+    as :func:`sensorless.offline.analysis.signals` has it over a log, and the peak hold ``H``
+    is a :class:`~sensorless.core.filters.SlidingMax` of ``hold_samples`` (constant work per
     sample). The upper (collision) level is ``collision_factor`` times the returned one;
     :class:`~sensorless.core.monitor.CollisionMonitor` compares, latches and isolates.
     """
 
-    def __init__(self, thresholds: StateThresholds) -> None:
+    def __init__(self, thresholds: StateThresholds, model: RobotModel | None = None) -> None:
         self.thresholds = thresholds
         th = thresholds
-        self._ma, self._mb, self._mc, self._band = th.coefficients()
-        self._hold = SlidingMax(th.hold_samples, (th.n + 2,))
-        self._features = np.empty(th.n + 2)
+        if th.load_term and model is None:
+            raise ValueError("thresholds with a load term need the model (for g(q))")
+        if model is not None and model.n != th.n:
+            raise ValueError(f"model has {model.n} joints, the thresholds {th.n}")
+        self.model = model if th.load_term else None
+        self._ma, self._mb, self._mc, self._band, self._md = th.coefficients()
+        width = 2 * th.n + 2 if self.model is not None else th.n + 2
+        self._hold = SlidingMax(th.hold_samples, (width,))
+        self._features = np.empty(width)
         self._prev: tuple[float, FloatArray] | None = None
         self._zero = np.zeros(th.n)
 
@@ -232,24 +254,30 @@ class TwoLevelDetector:
         self._hold.reset()
         self._prev = None
 
-    def level(self, t: float, qd: FloatArray) -> FloatArray:
-        """Lower (contact) level ``(n,)`` [N·m] (module docstring). A time stamp that is not
-        finite or does not increase, or a non-finite velocity, raises
+    def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
+        """Lower (contact) level ``(n,)`` [N·m] (class docstring). A time stamp that is not
+        finite or does not increase, or a non-finite velocity or position, raises
         :class:`~sensorless.core.faults.SensorFault` and leaves the detector as it was (a
         nan in the peak hold would blind it for ``hold_samples``); wrong shapes raise
         ``ValueError``."""
         th = self.thresholds
         qd = as_shaped("qd", qd, th.n)
+        if self.model is not None:
+            if q is None:
+                raise ValueError("this detector has a load term: give q")
+            q = as_shaped("q", q, th.n)
         fault = sample_fault(
-            t, self._prev[0] if self._prev else None, self._zero, qd, self._zero, None
-        )
+            t, self._prev[0] if self._prev else None, self._zero if q is None else q, qd,
+            self._zero, None,
+        )  # fmt: skip
         if fault is not None:
             raise SensorFault(fault)
-        return self.step(t, qd)
+        return self.step(t, qd, q)
 
-    def step(self, t: float, qd: FloatArray) -> FloatArray:
+    def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
         th = self.thresholds
+        n = th.n
         f = self._features
         f[0] = math.sqrt(qd.dot(qd))  # ‖q̇‖, as np.linalg.norm computes it for a vector
         if self._prev is None:
@@ -258,14 +286,20 @@ class TwoLevelDetector:
             t_prev, qd_prev = self._prev
             qdd = (qd - qd_prev) / (t - t_prev)
             f[1] = math.sqrt(qdd.dot(qdd))
-        w = f[2:]
+        w = f[2 : n + 2]
         np.divide(qd, th.v_band, out=w)
         np.square(w, out=w)
         np.negative(w, out=w)
         np.exp(w, out=w)
+        if self.model is not None:
+            if q is None:
+                raise ValueError("this detector has a load term: give q")
+            np.abs(self.model.g(q), out=f[n + 2 :])
         self._prev = (t, qd.copy())
         held = self._hold.update(f)
         level = self._ma + self._mb * held[0]  # the order of StateThresholds.from_held
         level += self._mc * held[1]
-        level += self._band * held[2:]
+        level += self._band * held[2 : n + 2]
+        if self.model is not None:
+            level = level + self._md * held[n + 2 :]
         return level

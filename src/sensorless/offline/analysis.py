@@ -31,7 +31,8 @@ from sensorless.offline.robot import RobotConfig
 class Signals:
     """What the analysis needs from one log: ``t`` (N,) [s]; ``qd``, ``qdd``, ``tau`` and
     residual ``r``, each (N, n) [rad/s, rad/s², N·m, N·m]; ``K`` (n,) [1/s] the observer gains
-    used (the robot's, or the rule of its log's rate); ``faults``: the sensor faults,
+    used (the robot's, or the rule of its log's rate); ``load`` (N, n) [N·m] the gravity
+    torque ``g(q)`` (the threshold's load term); ``faults``: the sensor faults,
     ``[(row, what is wrong)]`` with ``row`` the 1-based line of the file. A faulty sample is
     not integrated: its ``r`` is nan, its ``qd`` and ``tau`` are those of the previous valid
     sample (the thresholds must not hold its values either)."""
@@ -43,6 +44,7 @@ class Signals:
     tau: FloatArray
     r: FloatArray
     K: FloatArray
+    load: FloatArray
     faults: tuple[tuple[int, str], ...] = ()
 
 
@@ -85,7 +87,9 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     qdd = np.zeros_like(qd)
     qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
     rows = tuple((log.row(k), message) for k, message in faults)
-    return Signals(log, log.t, qd, qdd, tau, r, K, rows)
+    q_held = log.q[held]
+    load = np.array([model.g(qk) for qk in q_held])
+    return Signals(log, log.t, qd, qdd, tau, r, K, load, rows)
 
 
 def check_units(log: JointLog, cfg: RobotConfig, speed: float = 0.05) -> None:
@@ -130,13 +134,15 @@ class CalibrationSettings:
     joint at rest in a held-out moving log exceeded the band by 0.1 N·m), its width
     ``v_band`` [rad/s] (0.05), peak hold ``hold`` [s] (3/K), ``margin`` (2.0: the smallest
     with no event on the held-out logs of both cross-validation folds), ``collision_factor``
-    (2.0)."""
+    (2.0), ``load_term`` (True: the level grows with the joint's gravity load ``|g_i(q)|``,
+    :mod:`sensorless.core.thresholds`)."""
 
     beta: float = 1.2
     v_band: float = 0.05
     hold: float | None = None
     margin: float = 2.0
     collision_factor: float = 2.0
+    load_term: bool = True
 
 
 MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold windows
@@ -182,10 +188,14 @@ def calibrate(
         margin=settings.margin,
         collision_factor=settings.collision_factor,
     )
-    held = np.concatenate([running_max(proto.features(s.qd, s.qdd), hold_samples) for s in runs])
+    held = np.concatenate(
+        [running_max(proto.features(s.qd, s.qdd, s.load), hold_samples) for s in runs]
+    )
     r = np.concatenate([s.r for s in runs])
-    a, b, c = fit_envelope(r, held, coulomb, settings.beta)
-    return replace(proto, a=tuple(a), b=tuple(b), c=tuple(c))
+    a, b, c, d = fit_envelope(r, held, coulomb, settings.beta, settings.load_term)
+    return replace(
+        proto, a=tuple(a), b=tuple(b), c=tuple(c), d=tuple(d) if settings.load_term else ()
+    )
 
 
 def constant_thresholds(runs: list[Signals], margin: float) -> FloatArray:
@@ -218,10 +228,12 @@ def write_thresholds(
         f'robot = "{cfg.name}"\n'
         f"joints = [{', '.join(json.dumps(j) for j in joints)}]   # analyze refuses others\n"
         f"observer_K = {vec(K)}   # 1/s; analyze refuses other gains\n\n"
-        "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖) + beta coulomb H(exp(−(q̇/v_band)²))\n"
+        "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖ + d H|g(q)|)"
+        " + beta coulomb H(exp(−(q̇/v_band)²))\n"
         f"a = {vec(th.a)}   # N·m\n"
         f"b = {vec(th.b)}   # N·m·s/rad\n"
         f"c = {vec(th.c)}   # N·m·s²/rad\n"
+        f"d = {vec(th.d or (0.0,) * th.n)}   # per N·m of |g(q)|: the load term\n"
         f"coulomb = {vec(th.coulomb)}   # N·m, from the robot's friction model\n"
         f"beta = {th.beta}\n"
         f"v_band = {th.v_band}   # rad/s\n"
@@ -342,7 +354,7 @@ def summarize_log(
     """``summary.json`` content of ``sensorless analyze``."""
     # the first sample over the collision level: when a live monitor latches
     with np.errstate(invalid="ignore"):  # faulty samples have r = nan: never over
-        level = th.collision_factor * th.levels(run.qd, run.qdd)
+        level = th.collision_factor * th.levels(run.qd, run.qdd, run.load)
         over = np.any(np.abs(run.r) > level, axis=1)
     first_collision = round(float(run.t[np.argmax(over)]), 4) if over.any() else None
     warnings = []
@@ -385,7 +397,7 @@ def summarize_log(
         "events": events,
         "collision_latched_at_s": first_collision,
         "max_abs_residual_nm": [round(float(v), 3) for v in np.nanmax(np.abs(run.r), axis=0)],
-        "threshold_model": "margin (a + b H‖q̇‖ + c H‖q̈‖) + beta F_c H(w)",
+        "threshold_model": "margin (a + b H‖q̇‖ + c H‖q̈‖ + d H|g(q)|) + beta F_c H(w)",
         "margin": th.margin,
         "collision_factor": th.collision_factor,
     }
@@ -415,20 +427,21 @@ def roc(
         row = {
             "margin": m,
             "false_alarm_s_state": sum(
-                false_alarm_time(s, state.levels(s.qd, s.qdd)) for s in holdout
+                false_alarm_time(s, state.levels(s.qd, s.qdd, s.load)) for s in holdout
             ),
             "false_alarm_s_constant": sum(false_alarm_time(s, const) for s in holdout),
         }
         if contact:
             row["events_state"] = sum(
-                len(find_events(s, state.levels(s.qd, s.qdd), th.collision_factor)) for s in contact
+                len(find_events(s, state.levels(s.qd, s.qdd, s.load), th.collision_factor))
+                for s in contact
             )
             row["events_constant"] = sum(
                 len(find_events(s, const, th.collision_factor)) for s in contact
             )
         if labels is not None:
             for kind, level_of in (
-                ("state", lambda s, state=state: state.levels(s.qd, s.qdd)),
+                ("state", lambda s, state=state: state.levels(s.qd, s.qdd, s.load)),
                 ("constant", lambda s, const=const: const),
             ):
                 scores = [

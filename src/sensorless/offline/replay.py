@@ -50,7 +50,7 @@ def monitor_for(
     return CollisionMonitor(
         model,
         K,
-        TwoLevelDetector(th),
+        TwoLevelDetector(th, model),
         period,
         limits=sensor_limits(model),
     )
