@@ -18,6 +18,7 @@ import sys
 import tempfile
 import traceback
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from sensorless import __version__
@@ -108,6 +109,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     from sensorless.offline.analysis import (
         CalibrationSettings,
         calibrate,
+        coverage,
         roc,
         signals,
         write_thresholds,
@@ -120,8 +122,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *args.contact)
     if args.labels:
         inputs = (*inputs, args.labels)
-        if not args.report:
-            raise ConfigError("--labels scores the ROC of --report: give --report too")
+    if args.meta:
+        inputs = (*inputs, args.meta)
+    if args.folds in ("day", "motion") and not args.meta:
+        raise ConfigError(f"--folds {args.folds} needs --meta (file,day,motion per log)")
     out = _output_file(args.out, inputs, THRESHOLDS_MARKER)
     if args.report:
         check_output_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report")
@@ -129,9 +133,30 @@ def _calibrate(args: argparse.Namespace) -> int:
     runs = [signals(cfg, model, p) for p in args.logs]
     holdout = [signals(cfg, model, p) for p in args.holdout]  # read every input first
     contact = [signals(cfg, model, p) for p in args.contact]
-    settings = CalibrationSettings(margin=args.margin, collision_factor=args.collision_factor)
-    th = calibrate(cfg, model, runs, settings)
     labels = _labels(args.labels, [*args.holdout, *args.contact])
+    settings = CalibrationSettings(
+        margin=2.0 if args.margin == "auto" else args.margin,
+        collision_factor=args.collision_factor,
+        load_term=not args.no_load_term,
+    )
+    validation = None
+    if args.folds or args.margin == "auto":
+        from sensorless.offline.validation import cross_validate, read_meta
+
+        meta = read_meta(args.meta) if args.meta else None
+        validation = cross_validate(
+            cfg, model, runs, contact, args.folds or "file", meta, settings, labels
+        )
+        if args.margin == "auto":
+            chosen = validation["at_zero_held_out_false_alarm"]["state"]["margin"]
+            if chosen is None:
+                raise ConfigError(
+                    f"--margin auto: no margin up to {validation['grid'][-1]} gives the held-out"
+                    f" folds (by {validation['folds_by']}) no false alarm; the calibration logs"
+                    " do not cover each other's motions: add logs, or give --margin"
+                )
+            settings = replace(settings, margin=chosen)
+    th = calibrate(cfg, model, runs, settings)
     rows = roc(th, runs, holdout, contact, labels=labels) if args.report else []
     names = ", ".join(Path(p).name for p in args.logs)
     if args.report:  # every result is computed: now write, the report first
@@ -143,10 +168,20 @@ def _calibrate(args: argparse.Namespace) -> int:
                 "contact_logs": [Path(p).name for p in args.contact],
                 "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "d", "coulomb", "beta")},
                 "roc": rows,
+                "margin": th.margin,
+                "validation": validation,
             }
             write_summary(summary, stage / "summary.json")
-    write_thresholds(th, cfg, out, f"calibrated on {names}", runs[0].K)
-    print(f"wrote {out}")
+    write_thresholds(th, cfg, out, f"calibrated on {names}", runs[0].K, coverage(runs))
+    print(f"wrote {out} (margin {th.margin})")
+    if validation is not None:
+        at = validation["at_zero_held_out_false_alarm"]
+        print(
+            f"  held-out validation by {validation['folds_by']}: no false alarm from margin"
+            f" {at['state']['margin']} (state-dependent), {at['constant']['margin']} (constant);"
+            f" there, contact-log events {at['state'].get('events')} vs"
+            f" {at['constant'].get('events')}"
+        )
     if args.report:
         print(f"wrote {args.report}/summary.json and roc.png")
         for row in rows:
@@ -157,10 +192,12 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _analyze(args: argparse.Namespace) -> int:
     from sensorless.offline.analysis import (
         check_gains,
+        coverage_warning,
         find_events,
         load_thresholds,
         signals,
         summarize_log,
+        thresholds_coverage,
     )
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.labels import score
@@ -185,6 +222,10 @@ def _analyze(args: argparse.Namespace) -> int:
             sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, stage
         )
         summary = summarize_log(sig, th, events)
+        covered = thresholds_coverage(args.thresholds)
+        outside = coverage_warning(sig, covered) if covered else None
+        if outside:
+            summary["warnings"].append(outside)
         if args.labels:
             labels = _labels(args.labels, [args.log])
             assert labels is not None
@@ -281,6 +322,11 @@ def _above(bound: float) -> Callable[[str], float]:
     return parse
 
 
+def _margin(text: str) -> float | str:
+    """argparse type of --margin: a number > 0 or 'auto'."""
+    return "auto" if text == "auto" else _above(0.0)(text)
+
+
 def _scenario_new(args: argparse.Namespace) -> int:
     from sensorless.report.files import write_file_atomic
     from sensorless.sim.generate import new_scenario
@@ -310,7 +356,21 @@ def _parser() -> argparse.ArgumentParser:
     p_cal.add_argument("--robot", required=True, help="robot TOML (e.g. examples/ur10e/robot.toml)")
     p_cal.add_argument("logs", nargs="+", help="contact-free CSV logs to calibrate on")
     p_cal.add_argument("--out", required=True, help="thresholds TOML to write")
-    p_cal.add_argument("--margin", type=_above(0.0), default=2.0, help="margin m (default 2.0)")
+    p_cal.add_argument(
+        "--margin",
+        type=_margin,
+        default=2.0,
+        help="margin m (default 2.0), or 'auto': the smallest with no held-out false alarm",
+    )
+    p_cal.add_argument(
+        "--folds",
+        choices=("file", "day", "motion"),
+        help="held-out validation: leave one log / day / motion type out (report)",
+    )
+    p_cal.add_argument("--meta", help="CSV file,day,motion for each log (for --folds day|motion)")
+    p_cal.add_argument(
+        "--no-load-term", action="store_true", help="thresholds without the d H|g(q)| term"
+    )
     p_cal.add_argument(
         "--collision-factor", type=_above(1.0), default=2.0, help="upper/lower level, > 1"
     )

@@ -212,8 +212,79 @@ def false_alarm_time(run: Signals, level: FloatArray) -> float:
 
 
 # -------------------------------------------------------------- thresholds TOML file
+def coverage(runs: list[Signals]) -> dict[str, list[float]]:
+    """The state region the calibration logs cover: largest ``‖q̇‖`` [rad/s] and ``‖q̈‖``
+    [rad/s²], per joint the largest gravity load ``|g_i|`` [N·m] and the range of ``q_i``
+    [rad]. A log that leaves it is analyzed with thresholds extrapolated beyond their data."""
+    qd = np.concatenate([s.qd for s in runs])
+    qdd = np.concatenate([s.qdd for s in runs])
+    q = np.concatenate([s.log.q for s in runs])
+    load = np.concatenate([np.abs(s.load) for s in runs])
+    return {
+        "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
+        "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
+        "load_max": [float(v) for v in load.max(axis=0)],
+        "q_min": [float(v) for v in q.min(axis=0)],
+        "q_max": [float(v) for v in q.max(axis=0)],
+    }
+
+
+COVERAGE_SLACK = 0.1  # relative (speeds, load) and rad (positions) beyond the covered region
+
+
+def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str] | None:
+    """A ``leaves_calibrated_region`` warning if samples of ``run`` lie beyond ``cov`` (by
+    :data:`COVERAGE_SLACK`): how many, and the signal that leaves it most."""
+    s = 1.0 + COVERAGE_SLACK
+    checks = {
+        "‖q̇‖": (np.linalg.norm(run.qd, axis=1)[:, None], s * np.array(cov["qd_norm_max"])),
+        "‖q̈‖": (np.linalg.norm(run.qdd, axis=1)[:, None], s * np.array(cov["qdd_norm_max"])),
+        "|g|": (np.abs(run.load), s * np.array(cov["load_max"])),
+    }
+    outside = np.zeros(len(run.t), dtype=bool)
+    worst: list[str] = []
+    for name, (value, bound) in checks.items():
+        over = value > bound
+        if over.any():
+            outside |= over.any(axis=1)
+            j = int(np.argmax((value / bound).max(axis=0)))
+            worst.append(
+                f"{name}{'' if value.shape[1] == 1 else f'[{j + 1}]'} up to"
+                f" {value[:, j].max():.3g} (calibrated up to {bound[j] / s:.3g})"
+            )
+    q = run.log.q
+    lo, hi = np.array(cov["q_min"]) - COVERAGE_SLACK, np.array(cov["q_max"]) + COVERAGE_SLACK
+    over = (q < lo) | (q > hi)
+    if over.any():
+        outside |= over.any(axis=1)
+        j = int(np.argmax(over.sum(axis=0)))
+        worst.append(
+            f"q[{j + 1}] over [{q[:, j].min():.3g}, {q[:, j].max():.3g}] rad (calibrated"
+            f" [{cov['q_min'][j]:.3g}, {cov['q_max'][j]:.3g}])"
+        )
+    if not outside.any():
+        return None
+    share = float(outside.mean())
+    return {
+        "code": "leaves_calibrated_region",
+        "message": f"{share:.0%} of the samples lie beyond the state region of the calibration"
+        f" logs: {'; '.join(worst)}; the thresholds are extrapolated there",
+    }
+
+
+def thresholds_coverage(path: str | Path) -> dict[str, list[float]] | None:
+    """The ``[coverage]`` table of a thresholds file (None if it has none)."""
+    cov = read_toml(path).get("coverage")
+    return cov if isinstance(cov, dict) else None
+
+
 def write_thresholds(
-    th: StateThresholds, cfg: RobotConfig, path: Path, note: str, K: FloatArray | None = None
+    th: StateThresholds,
+    cfg: RobotConfig,
+    path: Path,
+    note: str,
+    K: FloatArray | None = None,
+    covered: dict[str, list[float]] | None = None,
 ) -> None:
     """Write ``th`` as TOML (``[thresholds]``, with the robot name, joint names and the
     observer gains ``K`` (n,) [1/s] it was calibrated with — default the robot's), atomically."""
@@ -241,6 +312,9 @@ def write_thresholds(
         f"margin = {th.margin}\n"
         f"collision_factor = {th.collision_factor}\n"
     )
+    if covered is not None:
+        text += "\n[coverage]   # the state region of the calibration logs (analyze warns beyond)\n"
+        text += "".join(f"{k} = {vec(v)}\n" for k, v in covered.items())
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
@@ -270,7 +344,7 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
     gains), else a :class:`ConfigError` naming the key."""
     name = Path(path).name
     data = read_toml(path)
-    unknown = sorted(set(data) - {"robot", "joints", "observer_K", "thresholds"})
+    unknown = sorted(set(data) - {"robot", "joints", "observer_K", "thresholds", "coverage"})
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} in {name}")
     if "thresholds" not in data:

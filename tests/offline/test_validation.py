@@ -1,0 +1,87 @@
+"""Held-out validation in calibrate on the real UR10e logs (by log, by day, by motion type),
+the margin it chooses, and the warning for logs beyond the calibrated state region.
+
+The reference is the data set's description: the push log holds four hand pushes
+(test_ur10e.py), the other logs none."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sensorless.offline.analysis import (
+    CalibrationSettings,
+    calibrate,
+    coverage,
+    coverage_warning,
+    signals,
+)
+from sensorless.offline.robot import load_robot
+from sensorless.offline.validation import cross_validate, folds, read_meta
+
+EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
+DATA = EX / "data"
+FREE = [f"static_pose_p{i}.csv" for i in range(1, 6)] + [
+    "moving_20_02_05-20sec_12harm.csv",
+    "moving_20_02_06-20sec_10harm.csv",
+    "moving_20_02_12-50sec_12harm.csv",
+]
+
+
+@pytest.fixture(scope="module")
+def logs():
+    cfg = load_robot(EX / "robot.toml")
+    model = cfg.build_model()
+    runs = [signals(cfg, model, DATA / f) for f in FREE]
+    push = signals(cfg, model, DATA / "collision_push_pose_1.csv")
+    return cfg, model, runs, push
+
+
+def test_the_meta_file_gives_four_days_and_two_free_motion_types(logs) -> None:
+    _, _, runs, _ = logs
+    meta = read_meta(EX / "logs.csv")
+    assert len(folds(runs, "day", meta)) == 4 and len(folds(runs, "motion", meta)) == 2
+    assert len(folds(runs, "file", None)) == 8
+
+
+@pytest.mark.parametrize("kind", ["file", "day"])
+def test_state_dependent_beats_constant_at_zero_held_out_false_alarm(logs, kind: str) -> None:
+    cfg, model, runs, push = logs
+    res = cross_validate(cfg, model, runs, [push], kind, read_meta(EX / "logs.csv"))
+    at = res["at_zero_held_out_false_alarm"]
+    state, const = at["state"], at["constant"]
+    assert state["margin"] is not None and const["margin"] is not None
+    assert state["margin"] <= const["margin"]  # less margin needed for no held-out alarm
+    assert state["events"] == 4  # every push of the held-out push log
+    assert const["events"] < state["events"]  # the constant, just as clean, misses some
+    # the held-out false-alarm time falls with the margin, for both models
+    for name in ("state", "constant"):
+        fa = list(res["held_out_false_alarm_s"][name].values())
+        assert fa == sorted(fa, reverse=True)
+
+
+def test_leaving_out_a_motion_type_shows_what_static_logs_cannot_teach(logs) -> None:
+    # trained on the static poses only, no model learns the moving residual: with the
+    # speed terms at zero the state-dependent level is its stiction band, closed in motion
+    cfg, model, runs, push = logs
+    res = cross_validate(cfg, model, runs, [push], "motion", read_meta(EX / "logs.csv"))
+    static_fold = next(f for f in res["per_fold"] if f["fold"] == "fourier")
+    assert all(row["false_alarm_s_state"] > 10.0 for row in static_fold["margins"])
+    assert res["at_zero_held_out_false_alarm"]["state"]["margin"] is None
+
+
+def test_a_log_beyond_the_calibrated_region_is_flagged(logs) -> None:
+    cfg, model, runs, _ = logs
+    static = runs[:2]
+    th = calibrate(cfg, model, static, CalibrationSettings())
+    assert th.n == 6
+    cov = coverage(static)
+    w = coverage_warning(runs[5], cov)  # a fast Fourier trajectory
+    assert w is not None and w["code"] == "leaves_calibrated_region"
+    assert "‖q̇‖ up to 2.15" in w["message"]
+    assert coverage_warning(runs[0], cov) is None  # a calibration log lies inside
+    assert np.isclose(cov["qd_norm_max"][0], np.linalg.norm(static[0].qd, axis=1).max()) or (
+        cov["qd_norm_max"][0] >= np.linalg.norm(static[0].qd, axis=1).max()
+    )
