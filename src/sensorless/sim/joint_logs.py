@@ -99,7 +99,7 @@ def simulate_log(
     plant = MujocoPlant(urdf, [far], q0, np.zeros(n), timestep=period, locked_joints=locked_joints)
     kp, kd = gains
     N = round(duration / period) + 1
-    t = np.arange(N) * period
+    t = np.arange(N, dtype=np.float64) * period
     q, qd, tau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
     for k in range(N):
         q[k], qd[k] = plant.q, plant.qd
