@@ -234,7 +234,8 @@ COVERAGE_SLACK = 0.1  # relative (speeds, load) and rad (positions) beyond the c
 
 def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str] | None:
     """A ``leaves_calibrated_region`` warning if samples of ``run`` lie beyond ``cov`` (by
-    :data:`COVERAGE_SLACK`): how many, and the signal that leaves it most."""
+    :data:`COVERAGE_SLACK`) in a feature the thresholds depend on — speed, acceleration,
+    a joint's gravity load (a pose matters through its load) —: how many, and which."""
     s = 1.0 + COVERAGE_SLACK
     checks = {
         "‖q̇‖": (np.linalg.norm(run.qd, axis=1)[:, None], s * np.array(cov["qd_norm_max"])),
@@ -252,16 +253,6 @@ def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str
                 f"{name}{'' if value.shape[1] == 1 else f'[{j + 1}]'} up to"
                 f" {value[:, j].max():.3g} (calibrated up to {bound[j] / s:.3g})"
             )
-    q = run.log.q
-    lo, hi = np.array(cov["q_min"]) - COVERAGE_SLACK, np.array(cov["q_max"]) + COVERAGE_SLACK
-    over = (q < lo) | (q > hi)
-    if over.any():
-        outside |= over.any(axis=1)
-        j = int(np.argmax(over.sum(axis=0)))
-        worst.append(
-            f"q[{j + 1}] over [{q[:, j].min():.3g}, {q[:, j].max():.3g}] rad (calibrated"
-            f" [{cov['q_min'][j]:.3g}, {cov['q_max'][j]:.3g}])"
-        )
     if not outside.any():
         return None
     share = float(outside.mean())
