@@ -20,6 +20,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from sensorless import __version__
 from sensorless.config import ConfigError, InputError
@@ -109,14 +110,14 @@ def _calibrate(args: argparse.Namespace) -> int:
     from sensorless.offline.analysis import (
         CalibrationSettings,
         calibrate,
+        calibration_notes,
         coverage,
         roc,
         signals,
         write_thresholds,
     )
-    from sensorless.offline.figures import roc_figure
     from sensorless.offline.robot import load_robot
-    from sensorless.report.files import check_output_folder, staged_folder, write_summary
+    from sensorless.report.files import check_output_folder
 
     cfg = load_robot(args.robot)
     inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *args.contact)
@@ -127,7 +128,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.folds in ("day", "motion") and not args.meta:
         raise ConfigError(f"--folds {args.folds} needs --meta (file,day,motion per log)")
     out = _output_file(args.out, inputs, THRESHOLDS_MARKER)
-    if args.report:
+    if args.report is not None:
         check_output_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report")
     model = cfg.build_model()
     runs = [signals(cfg, model, p) for p in args.logs]
@@ -157,22 +158,20 @@ def _calibrate(args: argparse.Namespace) -> int:
                 )
             settings = replace(settings, margin=chosen)
     th = calibrate(cfg, model, runs, settings)
+    for note in calibration_notes(runs):
+        print(f"sensorless: warning: calibration: {note}", file=sys.stderr)
     rows = roc(th, runs, holdout, contact, labels=labels) if args.report else []
     names = ", ".join(Path(p).name for p in args.logs)
-    if args.report:  # every result is computed: now write, the report first
-        with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
-            roc_figure(rows, stage)
-            summary = {
-                "calibration_logs": [Path(p).name for p in args.logs],
-                "holdout_logs": [Path(p).name for p in args.holdout],
-                "contact_logs": [Path(p).name for p in args.contact],
-                "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "d", "coulomb", "beta")},
-                "roc": rows,
-                "margin": th.margin,
-                "validation": validation,
-            }
-            write_summary(summary, stage / "summary.json")
-    write_thresholds(th, cfg, out, f"calibrated on {names}", runs[0].K, coverage(runs))
+    # every result is computed: now write — the thresholds to a temporary sibling, the report
+    # folder swapped in, then the thresholds renamed in place (a failure leaves both as they were)
+    tmp = out.with_name(out.name + ".partial")
+    write_thresholds(th, cfg, tmp, f"calibrated on {names}", runs[0].K, coverage(runs))
+    try:
+        if args.report:
+            _write_report(args, th, rows, validation, inputs, out)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
     print(f"wrote {out} (margin {th.margin})")
     if validation is not None:
         at = validation["at_zero_held_out_false_alarm"]
@@ -187,6 +186,32 @@ def _calibrate(args: argparse.Namespace) -> int:
         for row in rows:
             print("  " + ", ".join(f"{k} = {v:g}" for k, v in row.items()))
     return 0
+
+
+def _write_report(
+    args: argparse.Namespace,
+    th: Any,
+    rows: list,
+    validation: dict | None,
+    inputs: tuple,
+    out: Path,
+) -> None:
+    """``calibrate --report``: the ROC figure and its summary, as one folder."""
+    from sensorless.offline.figures import roc_figure
+    from sensorless.report.files import staged_folder, write_summary
+
+    with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
+        roc_figure(rows, stage)
+        summary = {
+            "calibration_logs": [Path(p).name for p in args.logs],
+            "holdout_logs": [Path(p).name for p in args.holdout],
+            "contact_logs": [Path(p).name for p in args.contact],
+            "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "d", "coulomb", "beta")},
+            "roc": rows,
+            "margin": th.margin,
+            "validation": validation,
+        }
+        write_summary(summary, stage / "summary.json")
 
 
 def _analyze(args: argparse.Namespace) -> int:

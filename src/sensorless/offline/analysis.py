@@ -18,7 +18,7 @@ import numpy as np
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.batch import residual_batch
 from sensorless.core.events import MERGE_GAP, CollisionEvent
-from sensorless.core.faults import SensorLimits, log_faults
+from sensorless.core.faults import MIN_STEP, SensorLimits, log_faults
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
@@ -68,19 +68,26 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
     K = cfg.gains(log.t, n)
-    check_units(log, cfg)
-    faults = log_faults(log.t, log.q, log.qd, tau, sensor_limits(model))
+    faults = checked_faults(log, tau, model)
     ok = np.ones(len(log.t), dtype=bool)
     ok[[k for k, _ in faults]] = False
-    if len(faults) > len(log.t) // 2:
-        row, message = faults[0]
-        raise LogError(
-            f"{log.path.name}: {len(faults)} of {len(log.t)} samples are sensor faults (first:"
-            f" row {log.row(row)}: {message}): rather a wrong unit or column in [log]"
-            " (angle_unit, time_unit, the columns) or robot.drive_gains than faults"
+    check_units(log, cfg, ok)
+    step = float(np.median(np.diff(log.t)))
+    if np.any(K * step > MAX_K_STEP):
+        raise ConfigError(
+            f"observer.K = {K.tolist()} 1/s: K·T_s must be <= {MAX_K_STEP} at this log's step"
+            f" T_s = {step:g} s (a time constant shorter than half a sample is noise)"
         )
     r = np.full_like(log.qd, np.nan)
-    r[ok] = residual_batch(model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok])
+    with np.errstate(over="ignore", invalid="ignore"):
+        r[ok] = residual_batch(model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok])
+    if not np.all(np.isfinite(r[ok])):
+        k = int(np.flatnonzero(~np.isfinite(r[ok]).all(axis=1))[0])
+        raise ConfigError(
+            f"{log.path.name}: the residual overflows by row {log.row(int(np.flatnonzero(ok)[k]))}:"
+            " the numbers of the robot file (friction, gravity, inertias, observer.K) or of the"
+            " log are beyond physical ones"
+        )
     held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))  # last valid row
     held[: int(np.argmax(ok))] = int(np.argmax(ok))  # faults before the first valid one
     qd, tau = log.qd[held], tau[held]
@@ -92,19 +99,48 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     return Signals(log, log.t, qd, qdd, tau, r, K, load, rows)
 
 
-def check_units(log: JointLog, cfg: RobotConfig, speed: float = 0.05) -> None:
-    """A measured velocity must be the derivative of the measured position: over the samples
-    where a joint moves faster than ``speed`` [rad/s] by either (at least 20 of them), the
-    least-squares scale of ``q̇`` on ``Δq/Δt`` must lie in [0.5, 2] — else a unit or a column
-    of ``[log]`` is wrong (a time in ms read as s gives 1000), and every result would be."""
+MAX_K_STEP = 2.0  # observer K times the sample period
+
+
+def checked_faults(log: JointLog, tau: FloatArray, model: PinocchioModel) -> list[tuple[int, str]]:
+    """The sensor faults of a log (:func:`~sensorless.core.faults.log_faults` against the
+    robot's limits, and time steps under 1 µs); a log that is mostly faults is refused: a
+    wrong unit or column is likelier than a sensor failing half the time."""
+    faults: dict[int, str] = dict(log_faults(log.t, log.q, log.qd, tau, sensor_limits(model)))
+    for k in (int(i) + 1 for i in np.flatnonzero(np.diff(log.t) < MIN_STEP)):
+        faults.setdefault(
+            k, f"t = {float(log.t[k])!r} s is under {MIN_STEP:g} s after the last row"
+        )
+    if len(faults) > len(log.t) // 2:
+        k = min(faults.keys())
+        raise LogError(
+            f"{log.path.name}: {len(faults)} of {len(log.t)} samples are sensor faults (first:"
+            f" row {log.row(k)}: {faults[k]}): rather a wrong unit or column in [log]"
+            " (angle_unit, time_unit, the columns) or robot.drive_gains than faults"
+        )
+    return sorted(faults.items())
+
+
+def check_units(
+    log: JointLog, cfg: RobotConfig, ok: np.ndarray | None = None, speed: float = 0.05
+) -> None:
+    """A measured velocity must be the derivative of the measured position: over the valid
+    samples (``ok``) of joints that really move (their range > 0.05 rad: not an encoder's
+    flicker) where either exceeds ``speed`` [rad/s] (at least 20 of them), the median ratio
+    of ``q̇`` to ``Δq/Δt`` must lie in [0.5, 2] — else a unit or a column of ``[log]`` is wrong
+    (a time in ms read as s gives 1000), and every result would be."""
     if not log.qd_measured or len(log.t) < 3:
         return
+    ok = np.ones(len(log.t), dtype=bool) if ok is None else ok
+    pair = ok[1:] & ok[:-1]
     dq = np.diff(log.q, axis=0) / np.diff(log.t)[:, None]
-    moving = (np.abs(dq) > speed) | (np.abs(log.qd[1:]) > speed)
+    qd = log.qd[1:]
+    span = log.q[ok].max(axis=0) - log.q[ok].min(axis=0)
+    moving = ((np.abs(dq) > speed) | (np.abs(qd) > speed)) & (span > 0.05) & pair[:, None]
+    moving &= np.abs(dq) > 1e-12
     if np.count_nonzero(moving) < 20:
         return
-    x, y = dq[moving], log.qd[1:][moving]
-    scale = float(y @ x / (x @ x))
+    scale = float(np.median(qd[moving] / dq[moving]))
     if not 0.5 <= scale <= 2.0:
         fmt = cfg.log
         raise LogError(
@@ -148,6 +184,23 @@ class CalibrationSettings:
 MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold windows
 
 
+GAP_STEPS = 10  # a step longer than this many median steps is a gap in the log
+
+
+def calibration_notes(runs: list[Signals]) -> list[str]:
+    """What the user must know of the calibration logs: no motion at all (the speed terms
+    come out 0 and any motion will read as contact)."""
+    notes = []
+    speed = max(float(np.linalg.norm(s.qd, axis=1).max()) for s in runs)
+    if speed < 0.05:
+        notes.append(
+            f"the calibration logs hold no motion (‖q̇‖ <= {speed:.3g} rad/s): the speed terms"
+            " are 0, so analyzing a moving log will read its model error as contact; add"
+            " free-motion logs"
+        )
+    return notes
+
+
 def calibrate(
     cfg: RobotConfig, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
 ) -> StateThresholds:
@@ -156,6 +209,14 @@ def calibrate(
         raise ValueError("calibrate needs at least one contact-free log")
     for run in runs:
         refuse_faults(run, "calibration")
+        steps = np.diff(run.t)
+        gap = int(np.argmax(steps))
+        if steps[gap] > GAP_STEPS * float(np.median(steps)):
+            raise LogError(
+                f"{run.log.path.name}: {steps[gap]:.4g} s between rows {run.log.row(gap)} and"
+                f" {run.log.row(gap + 1)} (median step {float(np.median(steps)):.3g} s): a"
+                " calibration log must not jump; split it at the gap"
+            )
     K = float(np.max(runs[0].K))
     for run in runs[1:]:
         if not np.allclose(run.K, runs[0].K, rtol=1e-6):

@@ -20,10 +20,9 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ConfigError
-from sensorless.core.faults import log_faults
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.analysis import sensor_limits
+from sensorless.offline.analysis import checked_faults, sensor_limits
 from sensorless.offline.logfile import read_log
 from sensorless.offline.robot import RobotConfig
 
@@ -69,7 +68,7 @@ def replay(
     if log.q.shape[1] != mon.n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
-    faults = dict(log_faults(log.t, log.q, log.qd, tau, mon.limits))
+    faults = dict(checked_faults(log, tau, cfg.build_model()))
     latched = False
     tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):
@@ -111,6 +110,8 @@ def _fault_line(row: int, t: float, message: str) -> dict[str, Any]:
 
 
 def cost_of(costs: list[float]) -> ReplayCost:
-    """Summary of per-step wall times [s]."""
+    """Summary of per-step wall times [s] (zeros if no step ran)."""
+    if not costs:
+        return ReplayCost(0, 0.0, 0.0, 0.0)
     us = np.asarray(costs) * 1e6
     return ReplayCost(len(us), float(np.median(us)), float(np.percentile(us, 99)), float(us.max()))

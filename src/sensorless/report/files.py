@@ -75,6 +75,13 @@ def check_output_folder(
     if not str(path).strip():
         raise ConfigError(f"{flag}: empty path; name the folder to write")
     out = Path(path)
+    if out.is_symlink():
+        raise ConfigError(
+            f"{flag} {out}: is a symbolic link; give the folder it points to (the folder is"
+            " replaced as a whole, a link would be replaced instead)"
+        )
+    if out.name.startswith(STAGE_PREFIX):
+        raise ConfigError(f"{flag} {out}: is a staging folder of another sensorless command")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{flag} {out}: is a file, expected a folder")
     resolved = out.resolve()
@@ -85,13 +92,20 @@ def check_output_folder(
                 " write them to another folder"
             )
     if out.is_dir():
-        foreign = sorted(c.name for c in out.iterdir() if c.name not in outputs)
+        foreign = sorted(
+            c.name
+            for c in out.iterdir()
+            if c.name not in outputs or c.is_symlink() or not c.is_file()
+        )
         if foreign:
             raise ConfigError(
                 f"{flag} {out}: holds {foreign[0]!r}, which this command does not write;"
                 " give a new or empty folder (the folder is replaced as a whole)"
             )
     return out
+
+
+STAGE_PREFIX = ".sensorless-"  # staging and old folders beside --out (short: long names fit)
 
 
 @contextmanager
@@ -112,7 +126,7 @@ def staged_folder(
     out = check_output_folder(path, outputs, inputs, flag)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+        stage = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, suffix=".partial", dir=out.parent))
     except OSError as exc:
         raise ConfigError(f"{flag} {out}: cannot create the folder: {exc.strerror}") from exc
     try:
@@ -123,14 +137,25 @@ def staged_folder(
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
-    if out.is_dir():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-        old.rmdir()
-        os.rename(out, old)
-        os.rename(stage, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(stage, out)
+    try:
+        if out.is_dir():
+            old = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, suffix=".old", dir=out.parent))
+            old.rmdir()
+            os.rename(out, old)
+            try:
+                os.rename(stage, out)
+            except OSError:
+                os.rename(old, out)  # put the previous results back
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(stage, out)
+    except OSError as exc:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise ConfigError(
+            f"{flag} {out}: cannot replace it ({exc.strerror}; a mount point or the current"
+            " folder cannot be swapped): write to a folder inside it"
+        ) from exc
 
 
 def write_file_atomic(path: Path, text: str) -> None:
