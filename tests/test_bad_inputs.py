@@ -184,7 +184,8 @@ SCENARIO_CASES = [
         "2R gains that diverge",
         "Kp = [9.0, 64.0]",
         "Kp = [1e12, 1e12]",
-        r"plant state not finite by t = .* look at the gains \(free_motion\.Kp",
+        r"(plant state not finite by t|the sensors read a fault).* look at the gains"
+        r" \(free_motion\.Kp",
         SHORT_PAPER.replace("duration = 0.2", "duration = 0.5"),
     ),
     scenario(

@@ -357,7 +357,9 @@ def _scenario_new(args: argparse.Namespace) -> int:
     from sensorless.sim.generate import new_scenario
 
     out = _output_file(args.out, (args.urdf,), SCENARIO_MARKER)
-    gen = new_scenario(args.urdf, Path.cwd(), args.link, args.speed, args.seed)
+    gen = new_scenario(
+        args.urdf, Path.cwd(), args.link, args.speed, args.seed, written_to=out.parent
+    )
     write_file_atomic(out, gen.text)
     p = gen.placement
     print(

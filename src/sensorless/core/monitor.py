@@ -270,6 +270,9 @@ class CollisionMonitor:
                 raise ValueError(f"{name} period is {part.period} s, the monitor's {period} s")
         if controller is not None and controller.task is not None and supervisor is None:
             raise ValueError("a hybrid task needs a supervisor (when to switch)")
+        claim = getattr(detector, "claim", None)
+        if claim is not None:  # a stateful detector serves one monitor
+            claim(self)
         detector.reset()  # a detector from an earlier session must not hold its peaks
         self.model = model
         self.n = n

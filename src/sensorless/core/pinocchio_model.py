@@ -115,18 +115,19 @@ def inertia_problem(inertia: pin.Inertia, tol: float = 1e-4) -> str | None:
         return f"rotational inertia is not symmetric: {I_c.tolist()}"
     eig = np.linalg.eigvalsh(I_c)
     scale = max(float(np.max(np.abs(eig))), 1e-300)
-    if eig[0] < -tol * scale:
+    floor = 1e-12  # kg·m²: rounding of a point mass moved to its centre of mass
+    if eig[0] < -(tol * scale + floor):
         return (
             f"rotational inertia about the centre of mass has a negative principal moment"
             f" ({eig[0]:.6g} kg·m²; moments {np.round(eig, 9).tolist()}): not positive"
             " semi-definite"
         )
-    if eig[0] + eig[1] < eig[2] - tol * scale:
+    if eig[0] + eig[1] < eig[2] - (tol * scale + floor):
         return (
             f"principal moments {np.round(eig, 9).tolist()} kg·m² about the centre of mass"
             " break the triangle inequality I1 + I2 >= I3: no mass distribution has them"
         )
-    if m == 0.0 and scale > 1e-300 and eig[2] > 0.0:
+    if m == 0.0 and eig[2] > floor:
         return "a massless body cannot have rotational inertia"
     return None
 

@@ -28,6 +28,7 @@ residual falls back), ``|r_i| > collision_factor · θ_i`` flags *collision* (la
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,6 +80,12 @@ class StateThresholds:
                 raise ValueError(f"StateThresholds.{name} must be > 0, got {v!r}")
         if self.collision_factor <= 1:
             raise ValueError("StateThresholds.collision_factor must be > 1")
+        for name, top in (("collision_factor", 100.0), ("beta", 100.0), ("margin", 1e3)):
+            if getattr(self, name) > top:
+                raise ValueError(
+                    f"StateThresholds.{name} must be <= {top:g}, got {getattr(self, name)!r}:"
+                    " a level that far above the model error detects nothing"
+                )
         if isinstance(self.hold_samples, bool) or not isinstance(self.hold_samples, int):
             raise ValueError(
                 f"StateThresholds.hold_samples must be an integer, got {self.hold_samples!r}"
@@ -238,6 +245,7 @@ class TwoLevelDetector:
         self._features = np.empty(width)
         self._prev: tuple[float, FloatArray] | None = None
         self._zero = np.zeros(th.n)
+        self._owner: weakref.ref[object] | None = None
 
     @property
     def n(self) -> int:
@@ -253,6 +261,17 @@ class TwoLevelDetector:
         """Forget the peak-hold history and the previous sample."""
         self._hold.reset()
         self._prev = None
+
+    def claim(self, owner: object) -> None:
+        """Bind to one monitor: a second one would reset and then share the peak hold (one
+        arm's state feeding another's levels); ``ValueError`` if another owns it."""
+        current = self._owner() if self._owner is not None else None
+        if current is not None and current is not owner:
+            raise ValueError(
+                "this TwoLevelDetector serves another CollisionMonitor (its peak hold is that"
+                " arm's state): give each monitor its own"
+            )
+        self._owner = weakref.ref(owner)
 
     def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """Lower (contact) level ``(n,)`` [N·m] (class docstring). A time stamp that is not

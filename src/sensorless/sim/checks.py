@@ -21,6 +21,7 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.sim.scenario import Scenario
 
 STEPS_PER_PERIOD = 20
+DETECTION_WINDOW = 0.05  # s: a contact this close to the end of the run may not be latched yet
 
 
 def effective_mass_2r(model: Planar2R, q: np.ndarray) -> float:
@@ -55,8 +56,9 @@ def plant_step_problem(scenario: Scenario, model: RobotModel) -> str | None:
                 f" {m:.3g} kg ({what}) oscillate or relax at {rate / (2 * math.pi):.3g} Hz;"
                 f" plant.step = {h:g} s resolves it with"
                 f" {2 * math.pi / (rate * h):.2g} steps per period: set plant.step <="
-                f" {need:.2g} s (or a softer obstacle) for results that do not depend on the"
-                " step",
+                f" {need:.2g} s"
+                + (f", or raise obstacles[{i}].mass" if what == "the obstacle" else "")
+                + " (or a softer obstacle) for results that do not depend on the step",
             )
     return worst[1] if worst else None
 
@@ -72,7 +74,7 @@ def run_warnings(scenario: Scenario, summary: dict[str, Any], model: RobotModel)
     if step:
         add("plant_step_too_coarse", step)
     onset, det = summary.get("contact_onset_s"), summary.get("detection_s")
-    if scenario.obstacles and onset is None:
+    if scenario.obstacles and onset is None and scenario.report.expect_contact:
         add("never_touched", "the arm never touched an obstacle: no collision to detect")
     if onset == 0.0:
         add(
@@ -80,7 +82,8 @@ def run_warnings(scenario: Scenario, summary: dict[str, Any], model: RobotModel)
             "the arm is in contact at t = 0: the observer starts with r = 0 and reads the"
             " contact force as it builds up (eq. 7), not as an impact; move q0 or the obstacle",
         )
-    if onset is not None and det is None:
+    end = scenario.simulation.duration
+    if onset is not None and det is None and end - onset >= DETECTION_WINDOW:
         add("missed_contact", f"contact from {onset} s was never detected (latched)")
     if summary.get("false_alarms"):
         add(

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -305,18 +306,22 @@ def new_scenario(
     seed: int = 0,
     attempts: int = 6,
     name: str | None = None,
+    written_to: Path | None = None,
 ) -> Generated:
     """A collision scenario for the arm of ``urdf_spec`` (a path relative to ``base``, or
     ``example-robot-data:<path>``): module docstring. ``link``: URDF link to hit (default:
     the last one that carries collision geometry); ``speed`` [m/s]: the normal speed of the
-    hit point; ``seed``: the motions drawn."""
+    hit point; ``seed``: the motions drawn; ``written_to``: the folder the scenario file
+    goes to (its URDF path is written relative to it, as scenario files resolve it)."""
     import tomllib
 
-    from sensorless.sim.scenario import resolve_urdf
+    from sensorless.sim.scenario import EXAMPLE_ROBOT_DATA, resolve_urdf
 
     if not (math.isfinite(speed) and speed > 0):
         raise ConfigError(f"--speed must be > 0 m/s, got {speed!r}")
     urdf = resolve_urdf(urdf_spec, base)
+    if written_to is not None and not urdf_spec.startswith(EXAMPLE_ROBOT_DATA):
+        urdf_spec = Path(os.path.relpath(urdf, written_to.resolve())).as_posix()
     try:
         model, locked = arm_model(urdf)
     except (ValueError, RuntimeError) as exc:  # not a URDF Pinocchio can read, unphysical

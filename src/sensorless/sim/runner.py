@@ -328,6 +328,11 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
         q, qd = plant.q, plant.qd
         q_m, qd_m = sensors.read(q, qd)
         rec = monitor.step(t, q_m, qd_m, tau)
+        if rec.fault is not None:  # the simulated sensors read what no arm can do
+            raise SimulationDiverged(
+                f"at t = {t:.6f} s the sensors read a fault ({rec.fault}): the simulated arm"
+                f" left physical values (simulation.q0, qd0?). {divergence_hint(scenario, model)}"
+            )
         tau = np.clip(rec.command().tau, -limit, limit)
         truth = plant.truth()
         if k:

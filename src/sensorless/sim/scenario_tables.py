@@ -236,6 +236,7 @@ class ReportConfig:
     location_spacing: float = 0.005
     location_radius: float = 0.03
     location_tolerance: float = 0.02
+    expect_contact: bool = True  # False: a free-motion run, no ``never_touched`` warning
 
     def __post_init__(self) -> None:
         for name in ("identify_window", "location_spacing", "location_radius"):
