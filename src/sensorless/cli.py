@@ -14,13 +14,17 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from sensorless import __version__
 from sensorless.config import ConfigError, InputError
@@ -367,6 +371,13 @@ def _scenario_new(args: argparse.Namespace) -> int:
         f" {p.speed:.3f} m/s, contact at {p.onset:.3f} s"
         f" (motion {gen.attempts} drawn from seed {args.seed})"
     )
+    if abs(p.speed - args.speed) > 0.1 * args.speed:
+        print(
+            f"sensorless: warning: speed: the hit is at {p.speed:.3f} m/s, not the {args.speed}"
+            " m/s asked: the move time is kept within 0.4–8 s (another --seed or --link may"
+            " get closer)",
+            file=sys.stderr,
+        )
     return 0
 
 
@@ -450,13 +461,21 @@ def main(argv: list[str] | None = None) -> int:
     from sensorless.sim.plant import SimulationDiverged
 
     args = _parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminated)  # clean up like Ctrl-C
     try:
-        return int(args.func(args))
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            # nan and overflow are checked where they matter and reported in sensorless terms
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.func(args))
+    except BrokenPipeError:  # `sensorless monitor … | head`: the reader has gone
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - nothing more may be written
+        return 0
     except (InputError, SimulationDiverged) as exc:
         print(f"sensorless: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # a file or folder the user named: unreadable, unwritable, full disk
-        where = f"{exc.filename}: " if exc.filename else ""
+        out = getattr(args, "out", None)
+        where = f"{exc.filename}: " if exc.filename else (f"--out {out}: " if out else "")
         print(f"sensorless: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
@@ -474,6 +493,13 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Exception:
         return _internal_error(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminated(signum: int, frame: object) -> None:
+    """SIGTERM: unwind as Ctrl-C does (staging folders removed, nothing half written)."""
+    raise KeyboardInterrupt
 
 
 def _internal_error(args: argparse.Namespace) -> int:

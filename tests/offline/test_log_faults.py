@@ -89,3 +89,20 @@ def test_an_isolated_encoder_jump_is_a_fault_a_fast_motion_is_not() -> None:
     assert log_faults(t, ramp, z + 2.9, z, lim) == []
     step = np.where(t >= 0.006, 0.5, 0.0)[:, None]  # a jump that stays: not isolated
     assert log_faults(t, step, z, z, lim) == []
+
+
+def test_a_block_of_faults_is_reported_as_a_blind_span(tmp_path: Path) -> None:
+    lines = (DATA / "collision_push_pose_1.csv").read_text().splitlines()
+    for row in range(301, 401):  # 100 rows, about 1 s: a sensor out
+        cells = lines[row - 1].split(",")
+        cells[14] = "1000000"
+        lines[row - 1] = ",".join(cells)
+    path = tmp_path / "block.csv"
+    path.write_text("\n".join(lines) + "\n")
+    run = signals(CFG, MODEL, path)
+    th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv")],
+                   CalibrationSettings())  # fmt: skip
+    events = find_events(run, th.levels(run.qd, run.qdd, run.load), th.collision_factor)
+    codes = {w["code"]: w["message"] for w in summarize_log(run, th, events)["warnings"]}
+    assert "sensor_fault" in codes
+    assert re.match(r"rows 301–400 are all faults: for 1\.\d+ s", codes["sensor_fault_span"])

@@ -493,6 +493,25 @@ def summarize_log(
                 f" were skipped; first: row {first[0]}: {first[1]}",
             }
         )
+    if run.faults:
+        rows = (
+            run.log.rows if run.log.rows is not None else run.log.first_row + np.arange(len(run.t))
+        )
+        sample_of = {int(r): k for k, r in enumerate(rows)}
+        idx = np.array([sample_of[r] for r, _ in run.faults])
+        breaks = np.flatnonzero(np.diff(idx) > 1)
+        starts, ends = np.r_[idx[0], idx[breaks + 1]], np.r_[idx[breaks], idx[-1]]
+        k = int(np.argmax(ends - starts))
+        a, b = int(starts[k]), int(ends[k])
+        blind = float(run.t[min(b + 1, len(run.t) - 1)] - run.t[max(a - 1, 0)])
+        if blind > GAP_STEPS * float(np.median(np.diff(run.t))):
+            warnings.append(
+                {
+                    "code": "sensor_fault_span",
+                    "message": f"rows {run.log.row(a)}–{run.log.row(b)} are all faults: for"
+                    f" {blind:.3g} s ({run.t[a]:.3f}–{run.t[b]:.3f} s) no contact could be seen",
+                }
+            )
     if run.log.rows_moved:
         warnings.append(
             {

@@ -47,7 +47,8 @@ def plant_step_problem(scenario: Scenario, model: RobotModel) -> str | None:
             m, what = effective_mass_2r(model, np.array(scenario.simulation.q0)), "the arm's tip"
         else:
             m, what = float(obs.mass), "the obstacle"
-        rate = max(math.sqrt(k / m), float(obs.damping) / m)
+        spring, relax = math.sqrt(k / m), float(obs.damping) / m
+        rate = max(spring, relax)
         need = 2.0 * math.pi / (STEPS_PER_PERIOD * rate)
         if h > need and (worst is None or need < worst[0]):
             worst = (
@@ -58,7 +59,8 @@ def plant_step_problem(scenario: Scenario, model: RobotModel) -> str | None:
                 f" {2 * math.pi / (rate * h):.2g} steps per period: set plant.step <="
                 f" {need:.2g} s"
                 + (f", or raise obstacles[{i}].mass" if what == "the obstacle" else "")
-                + " (or a softer obstacle) for results that do not depend on the step",
+                + (" (or lower its damping)" if relax > spring else " (or a softer obstacle)")
+                + " for results that do not depend on the step",
             )
     return worst[1] if worst else None
 

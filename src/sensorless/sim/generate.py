@@ -195,7 +195,7 @@ q0 = {_vec(q0)}   # rad; drawn inside the middle 60 % of each range
 [motion]
 q_goal = {_vec(q_goal)}   # rad; q0 + at most 1 rad per joint, inside the same range
 t_start = 0.2
-move_time = {move_time:.4f}   # s; scaled: the hit point meets the obstacle at the stated speed
+move_time = {move_time:.4f}   # s; scaled: the hit point meets the obstacle at the speed above
 
 [sensors]
 velocity = "exact"   # model-exact sensing: what remains is the observer, not the encoders
