@@ -75,9 +75,11 @@ def residual_batch(
     q: FloatArray,
     qd: FloatArray,
     tau: FloatArray,
+    terms: tuple[FloatArray, FloatArray] | None = None,
 ) -> FloatArray:
     """Residual ``(N, n)`` [N·m] over a log: ``t`` (N,) [s], ``q``, ``qd``, ``tau`` (N, n)
-    [rad, rad/s, N·m], validated as by :func:`sensorless.core.observer.run_observer`."""
+    [rad, rad/s, N·m], validated as by :func:`sensorless.core.observer.run_observer`;
+    ``terms``: ``(p, α)`` of :func:`momentum_and_alpha` if the caller has them."""
     Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
-    p, alpha = momentum_and_alpha(model, q, qd)
+    p, alpha = momentum_and_alpha(model, q, qd) if terms is None else terms
     return residual_from_terms(t, p, alpha, tau, Kv)

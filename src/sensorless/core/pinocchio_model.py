@@ -351,9 +351,17 @@ class PinocchioModel:
     def momentum_and_alpha_batch(
         self, q: FloatArray, qd: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
+        """``p = M q̇`` and ``α``, each ``(N, n)`` (see :meth:`batch_terms`)."""
+        p, a, _ = self.batch_terms(q, qd)
+        return p, a
+
+    def batch_terms(
+        self, q: FloatArray, qd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``p = M q̇`` [N·m·s] and ``α`` [N·m], each ``(N, n)``, for ``q``, ``qd`` ``(N, n)``:
         the Pinocchio calls of :meth:`M` and :meth:`alpha` in one tight loop, friction
-        added for all samples at once."""
+        added for all samples at once; and the gravity torque ``g(q)`` ``(N, n)`` [N·m] the
+        loop computes on the way."""
         m, d = self.model, self.data
         m0, d0 = self.without_gravity()
         rnea, coriolis = pin.rnea, pin.computeCoriolisMatrix
@@ -369,7 +377,7 @@ class PinocchioModel:
             a[k] = g[k] - vk @ coriolis(m, d, qk, vk)  # vᵀC = (Cᵀ v)ᵀ
         if self.friction is not None:
             a += self.friction.torque(qd, g)
-        return p, a
+        return p, a, g
 
     def frame_id(self, frame: str) -> int:
         """Index of a URDF link/frame name; ``ValueError`` naming it if absent."""

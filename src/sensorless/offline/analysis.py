@@ -80,7 +80,10 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         )
     r = np.full_like(log.qd, np.nan)
     with np.errstate(over="ignore", invalid="ignore"):
-        r[ok] = residual_batch(model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok])
+        p, alpha, gravity = model.batch_terms(log.q[ok], log.qd[ok])
+        r[ok] = residual_batch(
+            model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok], terms=(p, alpha)
+        )
     if not np.all(np.isfinite(r[ok])):
         k = int(np.flatnonzero(~np.isfinite(r[ok]).all(axis=1))[0])
         raise ConfigError(
@@ -94,8 +97,9 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     qdd = np.zeros_like(qd)
     qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
     rows = tuple((log.row(k), message) for k, message in faults)
-    q_held = log.q[held]
-    load = np.array([model.g(qk) for qk in q_held])
+    g_all = np.empty_like(log.q)
+    g_all[ok] = gravity
+    load = g_all[held]  # the gravity load of the last valid sample
     return Signals(log, log.t, qd, qdd, tau, r, K, load, rows)
 
 
