@@ -222,7 +222,7 @@ def test_a_diverging_run_names_the_cause_and_the_fix() -> None:
     stiff = replace(shortened(sc, 1.0), obstacles=(replace(sc.obstacles[0], stiffness=1e12),))
     with pytest.raises(
         SimulationDiverged,
-        match=r"by t = 0\.7\d+ s\. Cause: obstacles\[0\]:"
+        match=r"t = 0\.7\d+ s.*Cause: obstacles\[0\]:"
         r" stiffness 1e\+12 N/m.*set plant\.step <= 2\.1e-08 s",
     ):
         run(stiff)

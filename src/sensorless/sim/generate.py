@@ -298,6 +298,10 @@ def _document(name: str, spec: str, locked, q0, q_goal, T: float, thresholds) ->
     return free_motion_document(name, spec, locked, q0, q_goal, T, duration, thresholds)
 
 
+SPEED_ITERATIONS = 3  # refinements of the move time towards the asked hit speed
+SPEED_TOLERANCE = 0.1  # relative: a hit within 10 % of the asked speed is taken
+
+
 def new_scenario(
     urdf_spec: str,
     base: Path,
@@ -371,8 +375,20 @@ def new_scenario(
         sc, log, text = free_run(T, thresholds)
         for fraction in FRACTIONS:
             placed = place_obstacle(sc, model, log, joint, fraction, surfaces)
-            if placed is not None:
-                return Generated(with_obstacle(text, placed), placed, link_name, attempt)
+            if placed is None:
+                continue
+            for _ in range(SPEED_ITERATIONS):  # the hit speed scales as 1 / move_time
+                if abs(placed.speed - speed) <= SPEED_TOLERANCE * speed:
+                    break
+                T_next = float(np.clip(T * placed.speed / speed, 0.4, 8.0))
+                if T_next == T:
+                    break  # at a bound of the move time: as close as it gets
+                sc2, log2, text2 = free_run(T_next, thresholds)
+                again = place_obstacle(sc2, model, log2, joint, fraction, surfaces)
+                if again is None or abs(again.speed - speed) >= abs(placed.speed - speed):
+                    break
+                T, sc, log, text, placed = T_next, sc2, log2, text2, again
+            return Generated(with_obstacle(text, placed), placed, link_name, attempt)
     raise ConfigError(
         f"no clean hit of link {link_name!r} in {attempts} motions drawn from seed {seed}: its"
         f" surface never ran at >= {MIN_NORMAL_SPEED} m/s along its normal into a place no"
