@@ -467,7 +467,7 @@ def thresholds(id: str, old: str, new: str, expect: str) -> Case:
 TH_CASES = [
     thresholds("th other robot", '^robot = "ur10e"', 'robot = "ur5"', r"robot = 'ur5' in th\.toml"),
     thresholds(
-        "th other K", r"^observer_K = \[10,", "observer_K = [20,", r"observer_K = .* differs"
+        "th other K", r"^observer_K = \[10\.0,", "observer_K = [20.0,", r"observer_K = .* differs"
     ),
     thresholds("th K missing", r"^observer_K = ", "old_K = ", r"unknown key old_K"),
     thresholds("th joints renamed", '"wrist_3_joint"', '"wrist_4_joint"', r"joints = .* th\.toml"),

@@ -241,7 +241,7 @@ def _analyze(args: argparse.Namespace) -> int:
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
         check_gains(sig, args.thresholds)
-        level = th.levels(sig.qd, sig.qdd, sig.load)
+        level = sig.levels(th)
         events = find_events(sig, level, th.collision_factor)
         cols = {"t": sig.t}
         for name, arr in (("r", sig.r), ("level", level), ("tau", sig.tau), ("qd", sig.qd)):
@@ -280,7 +280,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _monitor(args: argparse.Namespace) -> int:
-    from sensorless.offline.analysis import load_thresholds
+    from sensorless.offline.analysis import load_thresholds, thresholds_gains
     from sensorless.offline.replay import cost_of, replay
     from sensorless.offline.robot import load_robot
 
@@ -288,7 +288,8 @@ def _monitor(args: argparse.Namespace) -> int:
     cfg.build_model()  # the robot file first: its errors are the ones to fix
     th = load_thresholds(args.thresholds, cfg)
     costs: list[float] = []
-    for line in replay(cfg, th, args.log, costs):
+    K = thresholds_gains(args.thresholds)
+    for line in replay(cfg, th, args.log, costs, K):
         print(json.dumps(line, ensure_ascii=False), flush=True)
     c = cost_of(costs)
     print(
@@ -334,18 +335,17 @@ def _count(text: str) -> int:
     return value
 
 
-def _above(bound: float) -> Callable[[str], float]:
-    """argparse type: a finite number > ``bound``."""
+def _above(bound: float, top: float = math.inf) -> Callable[[str], float]:
+    """argparse type: a finite number > ``bound`` (and <= ``top``)."""
+    rule = f"a number > {bound:g}" + (f" and <= {top:g}" if math.isfinite(top) else "")
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected a number > {bound:g}, got {text!r}"
-            ) from None
-        if not (math.isfinite(value) and value > bound):
-            raise argparse.ArgumentTypeError(f"expected a number > {bound:g}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected {rule}, got {text!r}") from None
+        if not (math.isfinite(value) and bound < value <= top):
+            raise argparse.ArgumentTypeError(f"expected {rule}, got {value}")
         return value
 
     return parse
@@ -353,7 +353,7 @@ def _above(bound: float) -> Callable[[str], float]:
 
 def _margin(text: str) -> float | str:
     """argparse type of --margin: a number > 0 or 'auto'."""
-    return "auto" if text == "auto" else _above(0.0)(text)
+    return "auto" if text == "auto" else _above(0.0, 1e3)(text)
 
 
 def _scenario_new(args: argparse.Namespace) -> int:
@@ -410,7 +410,7 @@ def _parser() -> argparse.ArgumentParser:
         "--no-load-term", action="store_true", help="thresholds without the d H|g(q)| term"
     )
     p_cal.add_argument(
-        "--collision-factor", type=_above(1.0), default=2.0, help="upper/lower level, > 1"
+        "--collision-factor", type=_above(1.0, 100.0), default=2.0, help="upper/lower level, > 1"
     )
     p_cal.add_argument("--report", help="folder for the ROC (roc.png, summary.json)")
     p_cal.add_argument("--holdout", nargs="*", default=[], help="held-out contact-free logs")

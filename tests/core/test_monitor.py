@@ -570,3 +570,28 @@ def test_numpy_scalars_are_numbers() -> None:
     )
     rec = mon.step(np.float64(0.0), Q_STAR, ZERO, mon.model.g(Q_STAR))
     assert rec.fault is None and mon.period == pytest.approx(1e-3)
+
+
+def test_a_fault_on_the_first_sample_still_applies_the_reaction() -> None:
+    model = Planar2R()
+    path = StraightPath(Q_STAR, Q_STAR + np.array([0.5, 0.5]), 0.0, 1.0)
+    ct = ComputedTorqueController(model, 100.0, 20.0, path.q_goal)
+    ctrl = TaskController(model, ct, path, DT, on_collision="stop", stop_time=0.05)
+    mon = CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, controller=ctrl)
+    rec = mon.step(0.0, np.array([math.nan, 0.0]), ZERO, model.g(Q_STAR))
+    assert rec.fault and rec.collision
+    rec = mon.step(DT, Q_STAR, ZERO, model.g(Q_STAR))
+    assert rec.collision
+    late = mon.step(0.5, Q_STAR, ZERO, model.g(Q_STAR))  # the stop holds the reference still
+    np.testing.assert_allclose(late.command().q_ref, rec.command().q_ref, atol=1e-3)
+
+
+def test_a_failed_construction_does_not_claim_the_detector() -> None:
+    th = StateThresholds(a=(0.1, 0.1), b=(0.0, 0.0), c=(0.0, 0.0), coulomb=(0.1, 0.1))
+    det = TwoLevelDetector(th)
+    with pytest.raises(ValueError, match="K must be > 0"):
+        CollisionMonitor(Planar2R(), -1.0, det, DT)
+    CollisionMonitor(Planar2R(), K, det, DT)  # the retry works
+    with pytest.raises(ValueError, match="serves another CollisionMonitor"):
+        keep = CollisionMonitor(Planar2R(), K, TwoLevelDetector(th), DT)
+        CollisionMonitor(Planar2R(), K, keep.detector, DT)

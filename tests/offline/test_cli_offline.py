@@ -77,7 +77,7 @@ def test_bad_log_fails_cleanly(thresholds: Path, tmp_path: Path) -> None:
 
 def test_thresholds_must_match_the_observer(thresholds: Path, tmp_path: Path) -> None:
     other = tmp_path / "t.toml"
-    other.write_text(thresholds.read_text().replace("observer_K = [10,", "observer_K = [20,"))
+    other.write_text(thresholds.read_text().replace("observer_K = [10.0,", "observer_K = [20.0,"))
     p = _cli(
         "analyze", "--robot", EX / "robot.toml", "--thresholds", other,
         DATA / "static_pose_p1.csv", "--out", tmp_path / "o",

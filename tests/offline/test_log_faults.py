@@ -106,3 +106,43 @@ def test_a_block_of_faults_is_reported_as_a_blind_span(tmp_path: Path) -> None:
     codes = {w["code"]: w["message"] for w in summarize_log(run, th, events)["warnings"]}
     assert "sensor_fault" in codes
     assert re.match(r"rows 301–400 are all faults: for 1\.\d+ s", codes["sensor_fault_span"])
+
+
+def test_after_a_block_of_faults_analyze_has_the_live_monitors_levels(tmp_path: Path) -> None:
+    from sensorless.offline.replay import monitor_for
+
+    lines = (DATA / "collision_push_pose_1.csv").read_text().splitlines()
+    for row in range(301, 306):  # five rows of 1e6 A on joint 2
+        cells = lines[row - 1].split(",")
+        cells[14] = "1000000"
+        lines[row - 1] = ",".join(cells)
+    path = tmp_path / "block.csv"
+    path.write_text("\n".join(lines) + "\n")
+    run = signals(CFG, MODEL, path)
+    th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv"),
+                                signals(CFG, MODEL, DATA / "moving_20_02_05-20sec_12harm.csv")],
+                   CalibrationSettings())  # fmt: skip
+    offline = run.levels(th)
+    mon = monitor_for(CFG, th, float(np.median(np.diff(run.t))))
+    ok = np.flatnonzero(run.ok)
+    tau_prev = run.tau[ok[0]]
+    for k in ok:  # the valid rows, as replay feeds them
+        rec = mon.step(float(run.t[k]), run.log.q[k], run.log.qd[k], tau_prev)
+        tau_prev = run.tau[k]
+        np.testing.assert_allclose(rec.level, offline[k], rtol=1e-9, atol=1e-12)
+        if k > 0:
+            np.testing.assert_allclose(rec.r, run.r[k], rtol=1e-9, atol=1e-9)
+
+
+def test_a_thresholds_file_round_trips_exactly_and_names_its_friction(tmp_path: Path) -> None:
+    from sensorless.offline.analysis import load_thresholds, write_thresholds
+
+    th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv")],
+                   CalibrationSettings())  # fmt: skip
+    path = tmp_path / "th.toml"
+    write_thresholds(th, CFG, path, "test")
+    assert load_thresholds(path, CFG) == th  # every float to the last bit
+    text = path.read_text()
+    path.write_text(text.replace("friction_model = [21.", "friction_model = [22.", 1))
+    with pytest.raises(InputError, match="the friction model changed since the calibration"):
+        load_thresholds(path, CFG)

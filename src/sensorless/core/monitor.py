@@ -270,10 +270,6 @@ class CollisionMonitor:
                 raise ValueError(f"{name} period is {part.period} s, the monitor's {period} s")
         if controller is not None and controller.task is not None and supervisor is None:
             raise ValueError("a hybrid task needs a supervisor (when to switch)")
-        claim = getattr(detector, "claim", None)
-        if claim is not None:  # a stateful detector serves one monitor
-            claim(self)
-        detector.reset()  # a detector from an earlier session must not hold its peaks
         self.model = model
         self.n = n
         self.observer = MomentumObserver(model, K)
@@ -299,6 +295,11 @@ class CollisionMonitor:
         self._zeros = np.zeros(n)
         self._nan = np.full(n, math.nan)
         self._false = np.zeros(n, dtype=bool)
+        self._reaction_pending = False  # a fault latched before any valid sample
+        claim = getattr(detector, "claim", None)  # only now: every argument is valid
+        if claim is not None:  # a stateful detector serves one monitor
+            claim(self)
+        detector.reset()  # a detector from an earlier session must not hold its peaks
 
     # ---------------------------------------------------------------- history
     @property
@@ -357,6 +358,10 @@ class CollisionMonitor:
         if fault is not None:
             return self._on_fault(float(t), fault)
         self._t_last = float(t)
+        if self._reaction_pending:  # the fault's reaction waits for a time and a state
+            self._reaction_pending = False
+            if self.controller is not None and self._latched:
+                self.controller.collided(t)
         if self._t0 is None:
             self._t0 = float(t)
             self.observer.reset(t, q, qd)
@@ -412,6 +417,8 @@ class CollisionMonitor:
             if self.controller is not None and self._t_last is not None:
                 t_react = t if math.isfinite(t) and t > self._t_last else self._t_last
                 self.controller.collided(t_react)
+            elif self.controller is not None:
+                self._reaction_pending = True
         phase = self.supervisor.phase if self.supervisor is not None else Phase.COLLISION
         return MonitorRecord(
             t,

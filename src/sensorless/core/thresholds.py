@@ -184,7 +184,7 @@ def fit_envelope(
     for i in range(n):
         y = np.abs(r[:, i]) - beta * coulomb[i] * feats[:, i, 2]
         X = np.column_stack([np.ones(len(y)), feats[:, i, 0], feats[:, i, 1], feats[:, i, 3]])
-        if not load_term:
+        if not load_term or feats[:, i, 3].max() < 1e-6:  # no load (or rounding): no d
             X = X[:, :3]
         keep = _candidates(X[:, 1:], y)
         cost = X.mean(axis=0)

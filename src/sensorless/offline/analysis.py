@@ -46,6 +46,24 @@ class Signals:
     K: FloatArray
     load: FloatArray
     faults: tuple[tuple[int, str], ...] = ()
+    ok: np.ndarray | None = None
+    """(N,) bool: the samples that are not faults (None: all)."""
+
+    def levels(self, th: StateThresholds) -> FloatArray:
+        """The lower level ``(N, n)`` [N·m] of ``th`` over this log as the live monitor
+        has it: computed over the valid samples only (their q̈ over the real step, the peak
+        hold counting valid samples), each faulty sample given its predecessor's."""
+        if self.ok is None or self.ok.all():
+            return th.levels(self.qd, self.qdd, self.load)
+        ok = self.ok
+        t, qd = self.t[ok], self.qd[ok]
+        qdd = np.zeros_like(qd)
+        qdd[1:] = np.diff(qd, axis=0) / np.diff(t)[:, None]
+        level_ok = th.levels(qd, qdd, self.load[ok])
+        held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))
+        held[: int(np.argmax(ok))] = int(np.argmax(ok))
+        index_in_ok = np.cumsum(ok) - 1
+        return level_ok[np.maximum(index_in_ok[held], 0)]
 
 
 def sensor_limits(model: PinocchioModel) -> SensorLimits:
@@ -94,13 +112,16 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))  # last valid row
     held[: int(np.argmax(ok))] = int(np.argmax(ok))  # faults before the first valid one
     qd, tau = log.qd[held], tau[held]
-    qdd = np.zeros_like(qd)
-    qdd[1:] = np.diff(qd, axis=0) / np.diff(log.t)[:, None]
+    qdd = np.zeros_like(qd)  # over the valid samples' real steps, held over faults
+    qdd_ok = np.zeros((int(ok.sum()), n))
+    qdd_ok[1:] = np.diff(log.qd[ok], axis=0) / np.diff(log.t[ok])[:, None]
+    qdd[ok] = qdd_ok
+    qdd = qdd[held]
     rows = tuple((log.row(k), message) for k, message in faults)
     g_all = np.empty_like(log.q)
     g_all[ok] = gravity
     load = g_all[held]  # the gravity load of the last valid sample
-    return Signals(log, log.t, qd, qdd, tau, r, K, load, rows)
+    return Signals(log, log.t, qd, qdd, tau, r, K, load, rows, None if ok.all() else ok)
 
 
 MAX_K_STEP = 2.0  # observer K times the sample period
@@ -239,9 +260,9 @@ def calibrate(
             f" ({MIN_CALIBRATION_HOLDS} peak holds of {hold_samples}); the logs have {total}:"
             " an envelope over fewer says nothing about the next motion"
         )
-    if cfg.friction is None:
+    if cfg.friction is None or model.friction is None:
         raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
-    coulomb = np.asarray(cfg.friction.coulomb)
+    coulomb = np.asarray(model.friction.coulomb_level(), dtype=float)  # scaled, as modelled
     proto = StateThresholds(
         a=(0.0,) * model.n,
         b=(0.0,) * model.n,
@@ -302,21 +323,25 @@ def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str
     :data:`COVERAGE_SLACK`) in a feature the thresholds depend on — speed, acceleration,
     a joint's gravity load (a pose matters through its load) —: how many, and which."""
     s = 1.0 + COVERAGE_SLACK
+
+    def bound(key: str, floor: float) -> FloatArray:  # a floor: a zero load is no range
+        return np.maximum(s * np.array(cov[key]), np.array(cov[key]) + floor)
+
     checks = {
-        "‖q̇‖": (np.linalg.norm(run.qd, axis=1)[:, None], s * np.array(cov["qd_norm_max"])),
-        "‖q̈‖": (np.linalg.norm(run.qdd, axis=1)[:, None], s * np.array(cov["qdd_norm_max"])),
-        "|g|": (np.abs(run.load), s * np.array(cov["load_max"])),
+        "‖q̇‖": (np.linalg.norm(run.qd, axis=1)[:, None], bound("qd_norm_max", 0.01)),
+        "‖q̈‖": (np.linalg.norm(run.qdd, axis=1)[:, None], bound("qdd_norm_max", 0.1)),
+        "|g|": (np.abs(run.load), bound("load_max", 0.1)),
     }
     outside = np.zeros(len(run.t), dtype=bool)
     worst: list[str] = []
-    for name, (value, bound) in checks.items():
-        over = value > bound
+    for name, (value, cap) in checks.items():
+        over = value > cap
         if over.any():
             outside |= over.any(axis=1)
-            j = int(np.argmax((value / bound).max(axis=0)))
+            j = int(np.argmax((value / cap).max(axis=0)))
             worst.append(
                 f"{name}{'' if value.shape[1] == 1 else f'[{j + 1}]'} up to"
-                f" {value[:, j].max():.3g} (calibrated up to {bound[j] / s:.3g})"
+                f" {value[:, j].max():.3g} (calibrated up to {cap[j] / s:.3g})"
             )
     if not outside.any():
         return None
@@ -334,6 +359,16 @@ def thresholds_coverage(path: str | Path) -> dict[str, list[float]] | None:
     return cov if isinstance(cov, dict) else None
 
 
+def friction_signature(cfg: RobotConfig) -> list[float]:
+    """Every number of the robot's ``[friction]`` (viscous, coulomb, offset, load, scale,
+    smooth velocity), as thresholds files record it: thresholds hold for one friction model."""
+    fr = cfg.friction
+    if fr is None:
+        return []
+    return [float(v) for v in (*fr.viscous, *fr.coulomb, *fr.offset, *fr.load, *fr.scale,
+                               fr.smooth_velocity)]  # fmt: skip
+
+
 def write_thresholds(
     th: StateThresholds,
     cfg: RobotConfig,
@@ -348,13 +383,14 @@ def write_thresholds(
         if not cfg.observer.K:
             raise ValueError("write_thresholds needs K: the robot file gives none")
         K = np.asarray(cfg.observer.K, dtype=float)
-    vec = lambda v: "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"  # noqa: E731
+    vec = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731  (exact)
     joints = cfg.build_model().joint_names
     text = (
         f"# sensorless calibrate: {note}\n"
         f'robot = "{cfg.name}"\n'
         f"joints = [{', '.join(json.dumps(j) for j in joints)}]   # analyze refuses others\n"
-        f"observer_K = {vec(K)}   # 1/s; analyze refuses other gains\n\n"
+        f"observer_K = {vec(K)}   # 1/s; analyze refuses other gains\n"
+        f"friction_model = {vec(friction_signature(cfg))}   # [friction] it was calibrated with\n\n"
         "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖ + d H|g(q)|)"
         " + beta coulomb H(exp(−(q̇/v_band)²))\n"
         f"a = {vec(th.a)}   # N·m\n"
@@ -400,7 +436,8 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
     gains), else a :class:`ConfigError` naming the key."""
     name = Path(path).name
     data = read_toml(path)
-    unknown = sorted(set(data) - {"robot", "joints", "observer_K", "thresholds", "coverage"})
+    allowed = {"robot", "joints", "observer_K", "friction_model", "thresholds", "coverage"}
+    unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} in {name}")
     if "thresholds" not in data:
@@ -434,11 +471,12 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
     th = build_table(StateThresholds, data["thresholds"], "thresholds")
     if th.n != n:
         raise ConfigError(f"thresholds.a has {th.n} entries in {name}, the robot {n} joints")
-    if cfg.friction is None or not np.allclose(th.coulomb, cfg.friction.coulomb, rtol=1e-5):
-        robot = list(cfg.friction.coulomb) if cfg.friction else None
+    signature = friction_signature(cfg)
+    if data.get("friction_model") != signature:
         raise ConfigError(
-            f"thresholds.coulomb = {list(th.coulomb)} in {name} is not the robot's"
-            f" friction.coulomb = {robot}: the friction model changed, calibrate again"
+            f"friction_model in {name} is not the robot file's [friction]"
+            f" ({data.get('friction_model')!r} against {signature}): the friction model"
+            " changed since the calibration; calibrate again"
         )
     return th
 
@@ -484,7 +522,7 @@ def summarize_log(
     """``summary.json`` content of ``sensorless analyze``."""
     # the first sample over the collision level: when a live monitor latches
     with np.errstate(invalid="ignore"):  # faulty samples have r = nan: never over
-        level = th.collision_factor * th.levels(run.qd, run.qdd, run.load)
+        level = th.collision_factor * run.levels(th)
         over = np.any(np.abs(run.r) > level, axis=1)
     first_collision = round(float(run.t[np.argmax(over)]), 4) if over.any() else None
     warnings = []
@@ -575,22 +613,19 @@ def roc(
         const = constant_thresholds(calibration, m)
         row = {
             "margin": m,
-            "false_alarm_s_state": sum(
-                false_alarm_time(s, state.levels(s.qd, s.qdd, s.load)) for s in holdout
-            ),
+            "false_alarm_s_state": sum(false_alarm_time(s, s.levels(state)) for s in holdout),
             "false_alarm_s_constant": sum(false_alarm_time(s, const) for s in holdout),
         }
         if contact:
             row["events_state"] = sum(
-                len(find_events(s, state.levels(s.qd, s.qdd, s.load), th.collision_factor))
-                for s in contact
+                len(find_events(s, s.levels(state), th.collision_factor)) for s in contact
             )
             row["events_constant"] = sum(
                 len(find_events(s, const, th.collision_factor)) for s in contact
             )
         if labels is not None:
             for kind, level_of in (
-                ("state", lambda s, state=state: state.levels(s.qd, s.qdd, s.load)),
+                ("state", lambda s, state=state: s.levels(state)),
                 ("constant", lambda s, const=const: const),
             ):
                 scores = [
@@ -624,5 +659,5 @@ def torque_prediction_rms(
         ]
     )
     if model.friction is not None:
-        pred += model.friction.torque(run.qd)
+        pred += model.friction.torque(run.qd, run.load)
     return np.sqrt(np.mean((run.tau - pred) ** 2, axis=0))

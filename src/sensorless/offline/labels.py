@@ -92,9 +92,11 @@ def score(
             delays.append(starts[hit[0]] - lb.start_s)
         else:
             missed.append(lb.start_s)
-    covered = sum(
-        min(duration_s, lb.end_s + tolerance) - max(0.0, lb.start_s - tolerance) for lb in labels
-    )
+    covered, reach = 0.0, -math.inf  # widened windows, merged where they overlap
+    for lb in labels:  # in time order (read_labels sorts them)
+        a, b = max(0.0, lb.start_s - tolerance, reach), min(duration_s, lb.end_s + tolerance)
+        covered += max(0.0, b - a)
+        reach = max(reach, b)
     free_min = max(duration_s - covered, 0.0) / 60.0
     false_alarms = used.count(False)
     d = np.asarray(delays)

@@ -56,7 +56,11 @@ def monitor_for(
 
 
 def replay(
-    cfg: RobotConfig, th: StateThresholds, path: str | Path, costs: list[float] | None = None
+    cfg: RobotConfig,
+    th: StateThresholds,
+    path: str | Path,
+    costs: list[float] | None = None,
+    calibrated_K: np.ndarray | None = None,
 ) -> Iterator[dict[str, Any]]:
     """Yield one JSON-ready dict per event as it happens: ``{"type": "collision", …}`` when a
     collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s events) when a
@@ -65,6 +69,13 @@ def replay(
     log = read_log(path, cfg.log, cfg.build_model().joint_names)
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
     mon = monitor_for(cfg, th, period)  # builds the model: the joint counts are checked
+    if calibrated_K is not None and not np.allclose(mon.observer.K, calibrated_K, rtol=1e-6):
+        raise ConfigError(
+            f"{Path(path).name}: replayed with observer gains {mon.observer.K.tolist()} (its"
+            f" rate, by the rule), but the thresholds were calibrated with"
+            f" {np.asarray(calibrated_K).tolist()}: a log at another rate needs its own"
+            " calibration"
+        )
     if log.q.shape[1] != mon.n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort

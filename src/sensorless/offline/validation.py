@@ -103,7 +103,7 @@ def _detections(
 
 
 def _state_levels(th: Any) -> Any:
-    return lambda s: th.levels(s.qd, s.qdd, s.load)
+    return lambda s: s.levels(th)
 
 
 def _constant_levels(const: FloatArray) -> Any:
@@ -139,9 +139,7 @@ def cross_validate(
             const: FloatArray = constant_thresholds(train, m)
             row = {
                 "margin": m,
-                "false_alarm_s_state": sum(
-                    false_alarm_time(s, state.levels(s.qd, s.qdd, s.load)) for s in test
-                ),
+                "false_alarm_s_state": sum(false_alarm_time(s, s.levels(state)) for s in test),
                 "false_alarm_s_constant": sum(false_alarm_time(s, const) for s in test),
             }
             fa["state"][m] += row["false_alarm_s_state"]
