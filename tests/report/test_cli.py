@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from conftest import PAPER_SCENARIO
 
@@ -131,3 +132,20 @@ def test_a_failed_run_leaves_the_previous_results_whole(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_a_file_that_appears_in_out_during_the_run_is_not_lost(tmp_path: Path) -> None:
+    from sensorless.config import ConfigError
+    from sensorless.report.files import staged_folder
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with (
+        pytest.raises(ConfigError, match=r"holds 'late\.txt'.*the new results are kept in"),
+        staged_folder(out, ("summary.json",)) as stage,
+    ):
+        (stage / "summary.json").write_text("{}")
+        (out / "late.txt").write_text("written by someone else meanwhile")
+    assert (out / "late.txt").read_text().startswith("written")
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith(".sensorless-")]
+    assert len(kept) == 1 and (kept[0] / "summary.json").exists()

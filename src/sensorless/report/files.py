@@ -137,6 +137,10 @@ def staged_folder(
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+    try:  # what is in --out now (a file may have come during the run) must still be ours
+        check_output_folder(path, outputs, inputs, flag)
+    except ConfigError as exc:
+        raise ConfigError(f"{exc}; the new results are kept in {stage}") from exc
     try:
         if out.is_dir():
             old = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, suffix=".old", dir=out.parent))
@@ -145,7 +149,13 @@ def staged_folder(
             try:
                 os.rename(stage, out)
             except OSError:
-                os.rename(old, out)  # put the previous results back
+                try:
+                    os.rename(old, out)  # put the previous results back
+                except OSError as lost:
+                    raise ConfigError(
+                        f"{flag} {out}: could not swap in the new results ({lost.strerror}):"
+                        f" they are in {stage}, the previous ones in {old}"
+                    ) from lost
                 raise
             shutil.rmtree(old, ignore_errors=True)
         else:
