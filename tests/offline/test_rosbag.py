@@ -439,3 +439,19 @@ def test_a_robot_file_reads_a_bag_as_its_csv(tmp_path: Path) -> None:
     np.testing.assert_allclose(got.t, ref.t[:400], atol=1e-9)
     np.testing.assert_allclose(got.tau, ref.tau[:400], rtol=0, atol=1e-12)
     np.testing.assert_allclose(got.r, ref.r[:400], atol=1e-6)
+
+
+def test_another_devices_messages_on_the_topic_are_left_out(tmp_path: Path) -> None:
+    arm = _messages()
+    gripper = [
+        {"stamp": m["stamp"] + 5_000_000, "received": m["received"] + 5_000_000,
+         "names": ["gripper"], "position": np.array([0.04]), "velocity": np.array([0.0]),
+         "effort": np.array([5.0])}
+        for m in arm
+    ]  # fmt: skip
+    mixed = [m for pair in zip(arm, gripper, strict=True) for m in pair]
+    log = read_bag(_write(tmp_path, "mcap", mixed), "/joint_states", URDF)
+    t, q, _, effort = _trajectory()
+    np.testing.assert_allclose(log.t, t, atol=1e-12)
+    np.testing.assert_allclose(log.q, q, atol=1e-12)
+    np.testing.assert_allclose(log.effort, effort, atol=1e-12)

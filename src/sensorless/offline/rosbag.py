@@ -10,7 +10,9 @@ What a message must hold: a header stamp, and for every joint the caller names (
 unlocked joints, matched by name, in any order; other joints such as a gripper's are
 ignored) a position, an effort and — in every message or in none — a velocity, all finite.
 
-Nothing is dropped silently: a missing joint, a missing or mis-sized array, a value that is
+Messages that carry none of the model's joints (another device publishing on the same
+topic, e.g. a gripper's own JointState) are left out first; message numbers count the rest.
+Nothing else is dropped silently: a missing joint, a missing or mis-sized array, a value that is
 not finite, a time stamp that does not increase, velocities in some messages but not in
 others raise :class:`~sensorless.offline.logfile.LogError` naming the file, the message
 (1-based index among the topic's messages, in the bag's order; this is the "row" of a bag:
@@ -116,6 +118,10 @@ def read_bag(
         messages = _messages(reader, name, topic, default_store, is_ros1)
     finally:
         reader.close()
+    # several publishers on one topic (a gripper's own JointState): a message with none of
+    # the model's joints is another device's, not a gap; one with some but not all is an error
+    ours = set(names)
+    messages = [(r, m) for r, m in messages if ours & set(m.name)]
     if len(messages) < 2:
         raise LogError(f"{name}: topic {topic!r} needs at least 2 messages, has {len(messages)}")
     return _to_log(path, name, topic, names, messages, effort_is_current)
