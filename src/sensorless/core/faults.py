@@ -181,15 +181,23 @@ def sample_fault(
 
 class FaultCheck:
     """:func:`sample_fault` for a per-sample loop: the healthy case costs one copy into a
-    buffer and one reduction (``n`` joints, optional ``limits``); a failing sample is then
-    described by :func:`sample_fault` itself, so both always agree."""
+    buffer and two comparisons with precomputed bounds (``n`` joints, optional ``limits``;
+    nan compares false, so it fails them too); a failing sample is then described by
+    :func:`sample_fault` itself, so both always agree."""
 
     def __init__(self, n: int, limits: SensorLimits | None = None) -> None:
         if limits is not None and limits.n != n:
             raise ValueError(f"limits have {limits.n} joints, expected {n}")
         self.n, self.limits = n, limits
         self._buf = np.empty(3 * n)
-        self._abs = np.empty(3 * n)
+        huge = np.full(n, HUGE)
+        if limits is None:
+            lo, hi = -np.tile(huge, 3), np.tile(huge, 3)
+        else:
+            lo = np.concatenate([limits.q_min, -limits.qd_max, -limits.tau_max])
+            hi = np.concatenate([limits.q_max, limits.qd_max, limits.tau_max])
+        self._lo = np.maximum(lo, -HUGE)
+        self._hi = np.minimum(hi, HUGE)
 
     def __call__(
         self, t: float, t_prev: float | None, q: FloatArray, qd: FloatArray, tau: FloatArray
@@ -197,12 +205,11 @@ class FaultCheck:
         """Why the sample is a fault, or None (arguments as :func:`sample_fault`)."""
         n, buf = self.n, self._buf
         buf[:n], buf[n : 2 * n], buf[2 * n :] = q, qd, tau
-        np.abs(buf, out=self._abs)
         healthy = (
-            self._abs.max() <= HUGE
+            (buf >= self._lo).all()
+            and (buf <= self._hi).all()
             and math.isfinite(t)
             and (t_prev is None or t - t_prev >= MIN_STEP)
-            and (self.limits is None or self.limits.check(q, qd, tau) is None)
         )
         return None if healthy else sample_fault(t, t_prev, q, qd, tau, self.limits)
 
