@@ -169,7 +169,9 @@ def _calibrate(args: argparse.Namespace) -> int:
     # every result is computed: now write — the thresholds to a temporary sibling, the report
     # folder swapped in, then the thresholds renamed in place (a failure leaves both as they were)
     tmp = out.with_name(out.name + ".partial")
-    write_thresholds(th, cfg, tmp, f"calibrated on {names}", runs[0].K, coverage(runs))
+    write_thresholds(
+        th, cfg, tmp, f"calibrated on {names}", runs[0].K, coverage(runs), model.joint_names
+    )
     try:
         if args.report:
             _write_report(args, th, rows, validation, inputs, out)
@@ -223,10 +225,9 @@ def _analyze(args: argparse.Namespace) -> int:
         check_gains,
         coverage_warning,
         find_events,
-        load_thresholds,
+        read_thresholds,
         signals,
         summarize_log,
-        thresholds_coverage,
     )
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.labels import score
@@ -235,12 +236,13 @@ def _analyze(args: argparse.Namespace) -> int:
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
-    th = load_thresholds(args.thresholds, cfg)
+    calibrated = read_thresholds(args.thresholds, cfg, model.joint_names)
+    th = calibrated.thresholds
     out = Path(args.out)
     inputs = (args.robot, args.thresholds, args.log, *([args.labels] if args.labels else []))
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
-        check_gains(sig, args.thresholds)
+        check_gains(sig.log.path.name, sig.K, calibrated)
         level = sig.levels(th)
         events = find_events(sig, level, th.collision_factor)
         cols = {"t": sig.t}
@@ -251,8 +253,7 @@ def _analyze(args: argparse.Namespace) -> int:
             sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, stage
         )
         summary = summarize_log(sig, th, events)
-        covered = thresholds_coverage(args.thresholds)
-        outside = coverage_warning(sig, covered) if covered else None
+        outside = coverage_warning(sig, calibrated.coverage) if calibrated.coverage else None
         if outside:
             summary["warnings"].append(outside)
         if args.labels:
@@ -280,16 +281,15 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _monitor(args: argparse.Namespace) -> int:
-    from sensorless.offline.analysis import load_thresholds, thresholds_gains
+    from sensorless.offline.analysis import read_thresholds
     from sensorless.offline.replay import cost_of, replay
     from sensorless.offline.robot import load_robot
 
     cfg = load_robot(args.robot)
-    cfg.build_model()  # the robot file first: its errors are the ones to fix
-    th = load_thresholds(args.thresholds, cfg)
+    model = cfg.build_model()  # the robot file first: its errors are the ones to fix
+    calibrated = read_thresholds(args.thresholds, cfg, model.joint_names)
     costs: list[float] = []
-    K = thresholds_gains(args.thresholds)
-    for line in replay(cfg, th, args.log, costs, K):
+    for line in replay(cfg, calibrated.thresholds, args.log, costs, calibrated):
         print(json.dumps(line, ensure_ascii=False), flush=True)
     c = cost_of(costs)
     print(

@@ -97,18 +97,6 @@ class SensorLimits:
             tau_max=effort_factor * np.asarray(effort, dtype=float),
         )
 
-    def check(self, q: FloatArray, qd: FloatArray, tau: FloatArray) -> str | None:
-        """The first violated bound of one finite sample as a message, or None. ``q``, ``qd``,
-        ``tau`` (n,) [rad, rad/s, N·m]."""
-        if (
-            np.all(q >= self.q_min)
-            and np.all(q <= self.q_max)
-            and np.all(np.abs(qd) <= self.qd_max)
-            and np.all(np.abs(tau) <= self.tau_max)
-        ):
-            return None
-        return _describe(self, q[None], qd[None], tau[None], 0)
-
     def mask(self, q: FloatArray, qd: FloatArray, tau: FloatArray) -> np.ndarray:
         """Per sample of a log, whether any bound is violated or a value is not finite:
         ``(N,)`` bool from ``q``, ``qd``, ``tau`` ``(N, n)``."""
@@ -118,33 +106,39 @@ class SensorLimits:
             bad |= ~(np.abs(tau) <= self.tau_max)
         return np.asarray(np.any(bad, axis=1))
 
-    def describe(self, q: FloatArray, qd: FloatArray, tau: FloatArray, k: int) -> str:
-        """What is wrong with sample ``k`` of a log (``(N, n)`` arrays)."""
-        return _describe(self, q, qd, tau, k)
 
-
-def _describe(lim: SensorLimits, q: FloatArray, qd: FloatArray, tau: FloatArray, k: int) -> str:
+def value_fault(
+    q: FloatArray, qd: FloatArray, tau: FloatArray, limits: SensorLimits | None
+) -> str | None:
+    """What is wrong with the values of one sample (``q``, ``qd``, ``tau`` (n,) [rad, rad/s,
+    N·m]), or None: the first value not finite or beyond :data:`HUGE`, then the first bound
+    of ``limits`` violated, naming the signal, the joint (1-based), the value and the bound.
+    The one description of a faulty value, for the monitor and for logs alike."""
     for name, arr in (("q", q), ("qd", qd), ("tau", tau)):
-        bad = np.flatnonzero(~np.isfinite(arr[k]))
-        if bad.size:
-            return f"{name}[{bad[0] + 1}] = {arr[k, bad[0]]} is not finite"
-    for j in range(q.shape[1]):
-        if not lim.q_min[j] <= q[k, j] <= lim.q_max[j]:
+        if not np.abs(arr).max() <= HUGE:  # also catches nan and ±inf
+            j = int(np.flatnonzero(~(np.abs(arr) <= HUGE))[0])
+            if math.isfinite(arr[j]):
+                return f"{name}[{j + 1}] = {arr[j]} is beyond ±{HUGE:g}: no sensor reads that"
+            return f"{name}[{j + 1}] = {arr[j]} is not finite"
+    if limits is None:
+        return None
+    for j in range(len(q)):
+        if not limits.q_min[j] <= q[j] <= limits.q_max[j]:
             return (
-                f"q[{j + 1}] = {q[k, j]:.6g} rad is outside [{lim.q_min[j]:.6g},"
-                f" {lim.q_max[j]:.6g}] (position limits, widened)"
+                f"q[{j + 1}] = {q[j]:.6g} rad is outside [{limits.q_min[j]:.6g},"
+                f" {limits.q_max[j]:.6g}] (position limits, widened)"
             )
     for name, arr, bound, unit in (
-        ("qd", qd, lim.qd_max, "rad/s"),
-        ("tau", tau, lim.tau_max, "N·m"),
+        ("qd", qd, limits.qd_max, "rad/s"),
+        ("tau", tau, limits.tau_max, "N·m"),
     ):
-        for j in range(arr.shape[1]):
-            if not abs(arr[k, j]) <= bound[j]:
+        for j in range(len(arr)):
+            if not abs(arr[j]) <= bound[j]:
                 return (
-                    f"{name}[{j + 1}] = {arr[k, j]:.6g} {unit} exceeds ±{bound[j]:.6g}"
+                    f"{name}[{j + 1}] = {arr[j]:.6g} {unit} exceeds ±{bound[j]:.6g}"
                     " (URDF limit, widened): no drive can do that"
                 )
-    return "no bound violated"  # pragma: no cover - called only for a flagged sample
+    return None
 
 
 def sample_fault(
@@ -168,15 +162,7 @@ def sample_fault(
                 f" {MIN_STEP:g} s no loop samples (a corrupt or duplicated time stamp)"
             )
         return f"t = {t!r} s does not follow the previous sample's {t_prev!r} s"
-    for name, arr in (("q", q), ("qd", qd), ("tau", tau)):
-        if not np.abs(arr).max() <= HUGE:  # also catches nan and ±inf
-            bad = int(np.flatnonzero(~(np.abs(arr) <= HUGE))[0])
-            if math.isfinite(arr[bad]):
-                return f"{name}[{bad + 1}] = {arr[bad]} is beyond ±{HUGE:g}: no sensor reads that"
-            return f"{name}[{bad + 1}] = {arr[bad]} is not finite"
-    if limits is not None:
-        return limits.check(q, qd, tau)
-    return None
+    return value_fault(q, qd, tau, limits)
 
 
 class FaultCheck:
@@ -236,8 +222,9 @@ def log_faults(
             jumps[1:-1] = np.any(away[:-1] & away[1:] & across, axis=1)
     rows: list[tuple[int, str]] = []
     for k in (int(i) for i in np.flatnonzero(bad | jumps)):
-        if bad[k]:
-            message = _describe_any(limits, q, qd, tau, k)
+        found = value_fault(q[k], qd[k], tau[k], limits) if bad[k] else None
+        if found is not None:
+            message = found
         else:
             j = int(np.argmax(np.abs(q[k] - 0.5 * (q[k - 1] + q[k + 1]))))
             message = (
@@ -249,17 +236,3 @@ def log_faults(
             )
         rows.append((k, message))
     return rows
-
-
-def _describe_any(
-    limits: SensorLimits | None, q: FloatArray, qd: FloatArray, tau: FloatArray, k: int
-) -> str:
-    for name, arr in (("q", q), ("qd", qd), ("tau", tau)):
-        bad = np.flatnonzero(~(np.abs(arr[k]) <= HUGE))
-        if bad.size:
-            v = arr[k, bad[0]]
-            rule = "is not finite" if not math.isfinite(v) else f"is beyond ±{HUGE:g}"
-            return f"{name}[{bad[0] + 1}] = {v} {rule}"
-    if limits is None:  # pragma: no cover - only flagged samples are described
-        return "no bound violated"
-    return _describe(limits, q, qd, tau, k)

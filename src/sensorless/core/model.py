@@ -49,17 +49,20 @@ class RobotModel(Protocol):
         ...
 
 
+def _float_array(name: str, value: object, n: int, what: str = "numbers") -> FloatArray:
+    """``value`` as a float array, or ``ValueError`` naming ``name`` if it is not numbers."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} {what}, got {value!r}") from None
+
+
 def check_vector(name: str, value: object, n: int) -> FloatArray:
     """Return ``value`` as a finite float array of shape ``(n,)`` or raise ``ValueError``.
 
     The message names the argument, the expected shape and what was received.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} numbers, got {value!r}") from None
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    arr = as_shaped(name, value, n)
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
@@ -84,10 +87,7 @@ def as_shaped(name: str, value: object, n: int) -> FloatArray:
     treats them as a sensor fault) —, else ``ValueError`` naming the argument and the shape."""
     if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
         return value
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} numbers, got {value!r}") from None
+    arr = _float_array(name, value, n)
     if arr.shape != (n,):
         got = f"{value!r}" if arr.ndim == 0 else f"{arr.shape}"
         raise ValueError(f"{name} must have shape ({n},), got {got}")
@@ -117,11 +117,9 @@ def check_scalar(name: str, value: object, unit: str = "", allow_zero: bool = Fa
 
 
 def check_positive_vector(name: str, value: object, n: int) -> FloatArray:
-    """Like :func:`check_vector`, additionally requiring every entry to be ``> 0``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} numbers > 0, got {value!r}") from None
+    """Like :func:`check_vector`, additionally requiring every entry to be ``> 0`` (a scalar
+    stands for all ``n``)."""
+    arr = _float_array(name, value, n, "numbers > 0")
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     arr = check_vector(name, arr, n)

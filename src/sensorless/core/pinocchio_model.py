@@ -93,12 +93,11 @@ class JointFriction:
             level = level + self._fl * np.abs(gravity)
         return self._fv * qd + level * np.tanh(qd / self.smooth_velocity) + self._off
 
-    def coulomb_level(self, gravity: FloatArray | None = None) -> FloatArray:
-        """``s (F_c + F_l |g|)`` [N·m], the stiction band's scale (same shape as ``gravity``,
-        or ``(n,)``)."""
-        if self._fl is None or gravity is None:
-            return self._fc
-        return self._fc + self._fl * np.abs(gravity)
+    @property
+    def coulomb_level(self) -> FloatArray:
+        """``s F_c`` (n,) [N·m]: the scaled Coulomb level without load, the stiction band's
+        scale in the thresholds (their load term carries the rest)."""
+        return self._fc
 
 
 def inertia_problem(inertia: pin.Inertia, tol: float = 1e-4) -> str | None:
@@ -269,15 +268,22 @@ class PinocchioModel:
             problem = inertia_problem(inertia)
             if problem:
                 raise ValueError(f"the inertia given for joint {name!r}: {problem}")
-        old = {name: self.model.inertias[self.model.getJointId(name)] for name in inertias}
-        for name, inertia in inertias.items():
-            self.model.inertias[self.model.getJointId(name)] = inertia
+        self._set_body_inertias(
+            {self.model.getJointId(name): inertia for name, inertia in inertias.items()}
+        )
+
+    def _set_body_inertias(self, inertias: Mapping[int, pin.Inertia]) -> None:
+        """Set the inertias of the bodies of joints (by id); if ``M(q)`` is then not positive
+        definite, put the old ones back and raise ``ValueError`` saying so."""
+        old = {jid: self.model.inertias[jid] for jid in inertias}
+        for jid, inertia in inertias.items():
+            self.model.inertias[jid] = inertia
         self.data = self.model.createData()
         self._m0 = None
         problem = self._mass_matrix_problem()
         if problem:
-            for name, inertia in old.items():  # leave the model as it was
-                self.model.inertias[self.model.getJointId(name)] = inertia
+            for jid, inertia in old.items():  # leave the model as it was
+                self.model.inertias[jid] = inertia
             self.data = self.model.createData()
             raise ValueError(problem)
 
@@ -312,15 +318,7 @@ class PinocchioModel:
         problem = inertia_problem(body)
         if problem:
             raise ValueError(f"payload on {link!r}: {problem}")
-        old = self.model.inertias[jid]
-        self.model.inertias[jid] = old + frame.placement.act(body)
-        self.data = self.model.createData()
-        self._m0 = None
-        problem = self._mass_matrix_problem()
-        if problem:
-            self.model.inertias[jid] = old
-            self.data = self.model.createData()
-            raise ValueError(problem)
+        self._set_body_inertias({jid: self.model.inertias[jid] + frame.placement.act(body)})
 
     def _mass_matrix_problem(self) -> str | None:
         """Whether ``M(q)`` is positive definite at a few configurations (zero, and two

@@ -9,6 +9,7 @@ events. Times are relative to each log's first sample.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -53,17 +54,20 @@ class Signals:
         """The lower level ``(N, n)`` [N·m] of ``th`` over this log as the live monitor
         has it: computed over the valid samples only (their q̈ over the real step, the peak
         hold counting valid samples), each faulty sample given its predecessor's."""
-        if self.ok is None or self.ok.all():
+        if self.ok is None:
             return th.levels(self.qd, self.qdd, self.load)
-        ok = self.ok
-        t, qd = self.t[ok], self.qd[ok]
-        qdd = np.zeros_like(qd)
-        qdd[1:] = np.diff(qd, axis=0) / np.diff(t)[:, None]
-        level_ok = th.levels(qd, qdd, self.load[ok])
-        held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))
-        held[: int(np.argmax(ok))] = int(np.argmax(ok))
-        index_in_ok = np.cumsum(ok) - 1
-        return level_ok[np.maximum(index_in_ok[held], 0)]
+        ok = self.ok  # qd, qdd, load of the valid samples are theirs (see signals)
+        level = np.empty_like(self.qd)
+        level[ok] = th.levels(self.qd[ok], self.qdd[ok], self.load[ok])
+        return level[last_valid(ok)]
+
+
+def last_valid(ok: np.ndarray) -> np.ndarray:
+    """For each sample, the index of the last valid one at or before it (the first valid one
+    for faults before it): how faulty samples hold their predecessor's values. ``ok`` (N,)."""
+    first = int(np.argmax(ok))
+    held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), first))
+    return held
 
 
 def sensor_limits(model: PinocchioModel) -> SensorLimits:
@@ -109,19 +113,16 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
             " the numbers of the robot file (friction, gravity, inertias, observer.K) or of the"
             " log are beyond physical ones"
         )
-    held = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))  # last valid row
-    held[: int(np.argmax(ok))] = int(np.argmax(ok))  # faults before the first valid one
-    qd, tau = log.qd[held], tau[held]
-    qdd = np.zeros_like(qd)  # over the valid samples' real steps, held over faults
-    qdd_ok = np.zeros((int(ok.sum()), n))
-    qdd_ok[1:] = np.diff(log.qd[ok], axis=0) / np.diff(log.t[ok])[:, None]
-    qdd[ok] = qdd_ok
-    qdd = qdd[held]
+    # q̈ over the valid samples' real steps; a fault holds its predecessor's q̇, q̈, τ and load
+    qdd, load = np.zeros_like(log.qd), np.empty_like(log.q)
+    qdd[np.flatnonzero(ok)[1:]] = np.diff(log.qd[ok], axis=0) / np.diff(log.t[ok])[:, None]
+    load[ok] = gravity
+    held = last_valid(ok)
     rows = tuple((log.row(k), message) for k, message in faults)
-    g_all = np.empty_like(log.q)
-    g_all[ok] = gravity
-    load = g_all[held]  # the gravity load of the last valid sample
-    return Signals(log, log.t, qd, qdd, tau, r, K, load, rows, None if ok.all() else ok)
+    return Signals(
+        log, log.t, log.qd[held], qdd[held], tau[held], r, K, load[held], rows,
+        None if ok.all() else ok,
+    )  # fmt: skip
 
 
 MAX_K_STEP = 2.0  # observer K times the sample period
@@ -212,6 +213,19 @@ MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold win
 GAP_STEPS = 10  # a step longer than this many median steps is a gap in the log
 
 
+def time_gap(run: Signals) -> str | None:
+    """The longest step of a log if it is a gap (over :data:`GAP_STEPS` median steps), as
+    "<log>: <step> s between rows <a> and <b> (median step <m> s)", else None."""
+    steps = np.diff(run.t)
+    k, median = int(np.argmax(steps)), float(np.median(steps))
+    if not steps[k] > GAP_STEPS * median:
+        return None
+    return (
+        f"{run.log.path.name}: {steps[k]:.4g} s between rows {run.log.row(k)} and"
+        f" {run.log.row(k + 1)} (median step {median:.3g} s)"
+    )
+
+
 def calibration_notes(runs: list[Signals]) -> list[str]:
     """What the user must know of the calibration logs: no motion at all (the speed terms
     come out 0 and any motion will read as contact)."""
@@ -234,14 +248,9 @@ def calibrate(
         raise ValueError("calibrate needs at least one contact-free log")
     for run in runs:
         refuse_faults(run, "calibration")
-        steps = np.diff(run.t)
-        gap = int(np.argmax(steps))
-        if steps[gap] > GAP_STEPS * float(np.median(steps)):
-            raise LogError(
-                f"{run.log.path.name}: {steps[gap]:.4g} s between rows {run.log.row(gap)} and"
-                f" {run.log.row(gap + 1)} (median step {float(np.median(steps)):.3g} s): a"
-                " calibration log must not jump; split it at the gap"
-            )
+        gap = time_gap(run)
+        if gap is not None:
+            raise LogError(f"{gap}: a calibration log must not jump; split it at the gap")
     K = float(np.max(runs[0].K))
     for run in runs[1:]:
         if not np.allclose(run.K, runs[0].K, rtol=1e-6):
@@ -262,7 +271,7 @@ def calibrate(
         )
     if cfg.friction is None or model.friction is None:
         raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
-    coulomb = np.asarray(model.friction.coulomb_level(), dtype=float)  # scaled, as modelled
+    coulomb = model.friction.coulomb_level  # scaled, as modelled
     proto = StateThresholds(
         a=(0.0,) * model.n,
         b=(0.0,) * model.n,
@@ -299,19 +308,16 @@ def false_alarm_time(run: Signals, level: FloatArray) -> float:
 
 # -------------------------------------------------------------- thresholds TOML file
 def coverage(runs: list[Signals]) -> dict[str, list[float]]:
-    """The state region the calibration logs cover: largest ``‖q̇‖`` [rad/s] and ``‖q̈‖``
-    [rad/s²], per joint the largest gravity load ``|g_i|`` [N·m] and the range of ``q_i``
-    [rad]. A log that leaves it is analyzed with thresholds extrapolated beyond their data."""
+    """The state region the calibration logs cover, in what the thresholds depend on:
+    largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest gravity load
+    ``|g_i|`` [N·m]. A log beyond it is analyzed with thresholds extrapolated past their data."""
     qd = np.concatenate([s.qd for s in runs])
     qdd = np.concatenate([s.qdd for s in runs])
-    q = np.concatenate([s.log.q for s in runs])
     load = np.concatenate([np.abs(s.load) for s in runs])
     return {
         "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
         "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
         "load_max": [float(v) for v in load.max(axis=0)],
-        "q_min": [float(v) for v in q.min(axis=0)],
-        "q_max": [float(v) for v in q.max(axis=0)],
     }
 
 
@@ -353,12 +359,6 @@ def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str
     }
 
 
-def thresholds_coverage(path: str | Path) -> dict[str, list[float]] | None:
-    """The ``[coverage]`` table of a thresholds file (None if it has none)."""
-    cov = read_toml(path).get("coverage")
-    return cov if isinstance(cov, dict) else None
-
-
 def friction_signature(cfg: RobotConfig) -> list[float]:
     """Every number of the robot's ``[friction]`` (viscous, coulomb, offset, load, scale,
     smooth velocity), as thresholds files record it: thresholds hold for one friction model."""
@@ -376,15 +376,17 @@ def write_thresholds(
     note: str,
     K: FloatArray | None = None,
     covered: dict[str, list[float]] | None = None,
+    joint_names: Sequence[str] | None = None,
 ) -> None:
-    """Write ``th`` as TOML (``[thresholds]``, with the robot name, joint names and the
-    observer gains ``K`` (n,) [1/s] it was calibrated with — default the robot's), atomically."""
+    """Write ``th`` as TOML (``[thresholds]``, with the robot name, its ``joint_names``
+    (default: the model's, built for them), the observer gains ``K`` (n,) [1/s] it was
+    calibrated with — default the robot's — and the ``[friction]`` it holds for), atomically."""
     if K is None:
         if not cfg.observer.K:
             raise ValueError("write_thresholds needs K: the robot file gives none")
         K = np.asarray(cfg.observer.K, dtype=float)
     vec = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731  (exact)
-    joints = cfg.build_model().joint_names
+    joints = cfg.build_model().joint_names if joint_names is None else joint_names
     text = (
         f"# sensorless calibrate: {note}\n"
         f'robot = "{cfg.name}"\n'
@@ -412,28 +414,42 @@ def write_thresholds(
     tmp.replace(path)
 
 
-def thresholds_gains(path: str | Path) -> FloatArray:
-    """The observer gains ``(n,)`` [1/s] a thresholds file was calibrated with (a file
-    :func:`load_thresholds` accepted)."""
-    return np.asarray(read_toml(path)["observer_K"], dtype=float)
+@dataclass(frozen=True)
+class ThresholdsFile:
+    """A thresholds file as :func:`read_thresholds` accepted it: the ``thresholds``, the
+    observer gains ``K`` (n,) [1/s] they were calibrated with, the calibrated state region
+    ``coverage`` (None in files without one) and the file's ``name``."""
+
+    thresholds: StateThresholds
+    K: FloatArray
+    coverage: dict[str, list[float]] | None
+    name: str
 
 
-def check_gains(run: Signals, path: str | Path) -> None:
-    """The log must be analyzed with the gains its thresholds were calibrated with: with
-    gains by rule, a log at another rate gets others (and the peak hold, in samples, would
-    not fit it either)."""
-    K = thresholds_gains(path)
-    if not np.allclose(run.K, K, rtol=1e-6):
+def check_gains(log_name: str, K: FloatArray, file: ThresholdsFile) -> None:
+    """A log must be analyzed (or replayed) with the gains ``K`` (n,) [1/s] its thresholds
+    were calibrated with: with gains by rule, a log at another rate gets others (and the peak
+    hold, in samples, would not fit it either)."""
+    if not np.allclose(K, file.K, rtol=1e-6):
         raise ConfigError(
-            f"{run.log.path.name}: analyzed with observer gains {np.round(run.K, 6).tolist()}"
-            f" (its rate, by the rule), but {Path(path).name} was calibrated with"
-            f" {np.round(K, 6).tolist()}: a log at another rate needs its own calibration"
+            f"{log_name}: observer gains {np.round(K, 6).tolist()} (its rate, by the rule),"
+            f" but {file.name} was calibrated with {np.round(file.K, 6).tolist()}: a log at"
+            " another rate needs its own calibration"
         )
 
 
 def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
-    """Read a thresholds file; it must be for this robot (its name, joint count and observer
-    gains), else a :class:`ConfigError` naming the key."""
+    """The thresholds of a file :func:`read_thresholds` accepts (the model built for its
+    joint names)."""
+    return read_thresholds(path, cfg, cfg.build_model().joint_names).thresholds
+
+
+def read_thresholds(
+    path: str | Path, cfg: RobotConfig, joint_names: Sequence[str]
+) -> ThresholdsFile:
+    """Read a thresholds file, once; it must be for this robot — its name, its unlocked
+    ``joint_names`` (the model's, in order), observer gains and ``[friction]`` —, else a
+    :class:`ConfigError` naming the key."""
     name = Path(path).name
     data = read_toml(path)
     allowed = {"robot", "joints", "observer_K", "friction_model", "thresholds", "coverage"}
@@ -447,7 +463,7 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
             f"robot = {data.get('robot')!r} in {name}, but the robot file is {cfg.name!r}:"
             " thresholds are calibrated for one robot"
         )
-    joints = list(cfg.build_model().joint_names)
+    joints = list(joint_names)
     if data.get("joints") != joints:
         raise ConfigError(
             f"joints = {data.get('joints')!r} in {name}, but the robot's unlocked joints are"
@@ -478,7 +494,10 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
             f" ({data.get('friction_model')!r} against {signature}): the friction model"
             " changed since the calibration; calibrate again"
         )
-    return th
+    cov = data.get("coverage")
+    return ThresholdsFile(
+        th, np.asarray(K, dtype=float), cov if isinstance(cov, dict) else None, name
+    )
 
 
 # --------------------------------------------------------------------------- events
@@ -562,16 +581,10 @@ def summarize_log(
                 " order (log.sort_time = true)",
             }
         )
-    steps = np.diff(run.t)
-    gap = int(np.argmax(steps))
-    if steps[gap] > 10 * float(np.median(steps)):
+    gap = time_gap(run)
+    if gap is not None:
         warnings.append(
-            {
-                "code": "time_gap",
-                "message": f"{steps[gap]:.4g} s between rows {run.log.row(gap)} and"
-                f" {run.log.row(gap + 1)} (median step {float(np.median(steps)):.3g} s):"
-                " the residual across it is unreliable",
-            }
+            {"code": "time_gap", "message": f"{gap}: the residual across it is unreliable"}
         )
     return {
         "log": run.log.path.name,

@@ -21,8 +21,9 @@ import numpy as np
 
 from sensorless.config import ConfigError
 from sensorless.core.monitor import CollisionMonitor
+from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.analysis import checked_faults, sensor_limits
+from sensorless.offline.analysis import ThresholdsFile, check_gains, checked_faults, sensor_limits
 from sensorless.offline.logfile import read_log
 from sensorless.offline.robot import RobotConfig
 
@@ -38,12 +39,16 @@ class ReplayCost:
 
 
 def monitor_for(
-    cfg: RobotConfig, th: StateThresholds, period: float, K: np.ndarray | None = None
+    cfg: RobotConfig,
+    th: StateThresholds,
+    period: float,
+    K: np.ndarray | None = None,
+    model: PinocchioModel | None = None,
 ) -> CollisionMonitor:
     """The live-robot monitor of a robot file and its calibrated thresholds, checking every
     sample against the robot's limits; gains ``K`` (n,) [1/s], default the robot's or the
-    rule's for ``period`` [s]."""
-    model = cfg.build_model()
+    rule's for ``period`` [s]; ``model``: the robot file's, if the caller has built it."""
+    model = cfg.build_model() if model is None else model
     if K is None:
         K = cfg.gains(np.array([0.0, period]), model.n)
     return CollisionMonitor(
@@ -60,26 +65,23 @@ def replay(
     th: StateThresholds,
     path: str | Path,
     costs: list[float] | None = None,
-    calibrated_K: np.ndarray | None = None,
+    calibrated: ThresholdsFile | None = None,
 ) -> Iterator[dict[str, Any]]:
     """Yield one JSON-ready dict per event as it happens: ``{"type": "collision", …}`` when a
     collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s events) when a
     contact event closes — the latch is then recovered, as an operator would once the contact
-    is gone. ``costs`` (if given) receives each step's wall time [s]."""
-    log = read_log(path, cfg.log, cfg.build_model().joint_names)
+    is gone. ``costs`` (if given) receives each step's wall time [s]; ``calibrated``: the
+    thresholds file, whose gains the log's must be."""
+    model = cfg.build_model()  # once: the joint names, the monitor, the fault bounds
+    log = read_log(path, cfg.log, model.joint_names)
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
-    mon = monitor_for(cfg, th, period)  # builds the model: the joint counts are checked
-    if calibrated_K is not None and not np.allclose(mon.observer.K, calibrated_K, rtol=1e-6):
-        raise ConfigError(
-            f"{Path(path).name}: replayed with observer gains {mon.observer.K.tolist()} (its"
-            f" rate, by the rule), but the thresholds were calibrated with"
-            f" {np.asarray(calibrated_K).tolist()}: a log at another rate needs its own"
-            " calibration"
-        )
+    mon = monitor_for(cfg, th, period, model=model)
+    if calibrated is not None:
+        check_gains(Path(path).name, mon.observer.K, calibrated)
     if log.q.shape[1] != mon.n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
     tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
-    faults = dict(checked_faults(log, tau, cfg.build_model()))
+    faults = dict(checked_faults(log, tau, model))
     latched = False
     tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):

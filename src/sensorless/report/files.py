@@ -28,7 +28,9 @@ class ColumnLog(Protocol):
     def columns(self) -> dict[str, np.ndarray]: ...
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
+def write_file_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary sibling: the old file, if any, stays
+    whole until the new one is complete."""
     tmp = path.with_name(path.name + ".partial")
     try:
         tmp.write_text(text, encoding="utf-8")
@@ -52,7 +54,7 @@ def write_columns_csv(cols: dict[str, np.ndarray], path: Path) -> None:
 
 def write_summary(summary: dict[str, Any], path: Path) -> None:
     """``summary`` as indented JSON."""
-    _atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
+    write_file_atomic(path, json.dumps(summary, indent=2) + "\n")
 
 
 def save_figures(figs: dict[str, Figure], out: Path) -> list[Path]:
@@ -166,9 +168,3 @@ def staged_folder(
             f"{flag} {out}: cannot replace it ({exc.strerror}; a mount point or the current"
             " folder cannot be swapped): write to a folder inside it"
         ) from exc
-
-
-def write_file_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary sibling: the old file, if any, stays
-    whole until the new one is complete."""
-    _atomic_write_text(path, text)
