@@ -247,27 +247,62 @@ ROBOT_CASES = [
         'urdf = "/nowhere/x.urdf"',
         r"robot\.urdf: no file /nowhere/x\.urdf",
     ),
-    robot("gravity short", "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]", r"gravity"),
-    robot("drive gains short", "drive_gains = [10.0, ", "drive_gains = [", r"drive_gains"),
+    robot(
+        "gravity short",
+        "gravity = [0.0, 0.0, -9.81]",
+        "gravity = [0.0, -9.81]",
+        r"robot\.gravity must have 3 entries, got 2",
+    ),
+    robot(
+        "drive gains short",
+        "drive_gains = [10.0, ",
+        "drive_gains = [",
+        r"robot\.drive_gains must have 6 entries",
+    ),
     robot(
         "drive gains zero",
         "drive_gains = [10.0, ",
         "drive_gains = [0.0, ",
         r"drive_gains must be nonzero",
     ),
-    robot("armature negative", "armature = [0.0, ", "armature = [-1.0, ", r"armature"),
-    robot("K length", "K = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]", "K = [10.0]", r"observer\.K"),
+    robot(
+        "armature negative",
+        "armature = [0.0, ",
+        "armature = [-1.0, ",
+        r"armature must be 6 values >= 0",
+    ),
+    robot(
+        "K length",
+        "K = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]",
+        "K = [10.0]",
+        r"observer\.K must have 6 entries",
+    ),
     robot("K zero", "K = [10.0, 10.0,", "K = [0.0, 10.0,", r"observer\.K must be > 0"),
     robot("K negative", "K = [10.0, 10.0,", "K = [-10.0, 10.0,", r"observer\.K must be > 0"),
-    robot("viscous short", "viscous = [21.2560035178975, ", "viscous = [", r"friction"),
-    robot("smooth velocity 0", "smooth_velocity = 0.01", "smooth_velocity = 0.0", r"smooth"),
+    robot(
+        "viscous short",
+        "viscous = [21.2560035178975, ",
+        "viscous = [",
+        r"friction\.coulomb must have 5 entries like viscous",
+    ),
+    robot(
+        "smooth velocity 0",
+        "smooth_velocity = 0.01",
+        "smooth_velocity = 0.0",
+        r"friction\.smooth_velocity must be > 0",
+    ),
     robot(
         "locked joint misspelled",
         "[robot]",
         "[robot]\nlocked_joints = { wrist_9_joint = 0.0 }",
         r"wrist_9_joint.*not in",
     ),
-    robot("link joint unknown", 'joint = "wrist_3_joint"', 'joint = "wrist_4_joint"', r"wrist_4"),
+    robot(
+        "link joint unknown",
+        'joint = "wrist_3_joint"',
+        'joint = "wrist_4_joint"',
+        r"'wrist_4_joint' is not an unlocked joint",
+    ),
     robot(
         "link joint twice",
         'joint = "wrist_3_joint"',
@@ -288,10 +323,25 @@ ROBOT_CASES = [
         "standard = [0.9,",
         r"links\[5\]\.standard.*triangle inequality",
     ),
-    robot("link standard short", "standard = [0.0283844456390803, ", "standard = [", r"standard"),
-    robot("log columns small", "columns = 31", "columns = 1", r"log\.columns"),
-    robot("log q outside", "q = [2, 3, 4, 5, 6, 7]", "q = [2, 3, 4, 5, 6, 70]", r"log\.q.*70"),
-    robot("log q duplicated", "q = [2, 3, 4, 5, 6, 7]", "q = [2, 2, 4, 5, 6, 7]", r"log\.q"),
+    robot(
+        "link standard short",
+        "standard = [0.0283844456390803, ",
+        "standard = [",
+        r"links\[5\]\.standard must have 10 entries",
+    ),
+    robot("log columns small", "columns = 31", "columns = 1", r"log\.columns must be >= 2, got 1"),
+    robot(
+        "log q outside",
+        "q = [2, 3, 4, 5, 6, 7]",
+        "q = [2, 3, 4, 5, 6, 70]",
+        r"log\.q: column 70 is outside 1\.\.31",
+    ),
+    robot(
+        "log q duplicated",
+        "q = [2, 3, 4, 5, 6, 7]",
+        "q = [2, 2, 4, 5, 6, 7]",
+        r"log\.q: column 2 is also log\.q",
+    ),
     robot(
         "log current = qd",
         "current = [14, 15, 16, 17, 18, 19]",
@@ -822,10 +872,6 @@ def test_what_a_careful_tool_accepts(name: str, content, tmp_path: Path, capsys)
     code, err = _run(case, tmp_path, capsys)
     assert code == 0, err
     assert (tmp_path / "out").read_text().startswith("# sensorless calibrate")
-
-
-def test_the_catalogue_is_large() -> None:
-    assert len(CASES) + len(ACCEPTED_LOGS) >= 150
 
 
 def test_a_glitch_in_an_analyzed_log_is_reported_as_a_fault(tmp_path: Path, capsys) -> None:

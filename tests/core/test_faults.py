@@ -73,6 +73,7 @@ def test_monitor_never_reads_a_fault_as_no_contact(samples, detector, with_limit
     mon = _monitor(detector, limits)
     t_prev: float | None = None
     clock = 0.0
+    faults = 0
     for t_in, q, qd, tau in samples:
         clock += DT
         t = clock if t_in is None else t_in
@@ -81,12 +82,14 @@ def test_monitor_never_reads_a_fault_as_no_contact(samples, detector, with_limit
             assert rec.fault is not None
             assert rec.collision, "a faulty sample must never read as no collision"
             assert np.isnan(rec.r).all() and not rec.contact.any()
+            faults += 1
         else:
             assert rec.fault is None
             t_prev = t
             assert np.isfinite(rec.r).all() and np.isfinite(rec.level).all()
             assert (rec.level > 0).all()
-    assert len(mon.faults) == sum(1 for _ in mon.faults)
+    assert len(mon.faults) == faults  # every one kept, none invented
+    assert mon.collision or not faults  # a fault latches, and nothing here recovers it
 
 
 @settings(max_examples=100, deadline=None)

@@ -591,7 +591,7 @@ def test_a_failed_construction_does_not_claim_the_detector() -> None:
     det = TwoLevelDetector(th)
     with pytest.raises(ValueError, match="K must be > 0"):
         CollisionMonitor(Planar2R(), -1.0, det, DT)
-    CollisionMonitor(Planar2R(), K, det, DT)  # the retry works
+    first = CollisionMonitor(Planar2R(), K, det, DT)  # the retry works
     with pytest.raises(ValueError, match="serves another CollisionMonitor"):
-        keep = CollisionMonitor(Planar2R(), K, TwoLevelDetector(th), DT)
-        CollisionMonitor(Planar2R(), K, keep.detector, DT)
+        CollisionMonitor(Planar2R(), K, det, DT)  # while the first one lives
+    assert first.detector is det

@@ -27,12 +27,14 @@ CFG = load_robot(EX / "robot.toml")
 MODEL = CFG.build_model()
 
 
-def _glitched(tmp_path: Path, name: str, row: int, column: int, value: str) -> Path:
-    """A copy of log ``name`` with the 1-based ``row``, ``column`` replaced by ``value``."""
+def _glitched(tmp_path: Path, name: str, rows: int | range, column: int, value: str) -> Path:
+    """A copy of log ``name`` with the 1-based ``rows`` (one or a range), ``column``
+    replaced by ``value``."""
     lines = (DATA / name).read_text().splitlines()
-    cells = lines[row - 1].split(",")
-    cells[column - 1] = value
-    lines[row - 1] = ",".join(cells)
+    for row in [rows] if isinstance(rows, int) else rows:
+        cells = lines[row - 1].split(",")
+        cells[column - 1] = value
+        lines[row - 1] = ",".join(cells)
     out = tmp_path / name
     out.write_text("\n".join(lines) + "\n")
     return out
@@ -92,17 +94,12 @@ def test_an_isolated_encoder_jump_is_a_fault_a_fast_motion_is_not() -> None:
 
 
 def test_a_block_of_faults_is_reported_as_a_blind_span(tmp_path: Path) -> None:
-    lines = (DATA / "collision_push_pose_1.csv").read_text().splitlines()
-    for row in range(301, 401):  # 100 rows, about 1 s: a sensor out
-        cells = lines[row - 1].split(",")
-        cells[14] = "1000000"
-        lines[row - 1] = ",".join(cells)
-    path = tmp_path / "block.csv"
-    path.write_text("\n".join(lines) + "\n")
+    # 100 rows of 1e6 A on joint 2, about 1 s: a sensor out
+    path = _glitched(tmp_path, "collision_push_pose_1.csv", range(301, 401), 15, "1000000")
     run = signals(CFG, MODEL, path)
     th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv")],
                    CalibrationSettings())  # fmt: skip
-    events = find_events(run, th.levels(run.qd, run.qdd, run.load), th.collision_factor)
+    events = find_events(run, run.levels(th), th.collision_factor)
     codes = {w["code"]: w["message"] for w in summarize_log(run, th, events)["warnings"]}
     assert "sensor_fault" in codes
     assert re.match(r"rows 301–400 are all faults: for 1\.\d+ s", codes["sensor_fault_span"])
@@ -111,13 +108,8 @@ def test_a_block_of_faults_is_reported_as_a_blind_span(tmp_path: Path) -> None:
 def test_after_a_block_of_faults_analyze_has_the_live_monitors_levels(tmp_path: Path) -> None:
     from sensorless.offline.replay import monitor_for
 
-    lines = (DATA / "collision_push_pose_1.csv").read_text().splitlines()
-    for row in range(301, 306):  # five rows of 1e6 A on joint 2
-        cells = lines[row - 1].split(",")
-        cells[14] = "1000000"
-        lines[row - 1] = ",".join(cells)
-    path = tmp_path / "block.csv"
-    path.write_text("\n".join(lines) + "\n")
+    # five rows of 1e6 A on joint 2
+    path = _glitched(tmp_path, "collision_push_pose_1.csv", range(301, 306), 15, "1000000")
     run = signals(CFG, MODEL, path)
     th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv"),
                                 signals(CFG, MODEL, DATA / "moving_20_02_05-20sec_12harm.csv")],

@@ -82,6 +82,8 @@ def test_a_log_beyond_the_calibrated_region_is_flagged(logs) -> None:
     assert w is not None and w["code"] == "leaves_calibrated_region"
     assert "‖q̇‖ up to 2.15" in w["message"]
     assert coverage_warning(runs[0], cov) is None  # a calibration log lies inside
-    assert np.isclose(cov["qd_norm_max"][0], np.linalg.norm(static[0].qd, axis=1).max()) or (
-        cov["qd_norm_max"][0] >= np.linalg.norm(static[0].qd, axis=1).max()
+    # the region is the largest of each feature over the calibration logs, by hand
+    assert cov["qd_norm_max"] == [max(float(np.linalg.norm(s.qd, axis=1).max()) for s in static)]
+    np.testing.assert_array_equal(
+        cov["load_max"], np.max([np.abs(s.load).max(axis=0) for s in static], axis=0)
     )
