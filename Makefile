@@ -3,13 +3,19 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# the native core is compiled by the editable install: rebuild when it changes
+NATIVE := CMakeLists.txt $(wildcard native/*/*.cpp native/include/sensorless/*.hpp native/cmake/*)
+BUILD_REQUIRES = $(PY) -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))"
 
 .PHONY: demo test lint bench clean
 
-$(STAMP): pyproject.toml
+# Build requirements go into the venv first and the build uses them (no isolation): the
+# extension is then compiled against the very Pinocchio the venv runs.
+$(STAMP): pyproject.toml $(NATIVE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[all,test]'
+	eval $(PY) -m pip install --quiet $$($(BUILD_REQUIRES))
+	$(PY) -m pip install --quiet --no-build-isolation -e '.[all,test]'
 	touch $(STAMP)
 
 demo: $(STAMP)

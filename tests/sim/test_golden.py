@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sensorless.core import native
 from sensorless.report.summary import summarize
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
@@ -20,6 +21,11 @@ CASES = {
     "paper_2r_seed0": (ROOT / "scenarios" / "paper_2r.toml", 10),
     "panda_link7": (ROOT / "scenarios" / "panda" / "panda_link7.toml", 5),
 }
+# The frozen runs used the Python observer. The native one (sensorless._native) takes
+# exp(−K Δt) from the C library, numpy's vectorized exp differs from it by 1 ulp for ~5 % of
+# arguments: the 2R run is then equal to 1e-9 (as MuJoCo's below), the Python one bit for bit.
+# (Panda: held to 1e-9 either way, MuJoCo's last bits; one run suffices.)
+RUNS = [("paper_2r_seed0", "native"), ("paper_2r_seed0", "python"), ("panda_link7", "native")]
 # f = ‖r‖: the 2R path used math.hypot, the arm path and now both np.linalg.norm (last bit)
 LAST_BIT = {"f"}
 # the RK4 plant logged τ_c at t_k; it now logs its mean over [t_{k−1}, t_k], as MuJoCo does
@@ -33,17 +39,25 @@ RENAMED = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(CASES))
+@pytest.fixture(scope="module", params=RUNS, ids=["-".join(run) for run in RUNS])
 def case(request) -> tuple[str, dict, dict[str, np.ndarray]]:
-    name = request.param
+    name, mode = request.param
     path, _ = CASES[name]
     sc = load_scenario(path)
-    res = run(sc)
-    return name, summarize(sc, res, build_model(sc)), res.log.columns()
+    with pytest.MonkeyPatch.context() as mp:
+        if mode == "python":
+            mp.setenv("SENSORLESS_NATIVE", "0")
+        elif native.unavailable_reason():
+            pytest.skip(native.unavailable_reason())
+        res = run(sc)
+        summary = summarize(sc, res, build_model(sc))
+    exact = mode == "python" or not native.module()
+    return name if exact else f"{name} (native)", summary, res.log.columns()
 
 
 def test_log_reproduced(case) -> None:
-    name, _, cols = case
+    label, _, cols = case
+    name = label.removesuffix(" (native)")
     every = CASES[name][1]
     golden = np.load(GOLDEN / f"{name}_log.npz")
     for key in golden.files:
@@ -61,7 +75,7 @@ def test_log_reproduced(case) -> None:
             assert 0 < moved < 0.05 * np.abs(old).max(), key  # it did change, and little
         elif key in LAST_BIT:
             np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
-        elif name == "panda_link7":
+        elif name == "panda_link7" or label.endswith("(native)"):
             # MuJoCo's own arithmetic changes in its last bits between releases (4.0.1 froze
             # this file; 4.1.0 differs by 1 ulp after the contact): equal to 1e-9, not bit for bit
             np.testing.assert_allclose(new, golden[key], rtol=1e-9, atol=1e-12, err_msg=key)
@@ -70,7 +84,8 @@ def test_log_reproduced(case) -> None:
 
 
 def test_summary_reproduced(case) -> None:
-    name, summary, _ = case
+    label, summary, _ = case
+    name = label.removesuffix(" (native)")
     golden = json.loads((GOLDEN / f"{name}_summary.json").read_text())
     for key, old in golden.items():
         new = summary.get(RENAMED.get(key, key))

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from sensorless.core import native
 from sensorless.core.model import FloatArray, RobotModel
-from sensorless.core.observer import check_log
+from sensorless.core.observer import check_log, native_dynamics
 
 _BLOCK_DECAY = 50.0  # max K·(block duration): exp(50) ≈ 5e21, well inside float64
 
@@ -79,7 +80,22 @@ def residual_batch(
 ) -> FloatArray:
     """Residual ``(N, n)`` [N·m] over a log: ``t`` (N,) [s], ``q``, ``qd``, ``tau`` (N, n)
     [rad, rad/s, N·m], validated as by :func:`sensorless.core.observer.run_observer`;
-    ``terms``: ``(p, α)`` of :func:`momentum_and_alpha` if the caller has them."""
+    ``terms``: ``(p, α)`` of :func:`momentum_and_alpha` if the caller has them.
+
+    With the native core (:mod:`sensorless.core.native`) the residual is the sample-by-sample
+    recursion of :class:`~sensorless.core.observer.MomentumObserver` in C++; without it,
+    the blockwise closed form above (equal to rounding)."""
     Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
+    dyn = native_dynamics(model)
+    if dyn is not None:  # the native core: the per-sample recursion of MomentumObserver
+        c = np.ascontiguousarray
+        if terms is None:
+            return dyn.residual_batch(c(Kv), c(t), c(q), c(qd), c(tau))
+        ext = native.module()
+        assert ext is not None
+        p, alpha = terms
+        return ext.residual_from_terms(
+            c(Kv), c(t), c(p, dtype=float), c(alpha, dtype=float), c(tau)
+        )
     p, alpha = momentum_and_alpha(model, q, qd) if terms is None else terms
     return residual_from_terms(t, p, alpha, tau, Kv)

@@ -28,10 +28,11 @@ forgotten with time constant ``1/K``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from sensorless.core import native
 from sensorless.core.model import (
     FloatArray,
     RobotModel,
@@ -98,6 +99,13 @@ def observer_step(
     return ObserverState(t=float(t), p=p, alpha=alpha, r=r)
 
 
+def native_dynamics(model: RobotModel) -> Any | None:
+    """The native core's dynamics of ``model`` (its ``native()``), or ``None`` when the model
+    has none or the native core is not available (:mod:`sensorless.core.native`)."""
+    get = getattr(model, "native", None)
+    return get() if callable(get) else None
+
+
 class MomentumObserver:
     """Per-sample momentum observer (eq. 5): ``reset(t, q, qd)``, then ``update(...) -> r``.
 
@@ -105,31 +113,62 @@ class MomentumObserver:
     ----------
     model : RobotModel — supplies ``M(q)`` and ``α(q, q̇)``
     K : float or (n,) array_like — diagonal gains ``K_i > 0`` [1/s]; eq. (7) bandwidths
+
+    With the native core built and a model it covers (:meth:`PinocchioModel.native`,
+    :meth:`Planar2R.native`), each sample runs in C++ with this arithmetic (the functions
+    above stay the reference); the model's dynamics are taken at :meth:`reset`.
     """
 
     def __init__(self, model: RobotModel, K: float | FloatArray) -> None:
         self.model = model
         self.K = check_positive_vector("K", K, model.n).copy()
         self.K.flags.writeable = False  # exp(−K Δt) is cached: K must not change under it
-        self.state: ObserverState | None = None
+        self._state: ObserverState | None = None
         self._phi_dt = math.nan
         self._phi = np.ones(model.n)
+        self._native: Any = None  # sensorless._native.MomentumObserver once reset
+        self._native_dyn: Any = None  # the native dynamics it runs on
+
+    @property
+    def state(self) -> ObserverState | None:
+        """The state at the last sample (``None`` before :meth:`reset`)."""
+        nat = self._native
+        if nat is not None:
+            return ObserverState(t=nat.t, p=nat.p, alpha=nat.alpha, r=nat.r)
+        return self._state
 
     def reset(self, t: float, q: FloatArray, qd: FloatArray) -> None:
         """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
         n = self.model.n
-        self.state = observer_init(
-            self.model, check_time(t), check_vector("q", q, n), check_vector("qd", qd, n)
-        )
+        t, q, qd = check_time(t), check_vector("q", q, n), check_vector("qd", qd, n)
+        dyn = native_dynamics(self.model)
+        if dyn is not None:
+            nat = self._native
+            if nat is None or self._native_dyn is not dyn:
+                ext = native.module()
+                assert ext is not None  # a native dynamics object implies the extension
+                nat = ext.MomentumObserver(dyn, np.ascontiguousarray(self.K))
+            nat.reset(t, q, qd)
+            self._native, self._native_dyn, self._state = nat, dyn, None
+            return
+        self._native = self._native_dyn = None
+        self._state = observer_init(self.model, t, q, qd)
 
     def update(self, t: float, q: FloatArray, qd: FloatArray, tau_prev: FloatArray) -> FloatArray:
         """Residual ``r`` (n,) [N·m] at time ``t`` [s].
 
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
+        nat = self._native
+        if nat is not None:
+            try:  # float64 arrays of the right shape, finite, t increasing: straight through
+                return nat.update(t, q, qd, tau_prev)
+            except (TypeError, ValueError):
+                pass  # the checks below convert the input or name what is wrong
         n = self.model.n
-        if self.state is not None and not check_time(t) > self.state.t:
-            raise ValueError(f"sample time must increase: t={t!r} after t={self.state.t!r}")
+        state = self.state
+        if state is not None and not check_time(t) > state.t:
+            raise ValueError(f"sample time must increase: t={t!r} after t={state.t!r}")
         r = self.step(
             t, as_vector("q", q, n), as_vector("qd", qd, n), as_vector("tau_prev", tau_prev, n)
         )
@@ -139,13 +178,16 @@ class MomentumObserver:
         """:meth:`update` for inputs the caller has validated (each a finite float64 array of
         shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once.
         Returns the state's residual array itself: the caller must not modify it."""
-        if self.state is None:
+        nat = self._native
+        if nat is not None:
+            return nat.update(t, q, qd, tau_prev)
+        if self._state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
-        dt = t - self.state.t
+        dt = t - self._state.t
         if dt != self._phi_dt:  # exp(−K Δt) is recomputed only when the sample time changes
             self._phi_dt, self._phi = dt, np.exp(-self.K * dt)
-        self.state = observer_step(self.model, self.K, self.state, t, q, qd, tau_prev, self._phi)
-        return self.state.r
+        self._state = observer_step(self.model, self.K, self._state, t, q, qd, tau_prev, self._phi)
+        return self._state.r
 
 
 def check_log(
@@ -189,7 +231,8 @@ def run_observer(
     qd: FloatArray,
     tau: FloatArray,
 ) -> FloatArray:
-    """Residual over a recorded log, with the same arithmetic as :class:`MomentumObserver`.
+    """Residual over a recorded log, with the same arithmetic as :class:`MomentumObserver`
+    (native when it is: equal to its ``update`` bit for bit, either way).
 
     Parameters
     ----------
@@ -203,6 +246,10 @@ def run_observer(
     r : (N, n) ndarray — residual [N·m], ``r[0] = 0``
     """
     Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
+    dyn = native_dynamics(model)
+    if dyn is not None:  # the native observer, sample by sample: equal to update() bit for bit
+        c = np.ascontiguousarray
+        return dyn.residual_batch(c(Kv), c(t), c(q), c(qd), c(tau))
     n = model.n
     r = np.zeros((t.size, n))
     state = observer_init(model, t[0], q[0], qd[0])

@@ -8,6 +8,10 @@ What the observer needs, without numerical differentiation:
   ``pin.computeCoriolisMatrix`` and ``pin.computeGeneralizedGravity``, plus the joint
   friction torque when a friction model is given (it enters ``ṗ`` like ``α``).
 
+These Pinocchio calls are the reference. :meth:`PinocchioModel.native` gives the same terms
+from the native core (one O(n) Newton–Euler pass, no n×n matrix; ``core.native``), which the
+observer and the batch residual use when it is built.
+
 Joints can be locked at a reference value (e.g. gripper fingers): the reduced model is
 ``pin.buildReducedModel`` and every array here is in the reduced (unlocked) joint space.
 Units: SI (rad, m, kg, N·m).
@@ -25,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from sensorless.core import native
 from sensorless.core.model import FloatArray, check_scalar
 from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
@@ -190,10 +195,7 @@ class PinocchioModel:
             if arm.shape != (n,) or np.any(~(arm >= 0)):
                 raise ValueError(f"armature must be {n} values >= 0 kg·m², got {arm.tolist()}")
             self.model.armature = arm
-        if friction is not None and len(friction.viscous) != n:
-            raise ValueError(
-                f"friction must have {n} entries (unlocked joints), got {len(friction.viscous)}"
-            )
+        self._native: Any = None
         self.friction = friction
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
@@ -219,6 +221,21 @@ class PinocchioModel:
     def n(self) -> int:
         """Number of (unlocked) joints."""
         return int(self.model.nv)
+
+    @property
+    def friction(self) -> JointFriction | None:
+        """The joint friction folded into :meth:`alpha` (``None``: none)."""
+        return self._friction
+
+    @friction.setter
+    def friction(self, friction: JointFriction | None) -> None:
+        n = self.model.nv
+        if friction is not None and len(friction.viscous) != n:
+            raise ValueError(
+                f"friction must have {n} entries (unlocked joints), got {len(friction.viscous)}"
+            )
+        self._friction = friction
+        self._native = None  # the native terms carry the friction: rebuild them
 
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(n, n)`` [kg·m²] (crba, armature included)."""
@@ -280,6 +297,7 @@ class PinocchioModel:
             self.model.inertias[jid] = inertia
         self.data = self.model.createData()
         self._m0 = None
+        self._native = None
         problem = self._mass_matrix_problem()
         if problem:
             for jid, inertia in old.items():  # leave the model as it was
@@ -346,6 +364,36 @@ class PinocchioModel:
             self._m0 = (m0, m0.createData())
         return self._m0
 
+    def native(self) -> Any | None:
+        """The native core's dynamics of this model (``sensorless._native.ArmDynamics``:
+        ``terms(q, qd) -> (p, α, g)`` with friction, and the batch calls), built once per
+        model state (a new inertia or payload rebuilds it); ``None`` when the native core is
+        not available (:func:`sensorless.core.native.unavailable_reason`), was built
+        against another Pinocchio than the one loaded, or does not cover a joint of the model
+        (only revolute and prismatic joints; then ``native_problem`` says which)."""
+        ext = native.module()
+        if ext is None or ext.pinocchio_version != pin.__version__:
+            return None
+        if self._native is None:
+            try:
+                dyn = ext.ArmDynamics.from_serialized(self.model.saveToString())
+            except ValueError as exc:  # a joint the native pass does not cover: Python path
+                self._native = exc
+                return None
+            f = self.friction
+            if f is not None:
+                dyn.set_friction(
+                    list(f.viscous), list(f.coulomb), list(f.offset), f.smooth_velocity,
+                    list(f.load), list(f.scale),
+                )  # fmt: skip
+            self._native = dyn
+        return None if isinstance(self._native, ValueError) else self._native
+
+    @property
+    def native_problem(self) -> str:
+        """Why :meth:`native` gave ``None`` for this model's joints ("" otherwise)."""
+        return str(self._native) if isinstance(self._native, ValueError) else ""
+
     def momentum_and_alpha_batch(
         self, q: FloatArray, qd: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
@@ -359,7 +407,12 @@ class PinocchioModel:
         """``p = M q̇`` [N·m·s] and ``α`` [N·m], each ``(N, n)``, for ``q``, ``qd`` ``(N, n)``:
         the Pinocchio calls of :meth:`M` and :meth:`alpha` in one tight loop, friction
         added for all samples at once; and the gravity torque ``g(q)`` ``(N, n)`` [N·m] the
-        loop computes on the way."""
+        loop computes on the way. The native core's pass when it is built."""
+        dyn = self.native()
+        if dyn is not None:
+            q = np.ascontiguousarray(q, dtype=float)
+            qd = np.ascontiguousarray(qd, dtype=float)
+            return tuple(dyn.terms_batch(q, qd))
         m, d = self.model, self.data
         m0, d0 = self.without_gravity()
         rnea, coriolis = pin.rnea, pin.computeCoriolisMatrix

@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from sensorless.core import native
 from sensorless.core.model import FloatArray, check_scalar
 
 
@@ -71,6 +73,18 @@ class Planar2R:
         self._delta = p.I2 + p.m2 * p.h2**2
         self._g1 = p.g0 * (p.m1 * p.h1 + p.m2 * p.l1)
         self._g2 = p.g0 * p.m2 * p.h2
+        self._native: Any = None
+
+    def native(self) -> Any | None:
+        """The native core's closed form of this arm (same formulas, same order; see
+        :mod:`sensorless.core.native`), or ``None`` when it is not available."""
+        ext = native.module()
+        if ext is None:
+            return None
+        if self._native is None:
+            p = self.params
+            self._native = ext.Planar2R(p.m1, p.m2, p.l1, p.l2, p.I1, p.I2, p.h1, p.h2, p.g0)
+        return self._native
 
     @property
     def link_lengths(self) -> tuple[float, float]:

@@ -1,0 +1,204 @@
+// Python bindings of the native core (nanobind): `sensorless._native`. The Python classes in
+// `sensorless.core` keep their names and validation and call these when present; inputs here
+// must already be float64, C-contiguous, of the right shape (TypeError or ValueError if not).
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <cstring>
+
+#include "sensorless/sensorless.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using sensorless::Dynamics;
+
+namespace {
+
+using Vec = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Mat = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using OutVec = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Array1 = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
+using Array2 = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
+
+const double* vec(const char* name, const Vec& a, std::size_t n) {
+  if (a.shape(0) != n)
+    throw sensorless::InputError(std::string(name) + " must have shape (" + std::to_string(n) +
+                                 ",), got (" + std::to_string(a.shape(0)) + ",)");
+  return a.data();
+}
+
+const double* mat(const char* name, const Mat& a, std::size_t N, std::size_t n) {
+  if (a.shape(0) != N || a.shape(1) != n)
+    throw sensorless::InputError(std::string(name) + " must have shape (" + std::to_string(N) +
+                                 ", " + std::to_string(n) + ")");
+  return a.data();
+}
+
+// A new numpy array owning `size` doubles (freed with the array).
+template <class Array>
+Array new_array(std::initializer_list<std::size_t> shape, double** data) {
+  std::size_t size = 1;
+  for (auto s : shape) size *= s;
+  auto* buf = new double[size > 0 ? size : 1];
+  nb::capsule owner(buf, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  *data = buf;
+  return Array(buf, shape.size(), shape.begin(), owner);
+}
+
+Array1 copy_vec(const double* x, std::size_t n) {
+  double* out;
+  auto a = new_array<Array1>({n}, &out);
+  std::memcpy(out, x, n * sizeof(double));
+  return a;
+}
+
+}  // namespace
+
+NB_MODULE(_native, m) {
+  // Model objects cached by Python models that live in module globals are still alive when
+  // the interpreter tears nanobind down: that is not a leak of the bindings.
+  nb::set_leak_warnings(false);
+  m.doc() = "Native core of sensorless: O(n) momentum terms, momentum observer, batch residual";
+  m.attr("__version__") = sensorless::version();
+  m.attr("pinocchio_version") = sensorless::pinocchio_version();
+
+  m.def(
+      "residual_from_terms",
+      [](const Vec& K, const Vec& t, const Mat& p, const Mat& alpha, const Mat& tau) {
+        const std::size_t N = t.shape(0), n = K.shape(0);
+        std::vector<double> Kv(K.data(), K.data() + n);
+        const double *pp = mat("p", p, N, n), *ap = mat("alpha", alpha, N, n),
+                     *tp = mat("tau", tau, N, n);
+        double* r;
+        auto R = new_array<Array2>({N, n}, &r);
+        {
+          nb::gil_scoped_release release;
+          sensorless::residual_from_terms(Kv, N, n, t.data(), pp, ap, tp, r);
+        }
+        return R;
+      },
+      "K"_a, "t"_a, "p"_a, "alpha"_a, "tau"_a, "residual (N, n) [N·m] from p, alpha (N, n)");
+
+  nb::class_<Dynamics>(m, "Dynamics")
+      .def_prop_ro("n", &Dynamics::n)
+      .def(
+          "terms",
+          [](Dynamics& d, const Vec& q, const Vec& qd) {
+            const std::size_t n = d.n();
+            double *p, *a, *g;
+            auto P = new_array<Array1>({n}, &p);
+            auto A = new_array<Array1>({n}, &a);
+            auto G = new_array<Array1>({n}, &g);
+            d.terms(vec("q", q, n), vec("qd", qd, n), p, a, g);
+            return nb::make_tuple(P, A, G);
+          },
+          "q"_a, "qd"_a, "(p, alpha, g), each (n,): M(q) q̇ [N·m·s], g − Cᵀq̇ (+ friction), g(q)")
+      .def(
+          "terms_batch",
+          [](Dynamics& d, const Mat& q, const Mat& qd) {
+            const std::size_t n = d.n(), N = q.shape(0);
+            const double* qp = mat("q", q, N, n);
+            const double* vp = mat("qd", qd, N, n);
+            double *p, *a, *g;
+            auto P = new_array<Array2>({N, n}, &p);
+            auto A = new_array<Array2>({N, n}, &a);
+            auto G = new_array<Array2>({N, n}, &g);
+            {
+              nb::gil_scoped_release release;
+              sensorless::terms_batch(d, N, qp, vp, p, a, g);
+            }
+            return nb::make_tuple(P, A, G);
+          },
+          "q"_a, "qd"_a, "(p, alpha, g), each (N, n), for q, qd (N, n)")
+      .def(
+          "residual_batch",
+          [](Dynamics& d, const Vec& K, const Vec& t, const Mat& q, const Mat& qd,
+             const Mat& tau) {
+            const std::size_t n = d.n(), N = t.shape(0);
+            std::vector<double> Kv(vec("K", K, n), vec("K", K, n) + n);
+            const double *qp = mat("q", q, N, n), *vp = mat("qd", qd, N, n),
+                         *tp = mat("tau", tau, N, n);
+            double* r;
+            auto R = new_array<Array2>({N, n}, &r);
+            {
+              nb::gil_scoped_release release;
+              sensorless::residual_batch(d, Kv, N, t.data(), qp, vp, tp, r);
+            }
+            return R;
+          },
+          "K"_a, "t"_a, "q"_a, "qd"_a, "tau"_a, "residual (N, n) [N·m] over a log, r[0] = 0");
+
+  nb::class_<sensorless::ArmDynamics, Dynamics>(m, "ArmDynamics")
+      .def_static("from_serialized", &sensorless::ArmDynamics::from_serialized, "model_text"_a)
+      .def_static("from_urdf", &sensorless::ArmDynamics::from_urdf, "path"_a,
+                  "gravity"_a = std::vector<double>{0.0, 0.0, -9.81})
+      .def(
+          "set_friction",
+          [](sensorless::ArmDynamics& d, std::vector<double> viscous, std::vector<double> coulomb,
+             std::vector<double> offset, double smooth_velocity, std::vector<double> load,
+             std::vector<double> scale) {
+            d.set_friction({std::move(viscous), std::move(coulomb), std::move(offset),
+                            smooth_velocity, std::move(load), std::move(scale)});
+          },
+          "viscous"_a, "coulomb"_a, "offset"_a, "smooth_velocity"_a, "load"_a, "scale"_a)
+      .def_prop_ro("joint_names", &sensorless::ArmDynamics::joint_names)
+      .def("serialized", &sensorless::ArmDynamics::serialized);
+
+  nb::class_<sensorless::Planar2R, Dynamics>(m, "Planar2R")
+      .def(
+          "__init__",
+          [](sensorless::Planar2R* self, double m1, double m2, double l1, double l2, double I1,
+             double I2, double h1, double h2, double g0) {
+            new (self) sensorless::Planar2R({m1, m2, l1, l2, I1, I2, h1, h2, g0});
+          },
+          "m1"_a, "m2"_a, "l1"_a, "l2"_a, "I1"_a, "I2"_a, "h1"_a, "h2"_a, "g0"_a);
+
+  nb::class_<sensorless::MomentumObserver>(m, "MomentumObserver")
+      .def(
+          "__init__",
+          [](sensorless::MomentumObserver* self, Dynamics& model, const Vec& K) {
+            const double* k = vec("K", K, model.n());
+            new (self) sensorless::MomentumObserver(model, {k, k + model.n()});
+          },
+          "model"_a, "K"_a, nb::keep_alive<1, 2>())
+      .def(
+          "reset",
+          [](sensorless::MomentumObserver& o, double t, const Vec& q, const Vec& qd) {
+            o.reset(t, vec("q", q, o.n()), vec("qd", qd, o.n()));
+          },
+          "t"_a, "q"_a, "qd"_a)
+      .def(
+          "update",
+          [](sensorless::MomentumObserver& o, double t, const Vec& q, const Vec& qd,
+             const Vec& tau_prev) {
+            const std::size_t n = o.n();
+            return copy_vec(
+                o.update(t, vec("q", q, n), vec("qd", qd, n), vec("tau_prev", tau_prev, n)), n);
+          },
+          "t"_a, "q"_a, "qd"_a, "tau_prev"_a, "residual (n,) [N·m], a new array")
+      .def(
+          "update_into",
+          [](sensorless::MomentumObserver& o, double t, const Vec& q, const Vec& qd,
+             const Vec& tau_prev, OutVec out) {
+            const std::size_t n = o.n();
+            if (out.shape(0) != n) throw sensorless::InputError("out must have shape (n,)");
+            const double* r =
+                o.update(t, vec("q", q, n), vec("qd", qd, n), vec("tau_prev", tau_prev, n));
+            std::memcpy(out.data(), r, n * sizeof(double));
+          },
+          "t"_a, "q"_a, "qd"_a, "tau_prev"_a, "out"_a, "residual written into out (n,)")
+      .def_prop_ro("started", &sensorless::MomentumObserver::started)
+      .def_prop_ro("t", &sensorless::MomentumObserver::t)
+      // copies of the state (new arrays: not views of the observer's buffers)
+      .def_prop_ro("r", [](const sensorless::MomentumObserver& o) { return copy_vec(o.r(), o.n()); },
+                   nb::rv_policy::move)
+      .def_prop_ro("p", [](const sensorless::MomentumObserver& o) { return copy_vec(o.p(), o.n()); },
+                   nb::rv_policy::move)
+      .def_prop_ro(
+          "alpha", [](const sensorless::MomentumObserver& o) { return copy_vec(o.alpha(), o.n()); },
+          nb::rv_policy::move)
+      .def_prop_ro("g", [](const sensorless::MomentumObserver& o) { return copy_vec(o.g(), o.n()); },
+                   nb::rv_policy::move);
+}

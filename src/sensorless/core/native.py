@@ -1,0 +1,42 @@
+"""The native core (C++, ``sensorless._native``), used by the Python API when it is built.
+
+``pip install`` compiles it (scikit-build-core, nanobind) against the Pinocchio C++ library
+of the ``pin`` wheel: an O(n) pass for ``p = M q̇``, ``Cᵀq̇`` and ``g`` (see
+``native/src/arm_dynamics.cpp``), the observer step and the batch residual, with the Python
+arithmetic. The Python code stays the readable reference and the test oracle; it is used
+when the extension is missing, when ``SENSORLESS_NATIVE=0`` is set, or for a model the
+native core does not cover (:func:`unavailable_reason` says why).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+try:  # the compiled extension; absent in a source tree that was never built
+    import sensorless._native as _ext
+
+    _IMPORT_ERROR = ""
+except ImportError as exc:  # pragma: no cover - depends on the build
+    _ext = None
+    _IMPORT_ERROR = f"the extension sensorless._native did not load: {exc}"
+
+
+def unavailable_reason() -> str:
+    """Why the native core is not used ("" when it is)."""
+    if os.environ.get("SENSORLESS_NATIVE", "1") == "0":
+        return "SENSORLESS_NATIVE=0 is set"
+    return _IMPORT_ERROR
+
+
+def module() -> Any | None:
+    """The extension module, or None when :func:`unavailable_reason` is not empty."""
+    return None if unavailable_reason() else _ext
+
+
+def cmake_dir() -> str:
+    """The folder of ``sensorlessConfig.cmake``, for a C++ build's ``-Dsensorless_DIR=``
+    (``find_package(sensorless)``); ``RuntimeError`` if the native core is not built."""
+    if _ext is None or _ext.__file__ is None:
+        raise RuntimeError(_IMPORT_ERROR or "the native core is not built")
+    return os.path.join(os.path.dirname(_ext.__file__), "lib", "cmake", "sensorless")

@@ -1,0 +1,267 @@
+"""The native core (``sensorless._native``) against independent references.
+
+* The O(n) pass for ``p``, ``Cᵀq̇`` and ``g`` against Pinocchio's ``crba``, Coriolis matrix
+  and generalized gravity, and ``Cᵀq̇`` against the derivative of the kinetic energy
+  ``∂T/∂q`` (Pinocchio's ``computeKineticEnergy``, 8th-order central differences), to
+  1e-12, on the Panda, the UR10e (identified links, armature, payload, load-dependent
+  friction), the 2R and a tree with unaligned revolute and prismatic joints.
+* The native observer, detectors' inputs and batch residual against the Python reference
+  (``SENSORLESS_NATIVE=0``): equal to 1e-12 N·m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sensorless.core import native
+from sensorless.core.batch import residual_batch
+from sensorless.core.observer import MomentumObserver, run_observer
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.core.planar2r import Planar2R
+from sensorless.offline.robot import load_robot
+from sensorless.robots import example_robot_data_urdf
+
+pytestmark = pytest.mark.skipif(
+    native.module() is None, reason=f"native core not built: {native.unavailable_reason()}"
+)
+ROOT = Path(__file__).resolve().parents[2]
+FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+# 8th-order central difference of a smooth function: weights for ±1..±4 steps
+FD8 = np.array([4 / 5, -1 / 5, 4 / 105, -1 / 280])
+
+
+def panda() -> PinocchioModel:
+    return PinocchioModel(example_robot_data_urdf("panda_description/urdf/panda.urdf"), FINGERS)
+
+
+def ur10e() -> PinocchioModel:
+    model = load_robot(ROOT / "examples" / "ur10e" / "robot.toml").build_model()
+    assert model.friction is not None  # identified: viscous, Coulomb, offset
+    # with a load term and a scale as well, the friction model's every part
+    model.friction = dataclasses.replace(model.friction, load=(0.02,) * 6, scale=(1.1,) * 6)
+    model.add_payload("wrist_3_link", 2.5, [0.01, -0.02, 0.08], [0.01, 0, 0, 0.012, 0, 0.008])
+    return model
+
+
+def tree() -> pin.Model:
+    """A tree: an unaligned revolute base, a prismatic (x) and a prismatic (unaligned) branch,
+    an RY joint on one branch; random inertias and placements."""
+    rng = np.random.default_rng(7)
+    model = pin.Model()
+
+    def body(parent: int, joint: object, name: str) -> int:
+        placement = pin.SE3(pin.exp3(rng.normal(0, 0.7, 3)), rng.normal(0, 0.3, 3))
+        jid = model.addJoint(parent, joint, placement, name)
+        inertia = pin.Inertia(
+            rng.uniform(0.5, 3.0),
+            rng.normal(0, 0.1, 3),
+            np.diag(rng.uniform(0.01, 0.05, 3)),
+        )
+        model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
+        return jid
+
+    axis = rng.normal(size=3)
+    base = body(0, pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis)), "j1")
+    a = body(base, pin.JointModelPX(), "j2")
+    body(a, pin.JointModelRY(), "j3")
+    axis = rng.normal(size=3)
+    body(base, pin.JointModelPrismaticUnaligned(axis / np.linalg.norm(axis)), "j4")
+    model.armature = np.array([0.1, 0.0, 0.05, 0.2])
+    return model
+
+
+def reference_terms(model: pin.Model, q: np.ndarray, qd: np.ndarray) -> tuple:
+    """(p, Cᵀq̇, g) from Pinocchio's matrices: crba, the Coriolis matrix, gravity."""
+    data = model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    C = pin.computeCoriolisMatrix(model, data, q, qd).copy()
+    return M @ qd, C.T @ qd, pin.computeGeneralizedGravity(model, data, q).copy()
+
+
+def dT_dq(model: pin.Model, q: np.ndarray, qd: np.ndarray, h: float = 0.02) -> np.ndarray:
+    """∂T/∂q by 8th-order central differences of Pinocchio's kinetic energy."""
+    data = model.createData()
+    out = np.zeros(model.nv)
+    for i in range(model.nv):
+        for k, w in enumerate(FD8, start=1):
+            e = np.zeros(model.nv)
+            e[i] = k * h
+            up = pin.computeKineticEnergy(model, data, q + e, qd)
+            down = pin.computeKineticEnergy(model, data, q - e, qd)
+            out[i] += w * (up - down) / h
+    return out
+
+
+def ext_dynamics(model: pin.Model):
+    ext = native.module()
+    assert ext is not None
+    return ext.ArmDynamics.from_serialized(model.saveToString())
+
+
+@pytest.mark.parametrize("name", ["panda", "ur10e", "tree"])
+def test_terms_match_crba_coriolis_gravity_and_dT_dq(name: str) -> None:
+    if name == "tree":
+        pm, friction = tree(), None
+        dyn = ext_dynamics(pm)
+    else:
+        arm = panda() if name == "panda" else ur10e()
+        pm, friction = arm.model, arm.friction
+        dyn = ext_dynamics(pm)  # rigid body only: friction checked below
+    rng = np.random.default_rng(1)
+    lo, hi = -2.5, 2.5
+    for _ in range(20):
+        q = rng.uniform(lo, hi, pm.nv)
+        qd = rng.uniform(-3.0, 3.0, pm.nv)
+        p, alpha, g = dyn.terms(q, qd)
+        p_ref, ctq_ref, g_ref = reference_terms(pm, q, qd)
+        scale = 1.0 + np.abs(p_ref).max()
+        np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(g, g_ref, rtol=0, atol=1e-12 * (1.0 + np.abs(g_ref).max()))
+        ctq = g - alpha  # α = g − Cᵀq̇
+        tol = 1e-12 * (1.0 + np.abs(ctq_ref).max())
+        np.testing.assert_allclose(ctq, ctq_ref, rtol=0, atol=tol)
+    # Cᵀq̇ = ∂T/∂q, by differences of the kinetic energy alone (no Coriolis matrix)
+    for _ in range(3):
+        q = rng.uniform(lo, hi, pm.nv)
+        qd = rng.uniform(-3.0, 3.0, pm.nv)
+        p, alpha, g = dyn.terms(q, qd)
+        fd = dT_dq(pm, q, qd)
+        np.testing.assert_allclose(g - alpha, fd, rtol=0, atol=1e-12 * (1 + np.abs(fd).max()))
+    if friction is not None:  # the model's own terms: friction with its load term
+        arm_dyn = arm.native()
+        q = rng.uniform(lo, hi, pm.nv)
+        qd = rng.uniform(-0.05, 0.05, pm.nv)  # inside the smooth sign's band
+        p, alpha, g = arm_dyn.terms(q, qd)
+        np.testing.assert_allclose(alpha, arm.alpha(q, qd), rtol=0, atol=1e-12 * 100)
+        np.testing.assert_allclose(p, arm.M(q) @ qd, rtol=0, atol=1e-12 * 10)
+
+
+def test_planar2r_closed_form_is_the_python_one_bit_for_bit(model: Planar2R) -> None:
+    dyn = model.native()
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        q, qd = rng.normal(0, 2, 2), rng.normal(0, 3, 2)
+        p, alpha, g = dyn.terms(q, qd)
+        np.testing.assert_array_equal(p, model.momentum(q, qd))
+        np.testing.assert_array_equal(alpha, model.alpha(q, qd))
+        np.testing.assert_array_equal(g, model.g(q))
+
+
+def logs(n: int, N: int = 3000, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """A smooth motion with non-uniform sample times and noisy torques."""
+    rng = np.random.default_rng(seed)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5e-3, 1.5e-3, N - 1))])
+    w = rng.uniform(0.5, 2.0, n)
+    q = 0.8 * np.sin(np.outer(t, w) + rng.uniform(0, 6, n))
+    qd = 0.8 * w * np.cos(np.outer(t, w) + rng.uniform(0, 6, n))
+    tau = rng.normal(0, 5.0, (N, n))
+    return t, q, qd, tau
+
+
+def python_residual(model, K, t, q, qd, tau, monkeypatch) -> np.ndarray:
+    with monkeypatch.context() as mp:
+        mp.setenv("SENSORLESS_NATIVE", "0")
+        obs = MomentumObserver(model, K)
+        obs.reset(t[0], q[0], qd[0])
+        assert obs._native is None  # the Python path really ran
+        rows = [obs.update(t[k], q[k], qd[k], tau[k - 1]) for k in range(1, len(t))]
+        return np.vstack([np.zeros(model.n), *rows])
+
+
+@pytest.mark.parametrize("name", ["2r", "panda", "ur10e"])
+def test_observer_and_batch_equal_the_python_reference(name, model, monkeypatch) -> None:
+    arm = model if name == "2r" else panda() if name == "panda" else ur10e()
+    K = np.linspace(20.0, 60.0, arm.n)
+    t, q, qd, tau = logs(arm.n)
+    ref = python_residual(arm, K, t, q, qd, tau, monkeypatch)
+    obs = MomentumObserver(arm, K)
+    obs.reset(t[0], q[0], qd[0])
+    assert obs._native is not None
+    online = np.vstack(
+        [np.zeros(arm.n), *[obs.update(t[k], q[k], qd[k], tau[k - 1]) for k in range(1, len(t))]]
+    )
+    np.testing.assert_allclose(online, ref, rtol=0, atol=1e-12)
+    assert np.abs(ref).max() > 1.0  # a residual that moved, not zeros on both sides
+    # the batch residual is the observer's recursion: bit for bit
+    np.testing.assert_array_equal(run_observer(arm, K, t, q, qd, tau), online)
+    np.testing.assert_array_equal(residual_batch(arm, K, t, q, qd, tau), online)
+    if name != "2r":
+        p, alpha, _ = arm.batch_terms(q, qd)
+        batch = residual_batch(arm, K, t, q, qd, tau, terms=(p, alpha))
+        np.testing.assert_array_equal(batch, online)
+    # the state, read back, is the Python one
+    state = obs.state
+    assert state is not None and state.t == t[-1]
+    with monkeypatch.context() as mp:
+        mp.setenv("SENSORLESS_NATIVE", "0")
+        np.testing.assert_allclose(state.p, arm.momentum(q[-1], qd[-1]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state.alpha, arm.alpha(q[-1], qd[-1]), rtol=0, atol=1e-12)
+
+
+def test_a_new_payload_reaches_the_native_terms() -> None:
+    arm = panda()
+    q, qd = np.full(7, 0.3), np.full(7, 0.5)
+    before = arm.native().terms(q, qd)[2]
+    arm.add_payload("panda_link7", 1.5, [0.0, 0.0, 0.1])
+    after = arm.native().terms(q, qd)[2]
+    np.testing.assert_allclose(after, arm.g(q), rtol=0, atol=1e-12 * 100)
+    assert np.abs(after - before).max() > 0.5  # 1.5 kg at the flange moves g by newton-metres
+
+
+def test_inputs_the_fast_path_cannot_take_go_through_the_python_checks(model) -> None:
+    obs = MomentumObserver(model, 50.0)
+    obs.reset(0.0, [0.1, 0.2], [0.0, 0.0])
+    r = obs.update(1e-3, [0.1, 0.2], (0.0, 0.0), np.array([0, 0]))  # lists, ints: converted
+    assert r.shape == (2,) and np.all(np.isfinite(r))
+    with pytest.raises(ValueError, match=r"q must be finite"):
+        obs.update(2e-3, np.array([np.nan, 0.2]), np.zeros(2), np.zeros(2))
+    with pytest.raises(ValueError, match=r"sample time must increase"):
+        obs.update(1e-3, np.array([0.1, 0.2]), np.zeros(2), np.zeros(2))
+    with pytest.raises(ValueError, match=r"qd must have shape \(2,\)"):
+        obs.update(2e-3, np.array([0.1, 0.2]), np.zeros(3), np.zeros(2))
+    # the rejected samples left the state alone
+    assert obs.state is not None and obs.state.t == 1e-3
+    fresh = MomentumObserver(model, 50.0)
+    with pytest.raises(RuntimeError, match=r"before reset"):
+        fresh.update(1e-3, np.zeros(2), np.zeros(2), np.zeros(2))
+
+
+def test_a_joint_outside_the_native_pass_is_refused_by_name() -> None:
+    ext = native.module()
+    helical = pin.Model()
+    jid = helical.addJoint(0, pin.JointModelHX(0.01), pin.SE3.Identity(), "screw")
+    helical.appendBodyToJoint(jid, pin.Inertia.Random(), pin.SE3.Identity())
+    with pytest.raises(ValueError, match=r"joint 'screw' .*neither revolute nor prismatic"):
+        ext.ArmDynamics.from_serialized(helical.saveToString())
+    with pytest.raises(ValueError, match=r"not a serialized Pinocchio model"):
+        ext.ArmDynamics.from_serialized("not a model")
+
+
+def test_native_dynamics_from_urdf_equal_the_python_model() -> None:
+    ext = native.module()
+    path = example_robot_data_urdf("panda_description/urdf/panda.urdf")
+    dyn = ext.ArmDynamics.from_urdf(str(path))
+    assert dyn.n == 9 and dyn.joint_names[0] == "panda_joint1"
+    full = PinocchioModel(path)
+    q, qd = np.linspace(-1, 1, 9), np.linspace(0.5, -0.5, 9)
+    p, alpha, g = dyn.terms(q, qd)
+    np.testing.assert_allclose(p, full.M(q) @ qd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(alpha, full.alpha(q, qd), rtol=0, atol=1e-11)
+    np.testing.assert_allclose(g, full.g(q), rtol=0, atol=1e-11)
+    with pytest.raises(ValueError, match=r"URDF"):
+        ext.ArmDynamics.from_urdf("/nonexistent.urdf")
+
+
+def test_friction_is_checked_natively() -> None:
+    dyn = panda().native()
+    with pytest.raises(ValueError, match=r"friction.viscous must have 7 entries"):
+        dyn.set_friction([0.1] * 6, [0.0] * 7, [0.0] * 7, 0.01, [], [])
+    with pytest.raises(ValueError, match=r"smooth_velocity must be > 0"):
+        dyn.set_friction([0.1] * 7, [0.0] * 7, [0.0] * 7, 0.0, [], [])
+    JointFriction((0.1,) * 7, (0.2,) * 7, (0.0,) * 7)  # the Python twin takes the same
