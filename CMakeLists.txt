@@ -30,11 +30,18 @@ find_package(pinocchio REQUIRED)
 # Eigen's alignment at 16 bytes, or Pinocchio's Data is freed with the wrong alignment.
 option(SENSORLESS_MARCH_NATIVE "Build the native core with -march=native" OFF)
 
+# inside the wheel the C++ package sits in the Python package's folder (site-packages/sensorless)
+if(SKBUILD)
+  set(SENSORLESS_PREFIX sensorless)
+else()
+  set(SENSORLESS_PREFIX .)
+endif()
+
 add_library(sensorless SHARED native/src/arm_dynamics.cpp native/src/observer.cpp)
 add_library(sensorless::sensorless ALIAS sensorless)
 target_include_directories(sensorless PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/native/include>
-  $<INSTALL_INTERFACE:include>)
+  $<INSTALL_INTERFACE:${SENSORLESS_PREFIX}/include>)
 target_link_libraries(sensorless PRIVATE pinocchio::pinocchio_default pinocchio::pinocchio_parsers)
 target_compile_definitions(sensorless PRIVATE SENSORLESS_VERSION="${PROJECT_VERSION}")
 # the Python arithmetic, operation by operation: no fused multiply-add contraction
@@ -53,9 +60,6 @@ if(SKBUILD)
   target_link_libraries(_native PRIVATE sensorless)
   set_target_properties(_native PROPERTIES INSTALL_RPATH "$ORIGIN/lib")
   install(TARGETS _native LIBRARY DESTINATION sensorless)
-  set(SENSORLESS_PREFIX sensorless)
-else()
-  set(SENSORLESS_PREFIX .)
 endif()
 
 include(CMakePackageConfigHelpers)
