@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # the native core is compiled by the editable install: rebuild when it changes
-NATIVE := CMakeLists.txt $(wildcard native/*/*.cpp native/include/sensorless/*.hpp native/cmake/*)
+NATIVE := CMakeLists.txt $(wildcard native/src/*.cpp native/python/*.cpp native/include/sensorless/*.hpp native/cmake/*)
 BUILD_REQUIRES = $(PY) -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))"
 
 .PHONY: demo test lint bench clean

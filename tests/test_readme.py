@@ -48,10 +48,19 @@ def test_every_python_snippet_runs() -> None:
 
 def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
     """Each ``sh`` block of the README, run by bash exactly as printed (``set -e``), in a fresh
-    folder that has the repository's ``.venv``, ``examples``, ``Makefile`` and
-    ``pyproject.toml`` and a copy of ``scenarios`` (``generate.py`` rewrites it), so that
-    every ``out/…`` the README names is made by its own commands."""
-    for name in (".venv", "examples", "Makefile", "pyproject.toml", "src"):
+    folder that has the repository's ``.venv``, ``examples``, ``Makefile``,
+    ``pyproject.toml`` and native sources (the install's inputs) and a copy of
+    ``scenarios`` (``generate.py`` rewrites it), so that every ``out/…`` the README names is
+    made by its own commands."""
+    for name in (
+        ".venv",
+        "examples",
+        "Makefile",
+        "pyproject.toml",
+        "src",
+        "CMakeLists.txt",
+        "native",
+    ):
         (tmp_path / name).symlink_to(ROOT / name)
     shutil.copytree(ROOT / "scenarios", tmp_path / "scenarios")
     blocks = _blocks("sh")

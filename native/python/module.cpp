@@ -3,10 +3,12 @@
 // must already be float64, C-contiguous, of the right shape (TypeError or ValueError if not).
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
 #include <cstring>
+#include <optional>
 
 #include "sensorless/sensorless.hpp"
 
@@ -81,6 +83,14 @@ NB_MODULE(_native, m) {
       },
       "K"_a, "t"_a, "p"_a, "alpha"_a, "tau"_a, "residual (N, n) [N·m] from p, alpha (N, n)");
 
+  m.def(
+      "isolate_link",
+      [](const Vec& r, const Vec& level) {
+        const std::size_t n = r.shape(0);
+        return sensorless::isolate_link(r.data(), vec("level", level, n), n);
+      },
+      "r"_a, "level"_a, "eq. (8): the last joint with |r_i| > level_i, 1..n, or 0");
+
   nb::class_<Dynamics>(m, "Dynamics")
       .def_prop_ro("n", &Dynamics::n)
       .def(
@@ -154,6 +164,35 @@ NB_MODULE(_native, m) {
             new (self) sensorless::Planar2R({m1, m2, l1, l2, I1, I2, h1, h2, g0});
           },
           "m1"_a, "m2"_a, "l1"_a, "l2"_a, "I1"_a, "I2"_a, "h1"_a, "h2"_a, "g0"_a);
+
+  nb::class_<sensorless::TwoLevelDetector>(m, "TwoLevelDetector")
+      .def(
+          "__init__",
+          [](sensorless::TwoLevelDetector* self, const Vec& ma, const Vec& mb, const Vec& mc,
+             const Vec& band, const Vec& md, double v_band, std::size_t hold_samples,
+             bool load_term, double collision_factor, Dynamics* model) {
+            const std::size_t n = ma.shape(0);
+            auto v = [n](const char* name, const Vec& a) {
+              const double* p = vec(name, a, n);
+              return std::vector<double>(p, p + n);
+            };
+            new (self) sensorless::TwoLevelDetector(
+                {v("ma", ma), v("mb", mb), v("mc", mc), v("band", band), v("md", md), v_band,
+                 hold_samples, load_term, collision_factor},
+                model);
+          },
+          "ma"_a, "mb"_a, "mc"_a, "band"_a, "md"_a, "v_band"_a, "hold_samples"_a, "load_term"_a,
+          "collision_factor"_a, "model"_a.none(), nb::keep_alive<1, 11>())
+      .def("reset", &sensorless::TwoLevelDetector::reset)
+      .def(
+          "level",
+          [](sensorless::TwoLevelDetector& d, double t, const Vec& qd, std::optional<Vec> q) {
+            const std::size_t n = d.n();
+            const double* qp = q ? vec("q", *q, n) : nullptr;
+            return copy_vec(d.level(t, vec("qd", qd, n), qp), n);
+          },
+          "t"_a, "qd"_a, "q"_a.none() = nb::none(), "lower level (n,) [N·m], a new array")
+      .def_prop_ro("t_prev", &sensorless::TwoLevelDetector::t_prev);
 
   nb::class_<sensorless::MomentumObserver>(m, "MomentumObserver")
       .def(

@@ -1,6 +1,7 @@
 // The discrete momentum observer and the 2R arm: the arithmetic of Python's
 // `sensorless.core.observer.observer_step` and `sensorless.core.planar2r.Planar2R`, operation
 // by operation in the same order, so that both agree to the last bits.
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -114,6 +115,112 @@ const double* MomentumObserver::update(double t, const double* q, const double* 
   g_.swap(g_new_);
   t_ = t;
   return r_.data();
+}
+
+// ---------------------------------------------------------------------- TwoLevelDetector
+TwoLevelDetector::TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics* model)
+    : c_(c), model_(model), n_(c.ma.size()) {
+  if (n_ == 0) throw InputError("thresholds: ma must have one entry per joint");
+  for (const auto* v : {&c_.mb, &c_.mc, &c_.band, &c_.md})
+    if (v->size() != n_)
+      throw InputError("thresholds: ma, mb, mc, band and md must have " + std::to_string(n_) +
+                       " entries each");
+  if (!(c_.v_band > 0.0 && std::isfinite(c_.v_band)))
+    throw InputError("thresholds: v_band must be finite and > 0 rad/s, got " + repr(c_.v_band));
+  if (c_.hold_samples < 1) throw InputError("thresholds: hold_samples must be >= 1");
+  if (!(c_.collision_factor >= 1.0 && std::isfinite(c_.collision_factor)))
+    throw InputError("thresholds: collision_factor must be finite and >= 1");
+  if (c_.load_term && model_ == nullptr)
+    throw InputError("thresholds with a load term need the model (for g(q))");
+  if (model_ != nullptr && model_->n() != n_)
+    throw InputError("model has " + std::to_string(model_->n()) + " joints, the thresholds " +
+                     std::to_string(n_));
+  width_ = c_.load_term ? 2 * n_ + 2 : n_ + 2;
+  block_.assign(c_.hold_samples * width_, 0.0);
+  suffix_.assign(c_.hold_samples * width_, -INFINITY);
+  prefix_.assign(width_, -INFINITY);
+  feature_.assign(width_, 0.0);
+  held_.assign(width_, 0.0);
+  level_.assign(n_, 0.0);
+  qd_prev_.assign(n_, 0.0);
+  for (auto* v : {&p_, &a_, &g_, &zero_}) v->assign(n_, 0.0);
+}
+
+void TwoLevelDetector::reset() {
+  std::fill(suffix_.begin(), suffix_.end(), -INFINITY);
+  std::fill(prefix_.begin(), prefix_.end(), -INFINITY);
+  pos_ = 0;
+  started_ = false;
+}
+
+const double* TwoLevelDetector::level(double t, const double* qd, const double* q) {
+  if (!std::isfinite(t)) throw InputError("t must be finite [s], got " + repr(t));
+  if (started_ && !(t > t_prev_))
+    throw InputError("sample time must increase: t=" + repr(t) + " after t=" + repr(t_prev_));
+  check_finite("qd", qd, n_);
+  if (c_.load_term) {
+    if (q == nullptr) throw InputError("this detector has a load term: give q");
+    check_finite("q", q, n_);
+  }
+  double* f = feature_.data();
+  double s = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) s += qd[i] * qd[i];
+  f[0] = std::sqrt(s);  // ‖q̇‖
+  s = 0.0;
+  if (started_) {
+    const double dt = t - t_prev_;
+    for (std::size_t i = 0; i < n_; ++i) {
+      const double qdd = (qd[i] - qd_prev_[i]) / dt;
+      s += qdd * qdd;
+    }
+  }
+  f[1] = std::sqrt(s);  // ‖q̈‖, 0 at the first sample
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double x = qd[i] / c_.v_band;
+    f[2 + i] = std::exp(-(x * x));  // the stiction band's weight
+  }
+  if (c_.load_term) {
+    model_->terms(q, zero_.data(), p_.data(), a_.data(), g_.data());
+    for (std::size_t i = 0; i < n_; ++i) f[n_ + 2 + i] = std::abs(g_[i]);
+  }
+  std::copy(qd, qd + n_, qd_prev_.begin());
+  t_prev_ = t;
+  started_ = true;
+  // peak hold: the van Herk / Gil-Werman blocks of Python's SlidingMax (constant work)
+  const std::size_t w = c_.hold_samples;
+  if (pos_ == w) {  // block complete: its suffix maxima serve the next w samples
+    for (std::size_t j = 0; j < width_; ++j) {
+      double m = -INFINITY;
+      for (std::size_t k = w; k-- > 0;) {
+        m = std::max(m, block_[k * width_ + j]);
+        suffix_[k * width_ + j] = m;
+      }
+    }
+    std::fill(prefix_.begin(), prefix_.end(), -INFINITY);
+    pos_ = 0;
+  }
+  const std::size_t i = pos_;
+  for (std::size_t j = 0; j < width_; ++j) {
+    block_[i * width_ + j] = f[j];
+    prefix_[j] = std::max(prefix_[j], f[j]);
+    held_[j] = i + 1 < w ? std::max(prefix_[j], suffix_[(i + 1) * width_ + j]) : prefix_[j];
+  }
+  pos_ = i + 1;
+  const double* h = held_.data();
+  for (std::size_t k = 0; k < n_; ++k) {  // the order of StateThresholds.from_held
+    double lv = c_.ma[k] + c_.mb[k] * h[0];
+    lv += c_.mc[k] * h[1];
+    lv += c_.band[k] * h[2 + k];
+    if (c_.load_term) lv = lv + c_.md[k] * h[n_ + 2 + k];
+    level_[k] = lv;
+  }
+  return level_.data();
+}
+
+int isolate_link(const double* r, const double* level, std::size_t n) {
+  for (std::size_t i = n; i-- > 0;)
+    if (std::abs(r[i]) > level[i]) return static_cast<int>(i) + 1;
+  return 0;
 }
 
 // --------------------------------------------------------------------------------- batch

@@ -265,3 +265,42 @@ def test_friction_is_checked_natively() -> None:
     with pytest.raises(ValueError, match=r"smooth_velocity must be > 0"):
         dyn.set_friction([0.1] * 7, [0.0] * 7, [0.0] * 7, 0.0, [], [])
     JointFriction((0.1,) * 7, (0.2,) * 7, (0.0,) * 7)  # the Python twin takes the same
+
+
+@pytest.mark.parametrize("load", [False, True])
+def test_two_level_detector_levels_equal_the_python_ones(load: bool, monkeypatch) -> None:
+    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+
+    arm = panda()
+    th = StateThresholds(
+        a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7,
+        d=(0.03,) * 7 if load else (), hold_samples=7, margin=1.5,
+    )  # fmt: skip
+    t, q, qd, _ = logs(7, N=400, seed=5)
+    fast = TwoLevelDetector(th, arm)
+    assert fast._native is not None
+    with monkeypatch.context() as mp:
+        mp.setenv("SENSORLESS_NATIVE", "0")
+        slow = TwoLevelDetector(th, arm)
+        assert slow._native is None
+        ref = np.array([slow.level(t[k], qd[k], q[k]).copy() for k in range(len(t))])
+    got = np.array([fast.level(t[k], qd[k], q[k]) for k in range(len(t))])
+    np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-13)
+    assert np.ptp(ref[:, 0]) > 0.1  # the levels move with the state
+    # a fault leaves the state alone; reset forgets the hold
+    from sensorless.core.faults import SensorFault
+
+    with pytest.raises(SensorFault):
+        fast.level(t[-1], qd[-1], q[-1])  # same time again
+    fast.reset()
+    np.testing.assert_allclose(fast.level(0.0, qd[0], q[0]), ref[0], rtol=1e-13, atol=1e-13)
+
+
+def test_isolation_is_eq_8() -> None:
+    from sensorless.core.detection import isolate_link
+
+    ext = native.module()
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        r, level = rng.normal(0, 1, 6), rng.uniform(0.2, 1.5, 6)
+        assert ext.isolate_link(r, level) == isolate_link(r, level)

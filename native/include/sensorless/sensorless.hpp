@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstddef>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -135,6 +136,50 @@ class MomentumObserver {
   double t_ = 0.0, phi_dt_ = -1.0;
   bool started_ = false;
 };
+
+/// State-dependent two-level collision thresholds (Python `TwoLevelDetector`): each sample,
+/// the lower (contact) level of joint i is
+///
+///   θ_i = m a_i + m b_i H‖q̇‖ + m c_i H‖q̈‖ + β F_c,i H(exp(−(q̇_i / v_band)²)) + m d_i H|g_i(q)|
+///
+/// with q̈ the backward difference of q̇ over the actual step (0 at the first sample) and H
+/// the maximum over the last `hold_samples` samples; the upper (collision) level is
+/// `collision_factor · θ`. The coefficients are `StateThresholds.coefficients()`.
+struct StateThresholdCoefficients {
+  std::vector<double> ma, mb, mc, band, md;  ///< (n) each [N·m, N·m·s/rad, N·m·s²/rad, N·m, -]
+  double v_band = 0.05;                       ///< [rad/s], > 0
+  std::size_t hold_samples = 30;              ///< >= 1
+  bool load_term = false;                     ///< the m d H|g| term (then give a model)
+  double collision_factor = 2.0;              ///< >= 1
+};
+
+class TwoLevelDetector {
+ public:
+  /// `model` (for g(q)) is needed with a load term and must then outlive the detector.
+  explicit TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics* model = nullptr);
+  std::size_t n() const { return n_; }
+  double collision_factor() const { return c_.collision_factor; }
+  /// Forget the peak hold and the previous sample.
+  void reset();
+  /// Lower level (n) [N·m] at time `t` [s] from `qd` [rad/s] and `q` [rad] (read only with a
+  /// load term). Throws InputError, state unchanged, on a non-finite value or a time that
+  /// does not increase. The pointer stays valid until the next call.
+  const double* level(double t, const double* qd, const double* q);
+  /// Time of the previous sample [s], NaN before the first.
+  double t_prev() const { return started_ ? t_prev_ : std::numeric_limits<double>::quiet_NaN(); }
+
+ private:
+  StateThresholdCoefficients c_;
+  Dynamics* model_;
+  std::size_t n_, width_, pos_ = 0;
+  std::vector<double> block_, suffix_, prefix_, feature_, held_, level_, qd_prev_;
+  std::vector<double> p_, a_, g_, zero_;  // the model's terms, for g(q)
+  double t_prev_ = 0.0;
+  bool started_ = false;
+};
+
+/// eq. (8): the collided link is the last joint whose |r_i| exceeds its level: 1…n, or 0.
+int isolate_link(const double* r, const double* level, std::size_t n);
 
 /// Residual over a recorded log, sample by sample with MomentumObserver's arithmetic:
 /// `t` (N) [s] strictly increasing, `q`, `qd`, `tau` (N × n, row-major) [rad, rad/s, N·m],

@@ -30,12 +30,15 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from sensorless.core import native
 from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, RobotModel, as_shaped
+from sensorless.core.observer import native_dynamics
 
 MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
 
@@ -246,6 +249,21 @@ class TwoLevelDetector:
         self._prev: tuple[float, FloatArray] | None = None
         self._zero = np.zeros(th.n)
         self._owner: weakref.ref[object] | None = None
+        self._native = self._native_twin(self.model)
+
+    def _native_twin(self, model: RobotModel | None) -> Any:
+        """The native core's detector with these coefficients (``None`` without it, or when
+        the load term's model has no native dynamics): same levels, to rounding."""
+        ext = native.module()
+        dyn = native_dynamics(model) if model is not None else None
+        if ext is None or (model is not None and dyn is None):
+            return None
+        th = self.thresholds
+        c = np.ascontiguousarray
+        return ext.TwoLevelDetector(
+            c(self._ma), c(self._mb), c(self._mc), c(self._band), c(self._md), float(th.v_band),
+            th.hold_samples, model is not None, float(th.collision_factor), dyn,
+        )  # fmt: skip
 
     @property
     def n(self) -> int:
@@ -261,6 +279,14 @@ class TwoLevelDetector:
         """Forget the peak-hold history and the previous sample."""
         self._hold.reset()
         self._prev = None
+        self._native = self._native_twin(self.model)  # the model as it is now
+
+    def _t_prev(self) -> float | None:
+        """Time of the previous sample [s] (``None`` before the first)."""
+        if self._native is not None:
+            t = self._native.t_prev
+            return None if math.isnan(t) else float(t)
+        return self._prev[0] if self._prev else None
 
     def claim(self, owner: object) -> None:
         """Bind to one monitor: a second one would reset and then share the peak hold (one
@@ -286,8 +312,7 @@ class TwoLevelDetector:
                 raise ValueError("this detector has a load term: give q")
             q = as_shaped("q", q, th.n)
         fault = sample_fault(
-            t, self._prev[0] if self._prev else None, self._zero if q is None else q, qd,
-            self._zero, None,
+            t, self._t_prev(), self._zero if q is None else q, qd, self._zero, None,
         )  # fmt: skip
         if fault is not None:
             raise SensorFault(fault)
@@ -295,6 +320,8 @@ class TwoLevelDetector:
 
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
+        if self._native is not None:
+            return self._native.level(t, qd, q)
         th = self.thresholds
         n = th.n
         f = self._features
