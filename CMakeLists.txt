@@ -17,7 +17,7 @@ endif()
 
 # Pinocchio and its dependencies (Eigen from cmeel-eigen, Boost, urdfdom, coal) live under
 # `python -m cmeel cmake`; scikit-build-core runs CMake with the build environment's Python.
-find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
 if(NOT CMEEL_PREFIX)
   execute_process(
     COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
@@ -57,7 +57,7 @@ if(SKBUILD)
 
   find_package(nanobind CONFIG REQUIRED)
   nanobind_add_module(_native NB_STATIC native/python/module.cpp)
-  target_link_libraries(_native PRIVATE sensorless)
+  target_link_libraries(_native PRIVATE sensorless Python::NumPy)
   set_target_properties(_native PROPERTIES INSTALL_RPATH "$ORIGIN/lib")
   install(TARGETS _native LIBRARY DESTINATION sensorless)
 endif()

@@ -27,11 +27,12 @@ test: $(STAMP)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest
 
+# out/bench.json: the native core's figures with their baselines (bench_native.py); then what
+# bounds the closed loops and the live monitor, part by part
 bench: $(STAMP)
+	$(PY) benchmarks/bench_native.py
 	$(PY) benchmarks/bench_paper_2r.py
-	$(PY) benchmarks/bench_observer_panda.py
 	$(PY) benchmarks/bench_mujoco_panda.py
-	$(PY) benchmarks/bench_offline_ur10e.py
 	$(PY) benchmarks/bench_monitor_ur10e.py
 
 clean:

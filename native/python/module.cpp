@@ -10,6 +10,12 @@
 #include <cstring>
 #include <optional>
 
+// The per-sample calls take and return numpy arrays through the NumPy C API: a type and
+// layout check and PyArray_SimpleNew cost tens of nanoseconds, nanobind's generic ndarray
+// import and export some hundreds — more than the 2R's whole update.
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
 #include "sensorless/sensorless.hpp"
 
 namespace nb = nanobind;
@@ -20,8 +26,6 @@ namespace {
 
 using Vec = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Mat = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using OutVec = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-using Array1 = nb::ndarray<nb::numpy, double, nb::ndim<1>>;
 using Array2 = nb::ndarray<nb::numpy, double, nb::ndim<2>>;
 
 const double* vec(const char* name, const Vec& a, std::size_t n) {
@@ -49,11 +53,27 @@ Array new_array(std::initializer_list<std::size_t> shape, double** data) {
   return Array(buf, shape.size(), shape.begin(), owner);
 }
 
-Array1 copy_vec(const double* x, std::size_t n) {
-  double* out;
-  auto a = new_array<Array1>({n}, &out);
-  std::memcpy(out, x, n * sizeof(double));
-  return a;
+// A new numpy float64 array of shape (n,) holding x.
+nb::object copy_vec(const double* x, std::size_t n) {
+  npy_intp dims[1] = {static_cast<npy_intp>(n)};
+  PyObject* a = PyArray_SimpleNew(1, dims, NPY_DOUBLE);
+  if (a == nullptr) throw nb::python_error();
+  std::memcpy(PyArray_DATA(reinterpret_cast<PyArrayObject*>(a)), x, n * sizeof(double));
+  return nb::steal(a);
+}
+
+// The data of `o` if it is a numpy float64 C-contiguous array of shape (n,); else TypeError
+// (the Python API then converts the argument or names what is wrong with it).
+const double* sample(const char* name, nb::handle o, std::size_t n) {
+  PyObject* p = o.ptr();
+  if (PyArray_Check(p)) {
+    auto* a = reinterpret_cast<PyArrayObject*>(p);
+    if (PyArray_TYPE(a) == NPY_DOUBLE && PyArray_NDIM(a) == 1 &&
+        PyArray_DIM(a, 0) == static_cast<npy_intp>(n) && PyArray_IS_C_CONTIGUOUS(a))
+      return static_cast<const double*>(PyArray_DATA(a));
+  }
+  throw nb::type_error((std::string(name) + " must be a float64 numpy array of shape (" +
+                        std::to_string(n) + ",)").c_str());
 }
 
 }  // namespace
@@ -62,6 +82,7 @@ NB_MODULE(_native, m) {
   // Model objects cached by Python models that live in module globals are still alive when
   // the interpreter tears nanobind down: that is not a leak of the bindings.
   nb::set_leak_warnings(false);
+  if (_import_array() < 0) throw nb::python_error();
   m.doc() = "Native core of sensorless: O(n) momentum terms, momentum observer, batch residual";
   m.attr("__version__") = sensorless::version();
   m.attr("pinocchio_version") = sensorless::pinocchio_version();
@@ -97,12 +118,10 @@ NB_MODULE(_native, m) {
           "terms",
           [](Dynamics& d, const Vec& q, const Vec& qd) {
             const std::size_t n = d.n();
-            double *p, *a, *g;
-            auto P = new_array<Array1>({n}, &p);
-            auto A = new_array<Array1>({n}, &a);
-            auto G = new_array<Array1>({n}, &g);
-            d.terms(vec("q", q, n), vec("qd", qd, n), p, a, g);
-            return nb::make_tuple(P, A, G);
+            std::vector<double> p(n), a(n), g(n);
+            d.terms(vec("q", q, n), vec("qd", qd, n), p.data(), a.data(), g.data());
+            return nb::make_tuple(copy_vec(p.data(), n), copy_vec(a.data(), n),
+                                  copy_vec(g.data(), n));
           },
           "q"_a, "qd"_a, "(p, alpha, g), each (n,): M(q) q̇ [N·m·s], g − Cᵀq̇ (+ friction), g(q)")
       .def(
@@ -186,12 +205,13 @@ NB_MODULE(_native, m) {
       .def("reset", &sensorless::TwoLevelDetector::reset)
       .def(
           "level",
-          [](sensorless::TwoLevelDetector& d, double t, const Vec& qd, std::optional<Vec> q) {
+          [](sensorless::TwoLevelDetector& d, double t, nb::handle qd, nb::handle q) {
             const std::size_t n = d.n();
-            const double* qp = q ? vec("q", *q, n) : nullptr;
-            return copy_vec(d.level(t, vec("qd", qd, n), qp), n);
+            const double* qp = q.is_none() ? nullptr : sample("q", q, n);
+            return copy_vec(d.level(t, sample("qd", qd, n), qp), n);
           },
-          "t"_a, "qd"_a, "q"_a.none() = nb::none(), "lower level (n,) [N·m], a new array")
+          "t"_a, "qd"_a, "q"_a.none() = nb::none(),
+          "lower level (n,) [N·m], a new array; qd, q: float64 arrays (n,)")
       .def_prop_ro("t_prev", &sensorless::TwoLevelDetector::t_prev);
 
   nb::class_<sensorless::MomentumObserver>(m, "MomentumObserver")
@@ -210,24 +230,15 @@ NB_MODULE(_native, m) {
           "t"_a, "q"_a, "qd"_a)
       .def(
           "update",
-          [](sensorless::MomentumObserver& o, double t, const Vec& q, const Vec& qd,
-             const Vec& tau_prev) {
+          [](sensorless::MomentumObserver& o, double t, nb::handle q, nb::handle qd,
+             nb::handle tau_prev) {
             const std::size_t n = o.n();
-            return copy_vec(
-                o.update(t, vec("q", q, n), vec("qd", qd, n), vec("tau_prev", tau_prev, n)), n);
+            return copy_vec(o.update(t, sample("q", q, n), sample("qd", qd, n),
+                                     sample("tau_prev", tau_prev, n)),
+                            n);
           },
-          "t"_a, "q"_a, "qd"_a, "tau_prev"_a, "residual (n,) [N·m], a new array")
-      .def(
-          "update_into",
-          [](sensorless::MomentumObserver& o, double t, const Vec& q, const Vec& qd,
-             const Vec& tau_prev, OutVec out) {
-            const std::size_t n = o.n();
-            if (out.shape(0) != n) throw sensorless::InputError("out must have shape (n,)");
-            const double* r =
-                o.update(t, vec("q", q, n), vec("qd", qd, n), vec("tau_prev", tau_prev, n));
-            std::memcpy(out.data(), r, n * sizeof(double));
-          },
-          "t"_a, "q"_a, "qd"_a, "tau_prev"_a, "out"_a, "residual written into out (n,)")
+          "t"_a, "q"_a, "qd"_a, "tau_prev"_a,
+          "residual (n,) [N·m], a new array; q, qd, tau_prev: float64 arrays (n,)")
       .def_prop_ro("started", &sensorless::MomentumObserver::started)
       .def_prop_ro("t", &sensorless::MomentumObserver::t)
       // copies of the state (new arrays: not views of the observer's buffers)

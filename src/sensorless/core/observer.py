@@ -180,7 +180,11 @@ class MomentumObserver:
         Returns the state's residual array itself: the caller must not modify it."""
         nat = self._native
         if nat is not None:
-            return nat.update(t, q, qd, tau_prev)
+            try:
+                return nat.update(t, q, qd, tau_prev)
+            except TypeError:  # a view that is not contiguous float64: one copy each
+                c = np.ascontiguousarray
+                return nat.update(t, c(q, float), c(qd, float), c(tau_prev, float))
         if self._state is None:
             raise RuntimeError("MomentumObserver.update called before reset(t, q, qd)")
         dt = t - self._state.t

@@ -321,7 +321,11 @@ class TwoLevelDetector:
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
         if self._native is not None:
-            return self._native.level(t, qd, q)
+            try:
+                return self._native.level(t, qd, q)
+            except TypeError:  # a view that is not contiguous float64: one copy
+                c = np.ascontiguousarray
+                return self._native.level(t, c(qd, float), None if q is None else c(q, float))
         th = self.thresholds
         n = th.n
         f = self._features
