@@ -24,7 +24,7 @@ from sensorless.core.observer import MomentumObserver, run_observer
 from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
 from sensorless.core.planar2r import Planar2R
 from sensorless.offline.robot import load_robot
-from sensorless.robots import example_robot_data_urdf
+from sensorless.robots import PLANAR_2R_URDF, example_robot_data_urdf
 
 pytestmark = pytest.mark.skipif(
     native.module() is None, reason=f"native core not built: {native.unavailable_reason()}"
@@ -104,13 +104,17 @@ def ext_dynamics(model: pin.Model):
     return ext.ArmDynamics.from_serialized(model.saveToString())
 
 
-@pytest.mark.parametrize("name", ["panda", "ur10e", "tree"])
+def arm_2r() -> PinocchioModel:
+    return PinocchioModel(PLANAR_2R_URDF)
+
+
+@pytest.mark.parametrize("name", ["panda", "ur10e", "2r", "tree"])
 def test_terms_match_crba_coriolis_gravity_and_dT_dq(name: str) -> None:
     if name == "tree":
         pm, friction = tree(), None
         dyn = ext_dynamics(pm)
     else:
-        arm = panda() if name == "panda" else ur10e()
+        arm = {"panda": panda, "ur10e": ur10e, "2r": arm_2r}[name]()
         pm, friction = arm.model, arm.friction
         dyn = ext_dynamics(pm)  # rigid body only: friction checked below
     rng = np.random.default_rng(1)
@@ -140,6 +144,19 @@ def test_terms_match_crba_coriolis_gravity_and_dT_dq(name: str) -> None:
         p, alpha, g = arm_dyn.terms(q, qd)
         np.testing.assert_allclose(alpha, arm.alpha(q, qd), rtol=0, atol=1e-12 * 100)
         np.testing.assert_allclose(p, arm.M(q) @ qd, rtol=0, atol=1e-12 * 10)
+
+
+def test_the_pass_on_the_2r_urdf_is_the_papers_closed_form(model: Planar2R) -> None:
+    """The O(n) pass on robots/planar_2r.urdf (joint axes −y: Pinocchio's unaligned revolute
+    joints) against the closed form of the paper's arm, an independent derivation."""
+    dyn = ext_dynamics(arm_2r().model)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q, qd = rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2)
+        p, alpha, g = dyn.terms(q, qd)
+        np.testing.assert_allclose(p, model.momentum(q, qd), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(alpha, model.alpha(q, qd), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(g, model.g(q), rtol=0, atol=1e-12)
 
 
 def test_planar2r_closed_form_is_the_python_one_bit_for_bit(model: Planar2R) -> None:

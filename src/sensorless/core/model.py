@@ -69,13 +69,14 @@ def check_vector(name: str, value: object, n: int) -> FloatArray:
 
 
 def as_vector(name: str, value: object, n: int) -> FloatArray:
-    """``value`` itself if it already is a finite float64 array of shape ``(n,)`` (one cheap
-    test, for per-sample hot paths), otherwise :func:`check_vector` (converts, or names what
-    is wrong)."""
+    """``value`` itself if it already is a finite contiguous float64 array of shape ``(n,)``
+    (one cheap test, for per-sample hot paths), otherwise :func:`check_vector` (converts, or
+    names what is wrong)."""
     if (
         type(value) is np.ndarray
         and value.shape == (n,)
         and value.dtype == np.float64
+        and value.flags.c_contiguous
         and np.isfinite(value).all()
     ):
         return value
@@ -83,15 +84,21 @@ def as_vector(name: str, value: object, n: int) -> FloatArray:
 
 
 def as_shaped(name: str, value: object, n: int) -> FloatArray:
-    """``value`` as a float64 array of shape ``(n,)`` — non-finite entries allowed (the caller
-    treats them as a sensor fault) —, else ``ValueError`` naming the argument and the shape."""
-    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+    """``value`` as a contiguous float64 array of shape ``(n,)`` (what the native core takes
+    as it is) — non-finite entries allowed (the caller treats them as a sensor fault) —, else
+    ``ValueError`` naming the argument and the shape."""
+    if (
+        type(value) is np.ndarray
+        and value.shape == (n,)
+        and value.dtype == np.float64
+        and value.flags.c_contiguous
+    ):
         return value
     arr = _float_array(name, value, n)
     if arr.shape != (n,):
         got = f"{value!r}" if arr.ndim == 0 else f"{arr.shape}"
         raise ValueError(f"{name} must have shape ({n},), got {got}")
-    return arr
+    return np.ascontiguousarray(arr)
 
 
 def check_time(t: object, name: str = "t") -> float:
