@@ -2,11 +2,14 @@
 # Links the Pinocchio C++ library that the `pin` wheel ships (cmeel.prefix in site-packages)
 # and installs, next to the Python package: the extension `sensorless._native`, the shared
 # library `libsensorless`, its header and a CMake package (`find_package(sensorless)`).
+# A plain CMake build (no Python package) also works, for a C++-only user:
+#   cmake -S . -B build -DCMEEL_PREFIX="$(python -m cmeel cmake)" && cmake --build build
+#   cmake --install build --prefix /opt/sensorless
 cmake_minimum_required(VERSION 3.18)
-project(sensorless VERSION ${SKBUILD_PROJECT_VERSION} LANGUAGES CXX)
-if(NOT PROJECT_VERSION)
-  set(PROJECT_VERSION 0.0.0)
-endif()
+# the version is written once, in the Python package
+file(STRINGS src/sensorless/__init__.py _version REGEX "^__version__ = ")
+string(REGEX REPLACE "^__version__ = \"([0-9.]+)\".*" "\\1" _version "${_version}")
+project(sensorless VERSION ${_version} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -26,31 +29,37 @@ endif()
 list(APPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
 find_package(pinocchio REQUIRED)
 
-# The pin wheel is built for generic x86-64: code built for a wider vector unit must keep
-# Eigen's alignment at 16 bytes, or Pinocchio's Data is freed with the wrong alignment.
-option(SENSORLESS_MARCH_NATIVE "Build the native core with -march=native" OFF)
+# Built for the generic x86-64 of the pin wheel, no -march=native: Pinocchio's templates are
+# instantiated both in libpinocchio and here, and must agree on every layout. A build with
+# -march=native and EIGEN_MAX_ALIGN_BYTES=16 (the usual cure) still crashed here, freeing
+# pinocchio::Data in ArmDynamics' constructor; the portable build is 0.34 µs per update.
 
 # inside the wheel the C++ package sits in the Python package's folder (site-packages/sensorless)
 if(SKBUILD)
-  set(SENSORLESS_PREFIX sensorless)
+  set(SENSORLESS_LIBDIR sensorless/lib)
+  set(SENSORLESS_INCLUDEDIR sensorless/include)
 else()
-  set(SENSORLESS_PREFIX .)
+  include(GNUInstallDirs)
+  set(SENSORLESS_LIBDIR ${CMAKE_INSTALL_LIBDIR})
+  set(SENSORLESS_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR})
 endif()
+set(SENSORLESS_CMAKEDIR ${SENSORLESS_LIBDIR}/cmake/sensorless)
 
 add_library(sensorless SHARED native/src/arm_dynamics.cpp native/src/observer.cpp)
 add_library(sensorless::sensorless ALIAS sensorless)
 target_include_directories(sensorless PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/native/include>
-  $<INSTALL_INTERFACE:${SENSORLESS_PREFIX}/include>)
+  $<INSTALL_INTERFACE:${SENSORLESS_INCLUDEDIR}>)
 target_link_libraries(sensorless PRIVATE pinocchio::pinocchio_default pinocchio::pinocchio_parsers)
 target_compile_definitions(sensorless PRIVATE SENSORLESS_VERSION="${PROJECT_VERSION}")
 # the Python arithmetic, operation by operation: no fused multiply-add contraction
 target_compile_options(sensorless PRIVATE -ffp-contract=off -Wall -Wextra)
-if(SENSORLESS_MARCH_NATIVE)
-  target_compile_options(sensorless PRIVATE -march=native)
-  target_compile_definitions(sensorless PRIVATE EIGEN_MAX_ALIGN_BYTES=16)
-endif()
 
+if(NOT SKBUILD)  # installed elsewhere: keep the run path to the Pinocchio it linked
+  get_target_property(_pinocchio_lib pinocchio::pinocchio_default IMPORTED_LOCATION_RELEASE)
+  get_filename_component(_pinocchio_libdir "${_pinocchio_lib}" DIRECTORY)
+  set_target_properties(sensorless PROPERTIES INSTALL_RPATH "${_pinocchio_libdir}")
+endif()
 if(SKBUILD)
   # installed into site-packages/sensorless/: find Pinocchio's libraries in cmeel.prefix
   set_target_properties(sensorless PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
@@ -64,16 +73,15 @@ endif()
 
 include(CMakePackageConfigHelpers)
 install(TARGETS sensorless EXPORT sensorlessTargets
-  LIBRARY DESTINATION ${SENSORLESS_PREFIX}/lib
-  INCLUDES DESTINATION ${SENSORLESS_PREFIX}/include)
-install(DIRECTORY native/include/ DESTINATION ${SENSORLESS_PREFIX}/include)
-install(EXPORT sensorlessTargets NAMESPACE sensorless::
-  DESTINATION ${SENSORLESS_PREFIX}/lib/cmake/sensorless)
+  LIBRARY DESTINATION ${SENSORLESS_LIBDIR}
+  INCLUDES DESTINATION ${SENSORLESS_INCLUDEDIR})
+install(DIRECTORY native/include/ DESTINATION ${SENSORLESS_INCLUDEDIR})
+install(EXPORT sensorlessTargets NAMESPACE sensorless:: DESTINATION ${SENSORLESS_CMAKEDIR})
 configure_package_config_file(native/cmake/sensorlessConfig.cmake.in
   "${CMAKE_CURRENT_BINARY_DIR}/sensorlessConfig.cmake"
-  INSTALL_DESTINATION ${SENSORLESS_PREFIX}/lib/cmake/sensorless)
+  INSTALL_DESTINATION ${SENSORLESS_CMAKEDIR})
 write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/sensorlessConfigVersion.cmake"
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/sensorlessConfig.cmake"
   "${CMAKE_CURRENT_BINARY_DIR}/sensorlessConfigVersion.cmake"
-  DESTINATION ${SENSORLESS_PREFIX}/lib/cmake/sensorless)
+  DESTINATION ${SENSORLESS_CMAKEDIR})

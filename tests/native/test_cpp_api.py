@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,17 +26,23 @@ pytestmark = pytest.mark.skipif(
 )
 
 
+def cmake(*args: str) -> None:
+    exe = shutil.which("cmake")
+    assert exe is not None, "cmake is needed to build the C++ code"
+    proc = subprocess.run([exe, *args], capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+
+
+def build_example(build: Path, sensorless_dir: str) -> Path:
+    cmake("-S", str(EXAMPLE), "-B", str(build), f"-Dsensorless_DIR={sensorless_dir}")
+    cmake("--build", str(build))
+    return build / "observer_loop"
+
+
 @pytest.fixture(scope="module")
 def example(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    cmake = shutil.which("cmake")
-    assert cmake is not None, "cmake is needed to build the C++ example"
-    build = tmp_path_factory.mktemp("observer_loop")
-    subprocess.run(
-        [cmake, "-S", str(EXAMPLE), "-B", str(build), f"-Dsensorless_DIR={native.cmake_dir()}"],
-        check=True, capture_output=True, text=True,
-    )  # fmt: skip
-    subprocess.run([cmake, "--build", str(build)], check=True, capture_output=True, text=True)
-    return build / "observer_loop"
+    """The example built against the package pip installed (site-packages/sensorless)."""
+    return build_example(tmp_path_factory.mktemp("observer_loop"), native.cmake_dir())
 
 
 def write_log(path: Path, t, q, qd, tau) -> None:
@@ -91,3 +98,31 @@ def test_example_loop_names_a_bad_log(example: Path, tmp_path: Path) -> None:
     )  # fmt: skip
     assert proc.returncode == 2
     assert "each log row needs 1 + 3·9 columns" in proc.stderr
+
+
+def test_a_plain_cmake_build_installs_a_package_the_example_finds(tmp_path: Path) -> None:
+    """Without pip: the repository's CMakeLists builds and installs the C++ library alone
+    (headers, libsensorless, CMake package under a prefix), and the example runs on it."""
+    cmeel = subprocess.run(
+        [sys.executable, "-m", "cmeel", "cmake"], check=True, capture_output=True, text=True
+    ).stdout.strip()
+    prefix = tmp_path / "prefix"
+    cmake("-S", str(ROOT), "-B", str(tmp_path / "lib"), f"-DCMEEL_PREFIX={cmeel}",
+          f"-DPython_EXECUTABLE={sys.executable}", f"-DCMAKE_INSTALL_PREFIX={prefix}")  # fmt: skip
+    cmake("--build", str(tmp_path / "lib"), "-j", "2")
+    cmake("--install", str(tmp_path / "lib"))
+    assert (prefix / "include" / "sensorless" / "sensorless.hpp").is_file()
+    exe = build_example(tmp_path / "example", str(prefix / "lib" / "cmake" / "sensorless"))
+    urdf = example_robot_data_urdf("panda_description/urdf/panda.urdf")
+    t = np.arange(50) * 1e-3
+    z = np.zeros((50, 9))
+    write_log(tmp_path / "log.csv", t, z, z, z)  # at rest, no torque: r = −g filtered
+    proc = subprocess.run(
+        [str(exe), str(urdf), str(tmp_path / "log.csv"), str(tmp_path / "r.csv")],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    r = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=1)[:, 1:]
+    g = PinocchioModel(urdf).g(np.zeros(9))
+    # at rest with τ = 0: τ_c = g(q) (the contact must hold the arm), r → (1 − e^{−50 t}) g
+    np.testing.assert_allclose(r[-1], (1 - np.exp(-50 * t[-1])) * g, rtol=1e-12, atol=1e-12)
