@@ -4,7 +4,8 @@
 of the ``pin`` wheel: an O(n) pass for ``p = M q̇``, ``Cᵀq̇`` and ``g`` (see
 ``native/src/arm_dynamics.cpp``), the observer step and the batch residual, with the Python
 arithmetic. The Python code stays the readable reference and the test oracle; it is used
-when the extension is missing, when ``SENSORLESS_NATIVE=0`` is set, or for a model the
+when the extension is missing, when ``SENSORLESS_NATIVE=0`` (or ``false``, ``off``, ``no``)
+is set, or for a model the
 native core does not cover (:func:`unavailable_reason` says why).
 """
 
@@ -22,10 +23,14 @@ except ImportError as exc:  # pragma: no cover - depends on the build
     _IMPORT_ERROR = f"the extension sensorless._native did not load: {exc}"
 
 
+OFF = ("0", "false", "off", "no")  # values of SENSORLESS_NATIVE that select the Python path
+
+
 def unavailable_reason() -> str:
     """Why the native core is not used ("" when it is)."""
-    if os.environ.get("SENSORLESS_NATIVE", "1") == "0":
-        return "SENSORLESS_NATIVE=0 is set"
+    value = os.environ.get("SENSORLESS_NATIVE", "")
+    if value.strip().lower() in OFF:
+        return f"SENSORLESS_NATIVE={value} is set"
     return _IMPORT_ERROR
 
 
