@@ -20,11 +20,18 @@ endif()
 
 # Pinocchio and its dependencies (Eigen from cmeel-eigen, Boost, urdfdom, coal) live under
 # `python -m cmeel cmake`; scikit-build-core runs CMake with the build environment's Python.
-find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
-if(NOT CMEEL_PREFIX)
+if(SKBUILD)  # the extension module: Python headers and NumPy's C API
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+endif()
+if(NOT CMEEL_PREFIX)  # only to ask where the pin wheel put Pinocchio
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter)
   execute_process(
     COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
     OUTPUT_VARIABLE CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+endif()
+if(NOT EXISTS "${CMEEL_PREFIX}/lib/cmake/pinocchio")
+  message(FATAL_ERROR "no Pinocchio under CMEEL_PREFIX=${CMEEL_PREFIX}: pip install pin, then"
+                      " pass -DCMEEL_PREFIX=\"$(python -m cmeel cmake)\"")
 endif()
 list(APPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
 find_package(pinocchio REQUIRED)
@@ -56,7 +63,7 @@ target_compile_definitions(sensorless PRIVATE SENSORLESS_VERSION="${PROJECT_VERS
 target_compile_options(sensorless PRIVATE -ffp-contract=off -Wall -Wextra)
 
 if(NOT SKBUILD)  # installed elsewhere: keep the run path to the Pinocchio it linked
-  get_target_property(_pinocchio_lib pinocchio::pinocchio_default IMPORTED_LOCATION_RELEASE)
+  get_target_property(_pinocchio_lib pinocchio::pinocchio_default LOCATION)
   get_filename_component(_pinocchio_libdir "${_pinocchio_lib}" DIRECTORY)
   set_target_properties(sensorless PROPERTIES INSTALL_RPATH "${_pinocchio_libdir}")
 endif()

@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml $(NATIVE)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	eval $(PY) -m pip install --quiet $$($(BUILD_REQUIRES))
+	command -v cmake > /dev/null || $(PY) -m pip install --quiet 'cmake>=3.18' ninja
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[all,test]'
 	touch $(STAMP)
 

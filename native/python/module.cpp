@@ -1,4 +1,6 @@
-// Python bindings of the native core (nanobind): `sensorless._native`. The Python classes in
+// Python bindings of the native core (nanobind): `sensorless._native`. Every call keeps the
+// GIL: a Dynamics object's workspace serves one call at a time (one model may be shared by a
+// live monitor and an offline analysis in two threads). The Python classes in
 // `sensorless.core` keep their names and validation and call these when present; inputs here
 // must already be float64, C-contiguous, of the right shape (TypeError or ValueError if not).
 #include <nanobind/nanobind.h>
@@ -96,10 +98,7 @@ NB_MODULE(_native, m) {
                      *tp = mat("tau", tau, N, n);
         double* r;
         auto R = new_array<Array2>({N, n}, &r);
-        {
-          nb::gil_scoped_release release;
-          sensorless::residual_from_terms(Kv, N, n, t.data(), pp, ap, tp, r);
-        }
+        sensorless::residual_from_terms(Kv, N, n, t.data(), pp, ap, tp, r);
         return R;
       },
       "K"_a, "t"_a, "p"_a, "alpha"_a, "tau"_a, "residual (N, n) [N·m] from p, alpha (N, n)");
@@ -134,10 +133,7 @@ NB_MODULE(_native, m) {
             auto P = new_array<Array2>({N, n}, &p);
             auto A = new_array<Array2>({N, n}, &a);
             auto G = new_array<Array2>({N, n}, &g);
-            {
-              nb::gil_scoped_release release;
-              sensorless::terms_batch(d, N, qp, vp, p, a, g);
-            }
+            sensorless::terms_batch(d, N, qp, vp, p, a, g);
             return nb::make_tuple(P, A, G);
           },
           "q"_a, "qd"_a, "(p, alpha, g), each (N, n), for q, qd (N, n)")
@@ -151,10 +147,7 @@ NB_MODULE(_native, m) {
                          *tp = mat("tau", tau, N, n);
             double* r;
             auto R = new_array<Array2>({N, n}, &r);
-            {
-              nb::gil_scoped_release release;
-              sensorless::residual_batch(d, Kv, N, t.data(), qp, vp, tp, r);
-            }
+            sensorless::residual_batch(d, Kv, N, t.data(), qp, vp, tp, r);
             return R;
           },
           "K"_a, "t"_a, "q"_a, "qd"_a, "tau"_a, "residual (N, n) [N·m] over a log, r[0] = 0");
@@ -203,11 +196,13 @@ NB_MODULE(_native, m) {
           "ma"_a, "mb"_a, "mc"_a, "band"_a, "md"_a, "v_band"_a, "hold_samples"_a, "load_term"_a,
           "collision_factor"_a, "model"_a.none(), nb::keep_alive<1, 11>())
       .def("reset", &sensorless::TwoLevelDetector::reset)
+      .def("set_model", &sensorless::TwoLevelDetector::set_model, "model"_a.none(),
+           nb::keep_alive<1, 2>())
       .def(
           "level",
           [](sensorless::TwoLevelDetector& d, double t, nb::handle qd, nb::handle q) {
             const std::size_t n = d.n();
-            const double* qp = q.is_none() ? nullptr : sample("q", q, n);
+            const double* qp = q.is_none() || !d.load_term() ? nullptr : sample("q", q, n);
             return copy_vec(d.level(t, sample("qd", qd, n), qp), n);
           },
           "t"_a, "qd"_a, "q"_a.none() = nb::none(),
@@ -239,6 +234,14 @@ NB_MODULE(_native, m) {
           },
           "t"_a, "q"_a, "qd"_a, "tau_prev"_a,
           "residual (n,) [N·m], a new array; q, qd, tau_prev: float64 arrays (n,)")
+      .def(
+          "restore",
+          [](sensorless::MomentumObserver& o, double t, const Vec& p, const Vec& alpha,
+             const Vec& r) {
+            const std::size_t n = o.n();
+            o.restore(t, vec("p", p, n), vec("alpha", alpha, n), vec("r", r, n));
+          },
+          "t"_a, "p"_a, "alpha"_a, "r"_a, "continue from a state (t, p, alpha, r) [s, N·m·s, N·m, N·m]")
       .def_prop_ro("started", &sensorless::MomentumObserver::started)
       .def_prop_ro("t", &sensorless::MomentumObserver::t)
       // copies of the state (new arrays: not views of the observer's buffers)

@@ -1,6 +1,7 @@
 // The discrete momentum observer and the 2R arm: the arithmetic of Python's
 // `sensorless.core.observer.observer_step` and `sensorless.core.planar2r.Planar2R`, operation
-// by operation in the same order, so that both agree to the last bits.
+// by operation in the same order (exp and the trigonometric functions of the C library may
+// differ from numpy's vectorized ones by one unit in the last place).
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -90,6 +91,20 @@ void MomentumObserver::reset(double t, const double* q, const double* qd) {
   started_ = true;
 }
 
+void MomentumObserver::restore(double t, const double* p, const double* alpha,
+                               const double* r) {
+  if (!std::isfinite(t)) throw InputError("t must be finite [s], got " + repr(t));
+  check_finite("p", p, n_);
+  check_finite("alpha", alpha, n_);
+  check_finite("r", r, n_);
+  std::copy(p, p + n_, p_.begin());
+  std::copy(alpha, alpha + n_, alpha_.begin());
+  std::copy(r, r + n_, r_.begin());
+  t_ = t;
+  phi_dt_ = -1.0;
+  started_ = true;
+}
+
 const double* MomentumObserver::update(double t, const double* q, const double* qd,
                                        const double* tau_prev) {
   if (!started_) throw std::logic_error("MomentumObserver.update called before reset(t, q, qd)");
@@ -144,6 +159,15 @@ TwoLevelDetector::TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics
   level_.assign(n_, 0.0);
   qd_prev_.assign(n_, 0.0);
   for (auto* v : {&p_, &a_, &g_, &zero_}) v->assign(n_, 0.0);
+}
+
+void TwoLevelDetector::set_model(Dynamics* model) {
+  if (c_.load_term && model == nullptr)
+    throw InputError("thresholds with a load term need the model (for g(q))");
+  if (model != nullptr && model->n() != n_)
+    throw InputError("model has " + std::to_string(model->n()) + " joints, the thresholds " +
+                     std::to_string(n_));
+  model_ = model;
 }
 
 void TwoLevelDetector::reset() {

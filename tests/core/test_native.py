@@ -321,3 +321,103 @@ def test_isolation_is_eq_8() -> None:
     for _ in range(200):
         r, level = rng.normal(0, 1, 6), rng.uniform(0.2, 1.5, 6)
         assert ext.isolate_link(r, level) == isolate_link(r, level)
+
+
+def test_one_model_serves_threads_without_mixing_their_samples() -> None:
+    import threading
+
+    arm = panda()
+    t, q, qd, tau = logs(7, N=4000, seed=11)
+    ref_terms = arm.batch_terms(q, qd)
+    ref_r = run_observer(arm, 30.0, t, q, qd, tau)
+    errors: list[float] = []
+
+    def work() -> None:
+        for _ in range(3):
+            terms = arm.batch_terms(q, qd)
+            r = run_observer(arm, 30.0, t, q, qd, tau)
+            worst = max(np.abs(x - y).max() for x, y in zip(terms, ref_terms, strict=True))
+            errors.append(max(worst, np.abs(r - ref_r).max()))
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert len(errors) == 12 and max(errors) == 0.0
+
+
+def test_models_observers_and_detectors_copy_and_pickle_after_native_use(model) -> None:
+    import copy
+    import pickle
+
+    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+
+    arm = panda()
+    arm.batch_terms(np.zeros((2, 7)), np.zeros((2, 7)))  # the native object now exists
+    for m in (model, arm):
+        assert m.native() is not None
+        clone = pickle.loads(pickle.dumps(m))
+        q, qd = np.full(m.n, 0.2), np.full(m.n, 0.4)
+        np.testing.assert_array_equal(clone.native().terms(q, qd)[0], m.native().terms(q, qd)[0])
+    t, q, qd, tau = logs(7, N=400, seed=12)
+    obs = MomentumObserver(arm, 40.0)
+    obs.reset(t[0], q[0], qd[0])
+    for k in range(1, 200):
+        obs.update(t[k], q[k], qd[k], tau[k - 1])
+    twin = copy.deepcopy(obs)  # mid-run: goes on from the same state
+    assert twin._native is None
+    for k in range(200, 400):
+        np.testing.assert_allclose(
+            twin.update(t[k], q[k], qd[k], tau[k - 1]),
+            obs.update(t[k], q[k], qd[k], tau[k - 1]),
+            rtol=0, atol=1e-12,
+        )  # fmt: skip
+    th = StateThresholds(a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7)
+    det = TwoLevelDetector(th)
+    det.level(0.0, qd[0])
+    again = pickle.loads(pickle.dumps(det))
+    assert again._native is None
+    again.reset()
+    assert again._native is not None  # reset() gives the copy its native twin back
+    fresh = TwoLevelDetector(th)
+    np.testing.assert_array_equal(again.level(0.0, qd[3]), fresh.level(0.0, qd[3]))
+
+
+def test_a_payload_added_mid_run_reaches_observer_and_detector(monkeypatch) -> None:
+    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+
+    th = StateThresholds(
+        a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7, d=(0.05,) * 7
+    )
+    t, q, qd, tau = logs(7, N=300, seed=13)
+
+    def run() -> tuple[np.ndarray, np.ndarray]:
+        arm = panda()
+        obs, det = MomentumObserver(arm, 40.0), TwoLevelDetector(th, arm)
+        obs.reset(t[0], q[0], qd[0])
+        det.level(t[0], qd[0], q[0])
+        rs, levels = [], []
+        for k in range(1, len(t)):
+            if k == 150:
+                arm.add_payload("panda_link7", 3.0, [0.0, 0.0, 0.1])
+            rs.append(obs.update(t[k], q[k], qd[k], tau[k - 1]))
+            levels.append(det.level(t[k], qd[k], q[k]).copy())
+        return np.array(rs), np.array(levels)
+
+    r_native, lv_native = run()
+    with monkeypatch.context() as mp:
+        mp.setenv("SENSORLESS_NATIVE", "0")
+        r_ref, lv_ref = run()
+    np.testing.assert_allclose(r_native, r_ref, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(lv_native, lv_ref, rtol=1e-13, atol=1e-13)
+    assert np.abs(lv_ref[-1] - lv_ref[140]).max() > 0.05  # the payload moved the load term
+
+
+def test_a_detector_without_load_term_ignores_q_as_the_python_one_does() -> None:
+    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+
+    det = TwoLevelDetector(StateThresholds(a=(0.5,) * 2, b=(0.2,) * 2, c=(0.0,) * 2,
+                                           coulomb=(0.1,) * 2))  # fmt: skip
+    assert det._native is not None
+    det.step(0.0, np.zeros(2), np.zeros(5))  # q is not read without a load term

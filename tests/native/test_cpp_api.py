@@ -107,8 +107,9 @@ def test_a_plain_cmake_build_installs_a_package_the_example_finds(tmp_path: Path
         [sys.executable, "-m", "cmeel", "cmake"], check=True, capture_output=True, text=True
     ).stdout.strip()
     prefix = tmp_path / "prefix"
+    # the documented command: no Python needed once CMEEL_PREFIX is given
     cmake("-S", str(ROOT), "-B", str(tmp_path / "lib"), f"-DCMEEL_PREFIX={cmeel}",
-          f"-DPython_EXECUTABLE={sys.executable}", f"-DCMAKE_INSTALL_PREFIX={prefix}")  # fmt: skip
+          f"-DCMAKE_INSTALL_PREFIX={prefix}")  # fmt: skip
     cmake("--build", str(tmp_path / "lib"), "-j", "2")
     cmake("--install", str(tmp_path / "lib"))
     assert (prefix / "include" / "sensorless" / "sensorless.hpp").is_file()

@@ -65,6 +65,7 @@ class ArmDynamics final : public Dynamics {
   static ArmDynamics from_urdf(const std::string& path,
                                const std::vector<double>& gravity = {0.0, 0.0, -9.81});
 
+  /// Movable, not copyable; a moved-from object may only be assigned to or destroyed.
   ArmDynamics(ArmDynamics&&) noexcept;
   ArmDynamics& operator=(ArmDynamics&&) noexcept;
   ~ArmDynamics() override;
@@ -121,6 +122,9 @@ class MomentumObserver {
   /// applied since the previous sample. Throws InputError (state unchanged) on a time that
   /// does not increase or a non-finite input. The pointer stays valid until the next call.
   const double* update(double t, const double* q, const double* qd, const double* tau_prev);
+  /// Continue from a state: time `t` [s], momentum `p`, `alpha` and residual `r` (n each) of
+  /// the last sample (e.g. a state carried over to a model whose parameters changed).
+  void restore(double t, const double* p, const double* alpha, const double* r);
   bool started() const { return started_; }
   double t() const { return t_; }
   const double* r() const { return r_.data(); }
@@ -165,6 +169,11 @@ class TwoLevelDetector {
   /// load term). Throws InputError, state unchanged, on a non-finite value or a time that
   /// does not increase. The pointer stays valid until the next call.
   const double* level(double t, const double* qd, const double* q);
+  /// Compute g(q) with `model` from now on (e.g. after a payload changed its inertias); the
+  /// peak hold is kept. `model` must outlive the detector.
+  void set_model(Dynamics* model);
+  /// Whether the level has the m d H|g| term (then `level` reads q).
+  bool load_term() const { return c_.load_term; }
   /// Time of the previous sample [s], NaN before the first.
   double t_prev() const { return started_ ? t_prev_ : std::numeric_limits<double>::quiet_NaN(); }
 

@@ -106,6 +106,12 @@ def native_dynamics(model: RobotModel) -> Any | None:
     return get() if callable(get) else None
 
 
+def native_is_current(model: RobotModel, dyn: Any) -> bool:
+    """Whether ``dyn`` is still ``model``'s native dynamics: a model drops its cached one
+    when its parameters change (friction, inertias, a payload). One attribute read."""
+    return getattr(model, "_native", dyn) is dyn
+
+
 class MomentumObserver:
     """Per-sample momentum observer (eq. 5): ``reset(t, q, qd)``, then ``update(...) -> r``.
 
@@ -116,7 +122,9 @@ class MomentumObserver:
 
     With the native core built and a model it covers (:meth:`PinocchioModel.native`,
     :meth:`Planar2R.native`), each sample runs in C++ with this arithmetic (the functions
-    above stay the reference); the model's dynamics are taken at :meth:`reset`.
+    above stay the reference). A change of the model's parameters reaches it at the next
+    sample, as it reaches the Python path. A copy or pickle of an observer goes on, from the
+    same state, on the Python path until its next :meth:`reset`.
     """
 
     def __init__(self, model: RobotModel, K: float | FloatArray) -> None:
@@ -131,11 +139,42 @@ class MomentumObserver:
 
     @property
     def state(self) -> ObserverState | None:
-        """The state at the last sample (``None`` before :meth:`reset`)."""
+        """The state at the last sample (``None`` before :meth:`reset`); setting it continues
+        from that state (on the Python path until the next :meth:`reset`)."""
         nat = self._native
         if nat is not None:
             return ObserverState(t=nat.t, p=nat.p, alpha=nat.alpha, r=nat.r)
         return self._state
+
+    @state.setter
+    def state(self, state: ObserverState | None) -> None:
+        self._native = self._native_dyn = None
+        self._state = state
+        self._phi_dt = math.nan
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and copy without the native objects: the copy holds the state itself."""
+        state = self.__dict__.copy()
+        state["_state"] = self.state
+        state["_native"] = state["_native_dyn"] = None
+        state["_phi_dt"] = math.nan
+        return state
+
+    def _follow_model(self) -> Any:
+        """The native observer on the model's current dynamics, the state carried over
+        (``None``: the model has no native dynamics any more; the Python path goes on)."""
+        state = self.state
+        dyn = native_dynamics(self.model)
+        if state is None or dyn is None:
+            self._native = self._native_dyn = None
+            self._state = state
+            return None
+        ext = native.module()
+        assert ext is not None
+        nat = ext.MomentumObserver(dyn, np.ascontiguousarray(self.K))
+        nat.restore(state.t, state.p, state.alpha, state.r)
+        self._native, self._native_dyn, self._state = nat, dyn, None
+        return nat
 
     def reset(self, t: float, q: FloatArray, qd: FloatArray) -> None:
         """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
@@ -160,6 +199,8 @@ class MomentumObserver:
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
         nat = self._native
+        if nat is not None and not native_is_current(self.model, self._native_dyn):
+            nat = self._follow_model()
         if nat is not None:
             try:  # float64 arrays of the right shape, finite, t increasing: straight through
                 return nat.update(t, q, qd, tau_prev)
@@ -179,6 +220,8 @@ class MomentumObserver:
         shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once.
         Returns the state's residual array itself: the caller must not modify it."""
         nat = self._native
+        if nat is not None and not native_is_current(self.model, self._native_dyn):
+            nat = self._follow_model()
         if nat is not None:
             try:
                 return nat.update(t, q, qd, tau_prev)

@@ -364,6 +364,12 @@ class PinocchioModel:
             self._m0 = (m0, m0.createData())
         return self._m0
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and copy without the native object (rebuilt on first use)."""
+        state = self.__dict__.copy()
+        state["_native"] = None
+        return state
+
     def native(self) -> Any | None:
         """The native core's dynamics of this model (``sensorless._native.ArmDynamics``:
         ``terms(q, qd) -> (p, α, g)`` with friction, and the batch calls), built once per
@@ -372,8 +378,13 @@ class PinocchioModel:
         against another Pinocchio than the one loaded, or does not cover a joint of the model
         (only revolute and prismatic joints; then ``native_problem`` says which)."""
         ext = native.module()
-        if ext is None or ext.pinocchio_version != pin.__version__:
+        if ext is None:
             return None
+        if ext.pinocchio_version != pin.__version__:
+            self._native = ValueError(
+                f"the native core was built against Pinocchio {ext.pinocchio_version}, this"
+                f" process runs {pin.__version__}: reinstall sensorless"
+            )
         if self._native is None:
             try:
                 dyn = ext.ArmDynamics.from_serialized(self.model.saveToString())
@@ -391,7 +402,8 @@ class PinocchioModel:
 
     @property
     def native_problem(self) -> str:
-        """Why :meth:`native` gave ``None`` for this model's joints ("" otherwise)."""
+        """Why :meth:`native` gave ``None`` for this model (its joints, another Pinocchio than
+        the one the native core was built against), "" otherwise."""
         return str(self._native) if isinstance(self._native, ValueError) else ""
 
     def momentum_and_alpha_batch(

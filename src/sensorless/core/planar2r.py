@@ -75,6 +75,12 @@ class Planar2R:
         self._g2 = p.g0 * p.m2 * p.h2
         self._native: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and copy without the native object (rebuilt on first use)."""
+        state = self.__dict__.copy()
+        state["_native"] = None
+        return state
+
     def native(self) -> Any | None:
         """The native core's closed form of this arm (same formulas, same order; see
         :mod:`sensorless.core.native`), or ``None`` when it is not available."""

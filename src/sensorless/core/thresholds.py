@@ -38,7 +38,7 @@ from sensorless.core import native
 from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, RobotModel, as_shaped
-from sensorless.core.observer import native_dynamics
+from sensorless.core.observer import native_dynamics, native_is_current
 
 MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
 
@@ -251,11 +251,23 @@ class TwoLevelDetector:
         self._owner: weakref.ref[object] | None = None
         self._native = self._native_twin(self.model)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle and copy without the native twin: a copy taken from the native path starts
+        with an empty peak hold (as after :meth:`reset`); :meth:`reset` restores the twin."""
+        state = self.__dict__.copy()
+        if state["_native"] is not None:
+            state["_hold"] = SlidingMax(self.thresholds.hold_samples, self._hold.shape)
+            state["_prev"] = None
+        state["_native"] = state["_dyn"] = None
+        state["_owner"] = None
+        return state
+
     def _native_twin(self, model: RobotModel | None) -> Any:
         """The native core's detector with these coefficients (``None`` without it, or when
         the load term's model has no native dynamics): same levels, to rounding."""
         ext = native.module()
         dyn = native_dynamics(model) if model is not None else None
+        self._dyn = dyn
         if ext is None or (model is not None and dyn is None):
             return None
         th = self.thresholds
@@ -320,6 +332,18 @@ class TwoLevelDetector:
 
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
+        model = self.model
+        if (
+            self._native is not None
+            and model is not None
+            and not native_is_current(model, self._dyn)
+        ):
+            dyn = native_dynamics(model)  # new parameters (a payload): same peak hold
+            if dyn is None:
+                self._native = None
+                return self.step(t, qd, q)
+            self._native.set_model(dyn)
+            self._dyn = dyn
         if self._native is not None:
             try:
                 return self._native.level(t, qd, q)
