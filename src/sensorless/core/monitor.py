@@ -34,10 +34,13 @@ from sensorless.core.faults import FaultCheck, FaultRecord, SensorLimits
 from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray, RobotModel, as_shaped, check_scalar, check_time
 from sensorless.core.observer import MomentumObserver
+from sensorless.core.reactions import REACTIONS, Reaction, ReactionSettings, make_reaction
 from sensorless.core.supervisor import Phase, Supervisor
-from sensorless.core.trajectory import ControlledStop, JointReference, StraightPath
+from sensorless.core.trajectory import JointReference, StraightPath
 
-ON_COLLISION = ("continue", "stop")
+# the reaction strategies (core.reactions) and the two names kept from before them
+ON_COLLISION = (*REACTIONS, "continue", "stop")
+ALIASES = {"continue": "none", "stop": "stop2"}
 
 
 @dataclass(frozen=True)
@@ -55,10 +58,12 @@ class ControlOutput:
 
 class TaskController:
     """What the arm is asked to do, per phase: computed-torque tracking of ``reference`` in
-    FREE and COLLISION (``on_collision = "stop"``: a controlled stop along the path from the
-    latch, :class:`~sensorless.core.trajectory.ControlledStop`), the hybrid law (eqs. 15–17)
-    in HYBRID, from the first HYBRID sample whose residual has ``‖r‖ >= r_min`` (computed
-    torque until then).
+    FREE; from a latched collision, the reaction ``on_collision``
+    (:mod:`sensorless.core.reactions`: ``none``, ``stop0``, ``stop1``, ``stop2``,
+    ``floating``, ``torque_reflex``, ``admittance``, ``reversal``, ``hybrid``; ``"continue"``
+    and ``"stop"`` are the older names of ``none`` and ``stop2``); the hybrid law
+    (eqs. 15–17) in HYBRID, from the first HYBRID sample whose residual has
+    ``‖r‖ >= r_min`` (the task's reference until then).
 
     Parameters
     ----------
@@ -66,8 +71,11 @@ class TaskController:
     ct : ComputedTorqueController — free-motion law
     reference : StraightPath — free-motion reference
     period : float — control period [s] (the force filter's sample time)
-    on_collision : ``"continue"`` or ``"stop"``;  stop_time : float [s]
+    on_collision : str — the reaction;  stop_time : float [s] (stops and reversal)
     hybrid : HybridTask, optional — the task after the switch (needs a supervisor)
+    limits : (n,) effort limits [N·m], optional — every reaction's torque stays within them
+    settings : ReactionSettings, optional — the reactions' gains (``stop_time`` overrides
+        its own)
     """
 
     def __init__(
@@ -79,11 +87,15 @@ class TaskController:
         on_collision: str = "continue",
         stop_time: float = 0.1,
         hybrid: HybridTask | None = None,
+        limits: FloatArray | None = None,
+        settings: ReactionSettings | None = None,
     ) -> None:
         if on_collision not in ON_COLLISION:
             raise ValueError(f"on_collision must be one of {ON_COLLISION}, got {on_collision!r}")
         if on_collision == "stop" and reference.move_time == 0.0:
             raise ValueError("on_collision = 'stop' needs a trajectory (move_time > 0)")
+        if on_collision == "hybrid" and hybrid is None:
+            raise ValueError("on_collision = 'hybrid' needs a hybrid task")
         check_scalar("stop_time", stop_time, "s")
         n = model.n
         if hybrid is not None and not 0 <= hybrid.s_component < n - 1:
@@ -91,6 +103,12 @@ class TaskController:
         self.model, self.ct, self.path = model, ct, reference
         self.period = check_scalar("period", period, "s")
         self.on_collision, self.stop_time = on_collision, float(stop_time)
+        settings = replace(settings or ReactionSettings(), stop_time=float(stop_time))
+        self.reaction: Reaction | None = make_reaction(
+            ALIASES.get(on_collision, on_collision), model, ct, limits, settings
+        )
+        self._reacting = self._react_started = False
+        self._react_at = math.nan
         self.task = hybrid
         self.hybrid = HybridForceMotionController(model, hybrid.gains) if hybrid else None
         self._force_lp = LowPass(period, hybrid.force_filter if hybrid else 0.0)
@@ -101,9 +119,11 @@ class TaskController:
         self._nan = np.full(n, math.nan)
 
     def collided(self, t: float) -> None:
-        """A collision latched at ``t`` [s]: apply the reaction."""
-        if self.on_collision == "stop" and self._reference is self.path:
-            self._reference = ControlledStop(self.path, t, self.stop_time)
+        """A collision latched at ``t`` [s]: the reaction starts (at the next :meth:`update`,
+        which has the measured state); a reaction under way goes on."""
+        if self.reaction is not None and not self._reacting:
+            self._reacting, self._react_at = True, float(t)
+            self._react_started = False
 
     def _can_start(self, r_ctrl: FloatArray, task: HybridTask) -> bool:
         """The hybrid law needs a trusted direction, ``‖r‖ >= r_min``; until the residual it
@@ -119,6 +139,7 @@ class TaskController:
             )
         self.path = self._reference = reference
         self._t_switch = None
+        self._reacting = False
 
     def update(
         self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray, phase: Phase
@@ -149,6 +170,12 @@ class TaskController:
             cmd = self.hybrid.update(dt, q, qd, r_ctrl, s_d, sd_dot, task.f_d)
             return ControlOutput(cmd.tau, self._nan.copy(), cmd.f, cmd.s, s_d)
         self._t_prev = t
+        if self._reacting and self.reaction is not None:
+            if not self._react_started:
+                self.reaction.start(self._react_at, q, qd, r, self._reference)
+                self._react_started = True
+            tau, q_ref = self.reaction.torque(t, q, qd, r)
+            return ControlOutput(tau, q_ref, float(np.linalg.norm(r)), None, None)
         q_ref, qd_ref, qdd_ref = self._reference.sample(t)
         tau = self.ct.update(q, qd, (q_ref, qd_ref, qdd_ref))
         return ControlOutput(tau, q_ref, float(np.linalg.norm(r)), None, None)

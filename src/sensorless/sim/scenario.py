@@ -13,8 +13,9 @@ A scenario file (TOML) has the tables::
                    velocity = "differentiated" | "exact", velocity_filter [s]
     [observer]     K (n,) [1/s]; residual_filter [s] (before detection and control)
     [detection]    thresholds (n,) [N·m], collision_factor, arming_delay [s]
-    [free_motion]  Kp (n,) [1/s²], Kd (n,) [1/s]; on_collision = "continue" | "stop",
-                   stop_time [s]
+    [free_motion]  Kp (n,) [1/s²], Kd (n,) [1/s]; on_collision = a reaction of
+                   core.reactions ("continue" = "none", "stop" = "stop2"), stop_time [s],
+                   reflex_gain, admittance_gain, retract_speed, reverse_time
     [supervisor]   optional: v_thres, dwell, test (and then [hybrid])
     [hybrid]       optional: f_d, gains, s_d, force_filter (needs [supervisor])
     [report]       optional: windows of the summary
@@ -160,6 +161,8 @@ class Scenario:
             raise ConfigError(
                 "free_motion.on_collision = 'stop' needs a motion (motion.move_time > 0)"
             )
+        if self.free_motion.on_collision == "hybrid" and self.hybrid is None:
+            raise ConfigError("free_motion.on_collision = 'hybrid' needs [hybrid] and [supervisor]")
         if (self.hybrid is None) != (self.supervisor is None):
             raise ConfigError("[hybrid] and [supervisor] go together: give both or neither")
         if self.hybrid is not None and self.hybrid.r_min > min(self.detection.thresholds):

@@ -11,6 +11,7 @@ from sensorless.config import ALLOW_INF, ConfigError
 from sensorless.core.control import HybridGains, HybridTask
 from sensorless.core.monitor import ON_COLLISION
 from sensorless.core.planar2r import Planar2RParams
+from sensorless.core.reactions import ReactionSettings
 from sensorless.sim.obstacles import BoxObstacle, CircleObstacle, Obstacle, SphereObstacle
 
 MODELS = ("planar2r",)
@@ -176,17 +177,33 @@ class DetectionConfig:
 @dataclass(frozen=True)
 class FreeMotionConfig:
     """``[free_motion]``: computed-torque gains ``Kp`` (n,) [1/s²], ``Kd`` (n,) [1/s];
-    ``on_collision``: ``"continue"`` the motion or ``"stop"`` along the path, at constant
-    deceleration, in ``stop_time`` [s]."""
+    ``on_collision``: the reaction to a latched collision (:mod:`sensorless.core.reactions`:
+    ``none``, ``stop0``, ``stop1``, ``stop2``, ``floating``, ``torque_reflex``,
+    ``admittance``, ``reversal``, ``hybrid``; ``"continue"`` = ``none``, ``"stop"`` =
+    ``stop2``), with ``stop_time`` [s] (stops along the path), ``reflex_gain`` [-],
+    ``admittance_gain`` [rad/(N·m·s)], ``retract_speed`` [rad/s], ``reverse_time`` [s]."""
 
     Kp: tuple[float, ...]
     Kd: tuple[float, ...]
     on_collision: str = "continue"
     stop_time: float = 0.1
+    reflex_gain: float = 1.0  # K_R of the torque reflex [-]
+    admittance_gain: float = 0.05  # K_R of the admittance reflex [rad/(N·m·s)]
+    retract_speed: float = 1.0  # bound of the admittance reflex's q̇_d [rad/s]
+    reverse_time: float = 0.3  # path time the reversal retraces [s]
 
     def __post_init__(self) -> None:
         _choice("free_motion.on_collision", self.on_collision, ON_COLLISION)
         _pos("free_motion.stop_time", self.stop_time)
+        for name in ("reflex_gain", "admittance_gain", "retract_speed", "reverse_time"):
+            _pos(f"free_motion.{name}", getattr(self, name))
+
+    def reaction_settings(self) -> ReactionSettings:
+        """The reaction strategies' parameters."""
+        return ReactionSettings(
+            self.stop_time, self.reflex_gain, self.admittance_gain, self.retract_speed,
+            self.reverse_time,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
