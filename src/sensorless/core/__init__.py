@@ -11,7 +11,12 @@ from sensorless.core.control import (
     HybridGains,
     HybridTask,
 )
-from sensorless.core.detection import Detector, ThresholdDetector, isolate_link
+from sensorless.core.detection import (
+    CollisionBehavior,
+    Detector,
+    ThresholdDetector,
+    isolate_link,
+)
 from sensorless.core.events import CollisionEvent, EventTracker
 from sensorless.core.identification import (
     ContactLocation,
@@ -40,6 +45,7 @@ from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
 from sensorless.core.trajectory import ControlledStop, StraightPath
 
 __all__ = [
+    "CollisionBehavior",
     "CollisionEvent",
     "CollisionMonitor",
     "CollisionRecord",

@@ -1,11 +1,13 @@
 """Collision thresholds per sample and isolation of the collided link (eq. 8).
 
 A detector here is a *threshold model*: each sample it gives the lower (contact) level
-``θ`` (n,) [N·m]; the upper (collision) level is ``collision_factor · θ``.
+``θ`` (n,) [N·m]; the upper (collision) level is ``collision_factor · θ``, or, for a
+detector with a ``collision_level(θ)`` method, what that returns.
 :class:`~sensorless.core.monitor.CollisionMonitor` compares the residual with both, arms,
-latches and isolates. Two models share the :class:`Detector` protocol: constant per-joint
-thresholds (:class:`ThresholdDetector`, the paper's) and the state-dependent two-level
-thresholds of real arms (:class:`~sensorless.core.thresholds.TwoLevelDetector`).
+latches and isolates. Three models share the :class:`Detector` protocol: constant per-joint
+thresholds (:class:`ThresholdDetector`, the paper's), the state-dependent two-level
+thresholds of real arms (:class:`~sensorless.core.thresholds.TwoLevelDetector`) and
+libfranka's lower/upper thresholds per phase (:class:`CollisionBehavior`).
 """
 
 from __future__ import annotations
@@ -112,3 +114,100 @@ class ThresholdDetector:
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """The constant lower level, for a checked sample."""
         return self.thresholds
+
+
+class CollisionBehavior:
+    """libfranka's collision behaviour (``Robot::setCollisionBehavior``): per joint, a lower
+    and an upper torque threshold [N·m] for the acceleration phase and for the nominal
+    phase. ``|r_i|`` above the lower one is *contact* (clears by itself), above the upper one
+    *collision* (latched by :class:`~sensorless.core.monitor.CollisionMonitor` until
+    ``recover()``, and the reaction starts).
+
+    The acceleration phase is where the arm accelerates: ``‖q̈‖ > acceleration_threshold``
+    [rad/s²], ``q̈`` the backward difference of the measured ``q̇`` over the actual step (the
+    model errors, and with them the residual in free motion, grow with the acceleration).
+
+    Parameters
+    ----------
+    lower_acceleration, upper_acceleration, lower_nominal, upper_nominal : float or (n,)
+        thresholds [N·m], > 0, each lower <= its upper (else ``ValueError`` naming them)
+    n : int — joints;  acceleration_threshold : float [rad/s²], > 0
+    """
+
+    def __init__(
+        self,
+        lower_acceleration: float | FloatArray,
+        upper_acceleration: float | FloatArray,
+        lower_nominal: float | FloatArray,
+        upper_nominal: float | FloatArray,
+        n: int,
+        acceleration_threshold: float = 1.0,
+    ) -> None:
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"n must be an integer >= 1 (joints), got {n!r}")
+        self._n = n
+        lo_a = check_positive_vector("lower_acceleration", lower_acceleration, n)
+        up_a = check_positive_vector("upper_acceleration", upper_acceleration, n)
+        lo_n = check_positive_vector("lower_nominal", lower_nominal, n)
+        up_n = check_positive_vector("upper_nominal", upper_nominal, n)
+        for phase, lo, up in (("acceleration", lo_a, up_a), ("nominal", lo_n, up_n)):
+            bad = np.flatnonzero(lo > up)
+            if bad.size:
+                j = int(bad[0])
+                raise ValueError(
+                    f"lower_{phase}[{j}] = {float(lo[j])!r} N·m exceeds upper_{phase}[{j}] ="
+                    f" {float(up[j])!r} N·m: the contact level must not exceed the collision level"
+                )
+        if not (math.isfinite(acceleration_threshold) and acceleration_threshold > 0):
+            raise ValueError(
+                f"acceleration_threshold must be finite and > 0 rad/s², got"
+                f" {acceleration_threshold!r}"
+            )
+        self.lower = {"acceleration": lo_a, "nominal": lo_n}
+        self.upper = {"acceleration": up_a, "nominal": up_n}
+        for arr in (*self.lower.values(), *self.upper.values()):
+            arr.flags.writeable = False
+        self.acceleration_threshold = float(acceleration_threshold)
+        self.phase = "nominal"
+        self._prev: tuple[float, FloatArray] | None = None
+        self._zero = np.zeros(n)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self._n
+
+    @property
+    def collision_factor(self) -> float:
+        """The largest upper / lower ratio (informative: :meth:`collision_level` gives the
+        upper level joint by joint)."""
+        return float(max(np.max(self.upper[p] / self.lower[p]) for p in self.lower))
+
+    def reset(self) -> None:
+        """Forget the previous sample (the phase starts nominal)."""
+        self._prev = None
+        self.phase = "nominal"
+
+    def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
+        """The lower (contact) level ``(n,)`` [N·m] of this sample's phase; a sensor fault
+        raises :class:`~sensorless.core.faults.SensorFault` and keeps the state."""
+        qd = as_shaped("qd", qd, self._n)
+        prev_t = self._prev[0] if self._prev is not None else None
+        fault = sample_fault(t, prev_t, self._zero, qd, self._zero, None)
+        if fault is not None:
+            raise SensorFault(fault)
+        return self.step(t, qd, q)
+
+    def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
+        """:meth:`level` for a checked sample."""
+        if self._prev is not None:
+            t_prev, qd_prev = self._prev
+            qdd = (qd - qd_prev) / (t - t_prev)
+            accelerating = float(np.sqrt(qdd.dot(qdd))) > self.acceleration_threshold
+            self.phase = "acceleration" if accelerating else "nominal"
+        self._prev = (float(t), np.array(qd, dtype=float))
+        return self.lower[self.phase]
+
+    def collision_level(self, level: FloatArray) -> FloatArray:
+        """The upper (collision) level ``(n,)`` [N·m] of the phase :meth:`step` was in."""
+        return self.upper[self.phase]

@@ -104,7 +104,7 @@ class TaskController:
         self.period = check_scalar("period", period, "s")
         self.on_collision, self.stop_time = on_collision, float(stop_time)
         settings = replace(settings or ReactionSettings(), stop_time=float(stop_time))
-        self.reaction: Reaction | None = make_reaction(
+        self.reaction: Reaction = make_reaction(
             ALIASES.get(on_collision, on_collision), model, ct, limits, settings
         )
         self._reacting = self._react_started = False
@@ -121,7 +121,7 @@ class TaskController:
     def collided(self, t: float) -> None:
         """A collision latched at ``t`` [s]: the reaction starts (at the next :meth:`update`,
         which has the measured state); a reaction under way goes on."""
-        if self.reaction is not None and not self._reacting:
+        if not self._reacting:
             self._reacting, self._react_at = True, float(t)
             self._react_started = False
 
@@ -170,7 +170,7 @@ class TaskController:
             cmd = self.hybrid.update(dt, q, qd, r_ctrl, s_d, sd_dot, task.f_d)
             return ControlOutput(cmd.tau, self._nan.copy(), cmd.f, cmd.s, s_d)
         self._t_prev = t
-        if self._reacting and self.reaction is not None:
+        if self._reacting:
             if not self._react_started:
                 self.reaction.start(self._react_at, q, qd, r, self._reference)
                 self._react_started = True
@@ -301,6 +301,7 @@ class CollisionMonitor:
         self.n = n
         self.observer = MomentumObserver(model, K)
         self.detector = detector
+        self._collision_level = getattr(detector, "collision_level", None)
         self.period = period
         self.arming_delay = check_scalar("arming_delay", arming_delay, "s", allow_zero=True)
         self._residual_lp = LowPass(
@@ -400,8 +401,11 @@ class CollisionMonitor:
         abs_r = np.abs(r)
         if t - self._t0 >= self.arming_delay:
             contact = abs_r > level
-            factor = self.detector.collision_factor
-            over = contact if factor == 1.0 else abs_r > factor * level
+            if self._collision_level is not None:  # its own upper level (CollisionBehavior)
+                over = abs_r > self._collision_level(level)
+            else:
+                factor = self.detector.collision_factor
+                over = contact if factor == 1.0 else abs_r > factor * level
         else:
             contact = over = np.zeros(n, dtype=bool)
         # np.count_nonzero: a fifth of the cost of ndarray.any() on a few joints

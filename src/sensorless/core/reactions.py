@@ -29,10 +29,11 @@ Names, equations and sources:
   ``K_R`` [rad/(N·m·s)] > 0.
 * ``reversal`` — stop along the path (category 2) and then move back along it for
   ``reverse_time`` [s] of path (ABB's "retract after collision").
-* ``hybrid`` — the paper's switch to hybrid force/motion control (eqs. 11–17): the task goes
-  on until the supervisor sees the arm quasi-static in contact, then
-  :class:`~sensorless.core.control.HybridForceMotionController` keeps the contact
-  (:class:`~sensorless.core.monitor.TaskController` with a hybrid task).
+* ``hybrid`` — the paper's reaction (Sect. IV): stop along the path (as ``stop2``); once the
+  supervisor sees the arm quasi-static in contact, the switch to hybrid force/motion
+  control (eqs. 11–17, :class:`~sensorless.core.control.HybridForceMotionController`,
+  run by :class:`~sensorless.core.monitor.TaskController` with a hybrid task) keeps the
+  contact at the force ``f_d``.
 
 Units: SI; every array ``(n,)``.
 """
@@ -299,16 +300,18 @@ def make_reaction(
     ct: ComputedTorqueController,
     limits: FloatArray | None,
     settings: ReactionSettings | None = None,
-) -> Reaction | None:
-    """The strategy ``name`` (one of :data:`REACTIONS`); ``None`` for ``hybrid``, which is
-    the task controller's own hybrid phase."""
+) -> Reaction:
+    """The strategy ``name`` (one of :data:`REACTIONS`); for ``hybrid``, the stop that comes
+    before the task controller's own hybrid phase."""
     s = settings or ReactionSettings()
     if name == "none":
         return NoReaction(model, ct, limits)
     if name == "stop0":
         return StopCategory0(model, ct, limits)
-    if name in ("stop1", "stop2"):
-        return ControlledStopReaction(model, ct, limits, int(name[-1]), s.stop_time)
+    if name in ("stop1", "stop2", "hybrid"):
+        stop = ControlledStopReaction(model, ct, limits, 1 if name == "stop1" else 2, s.stop_time)
+        stop.name = name
+        return stop
     if name == "floating":
         return Floating(model, ct, limits)
     if name == "torque_reflex":
@@ -317,6 +320,4 @@ def make_reaction(
         return AdmittanceReflex(model, ct, limits, s.K_R_admittance, s.max_speed)
     if name == "reversal":
         return PathReversal(model, ct, limits, s.stop_time, s.reverse_time)
-    if name == "hybrid":
-        return None
     raise ValueError(f"reaction must be one of {REACTIONS}, got {name!r}")

@@ -43,6 +43,7 @@ import numpy as np
 from sensorless.core.model import RobotModel
 from sensorless.core.planar2r import Planar2R
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
+from sensorless.report.outcomes import run_outcomes
 from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunLog, RunResult
@@ -240,6 +241,9 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
             out["identification_note"] = f"identification not possible: {exc}"
     out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))
     out.update(limits(model, L, Ts))
+    # what the contact did: forces, impulse, the stop (the keys of the reactions study)
+    for key, value in run_outcomes(L, model, scenario.free_motion.on_collision).items():
+        out.setdefault(key, rounded(value) if isinstance(value, float) else value)
     out["warnings"] = run_warnings(scenario, out, model)
     return out
 

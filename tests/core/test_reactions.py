@@ -1,0 +1,124 @@
+"""Reaction strategies (core/reactions.py) and libfranka's collision behaviour, per sample:
+each law is its equation, vanishes into a safe hold as ‖r‖ → 0, stays within the effort
+limits; the collision behaviour separates contact from collision per phase."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sensorless.core.control import ComputedTorqueController
+from sensorless.core.detection import CollisionBehavior, ThresholdDetector
+from sensorless.core.monitor import CollisionMonitor, TaskController
+from sensorless.core.planar2r import Planar2R
+from sensorless.core.reactions import REACTIONS, ReactionSettings, make_reaction
+from sensorless.core.trajectory import StraightPath
+
+MODEL = Planar2R()
+LIMITS = np.array([2.0, 1.0])
+
+
+def setup(name: str, settings: ReactionSettings | None = None):
+    path = StraightPath(np.zeros(2), np.array([1.0, 0.5]), 0.0, 2.0)
+    ct = ComputedTorqueController(MODEL, 100.0, 20.0, path.q_goal)
+    reaction = make_reaction(name, MODEL, ct, LIMITS, settings)
+    q, qd = np.array([0.4, 0.2]), np.array([0.3, 0.1])
+    reaction.start(1.0, q, qd, np.array([0.05, -0.02]), path)
+    return reaction, q, qd
+
+
+def test_torque_reflex_is_gravity_plus_gain_times_residual() -> None:
+    reaction, q, qd = setup("torque_reflex", ReactionSettings(K_R_torque=2.0))
+    r = np.array([0.05, -0.02])
+    tau, _ = reaction.torque(1.001, q, qd, r)
+    np.testing.assert_allclose(tau, MODEL.g(q) + 2.0 * r, rtol=0, atol=1e-15)
+    tau0, _ = reaction.torque(1.002, q, qd, np.zeros(2))  # ‖r‖ → 0: floating
+    np.testing.assert_allclose(tau0, MODEL.g(q), rtol=0, atol=1e-15)
+
+
+def test_floating_is_gravity_compensation() -> None:
+    reaction, q, qd = setup("floating")
+    tau, q_ref = reaction.torque(1.001, q, qd, np.array([0.3, 0.3]))
+    np.testing.assert_allclose(tau, MODEL.g(q), rtol=0, atol=1e-15)
+    assert np.all(np.isnan(q_ref))
+
+
+def test_admittance_moves_the_reference_along_the_residual_and_holds_without_one() -> None:
+    reaction, q, qd = setup("admittance", ReactionSettings(K_R_admittance=0.5))
+    r = np.array([0.2, -0.1])
+    _, q_ref = reaction.torque(1.010, q, qd, r)  # 10 ms at q̇_d = K_R r
+    np.testing.assert_allclose(q_ref, q + 0.5 * r * 0.010, rtol=0, atol=1e-15)
+    _, again = reaction.torque(1.020, q, qd, np.zeros(2))
+    np.testing.assert_array_equal(again, q_ref)  # no residual: the reference holds
+
+
+def test_stops_end_at_rest_on_the_path_and_category_0_holds_the_latch_pose() -> None:
+    for name in ("stop1", "stop2", "reversal", "hybrid"):
+        reaction, q, qd = setup(name)
+        _, q_ref = reaction.torque(5.0, q, qd, np.zeros(2))
+        path = StraightPath(np.zeros(2), np.array([1.0, 0.5]), 0.0, 2.0)
+        s = q_ref[0] / 1.0
+        np.testing.assert_allclose(q_ref, path.at(path.point(0.0))[0] + s * np.array([1, 0.5]))
+    stop0, q, qd = setup("stop0")
+    _, q_ref = stop0.torque(1.5, q * 2, qd, np.zeros(2))
+    np.testing.assert_array_equal(q_ref, q)
+
+
+@pytest.mark.parametrize("name", REACTIONS)
+def test_every_reaction_stays_within_the_effort_limits(name: str) -> None:
+    rng = np.random.default_rng(0)
+    reaction, q, _ = setup(name, ReactionSettings(K_R_torque=50.0, K_R_admittance=5.0))
+    for k in range(200):
+        q_k, qd_k = q + rng.normal(0, 0.5, 2), rng.normal(0, 3.0, 2)
+        tau, _ = reaction.torque(1.0 + 1e-3 * (k + 1), q_k, qd_k, rng.normal(0, 5.0, 2))
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= LIMITS)
+
+
+def test_task_controller_runs_the_reaction_from_the_latch() -> None:
+    path = StraightPath(np.zeros(2), np.array([1.0, 0.5]), 0.0, 2.0)
+    ct = ComputedTorqueController(MODEL, 100.0, 20.0, path.q_goal)
+    ctl = TaskController(MODEL, ct, path, 1e-3, "floating", limits=LIMITS)
+    q, qd = np.array([0.4, 0.2]), np.zeros(2)
+    from sensorless.core.supervisor import Phase
+
+    before = ctl.update(0.5, q, qd, np.zeros(2), Phase.FREE).tau
+    assert not np.allclose(before, MODEL.g(q))  # tracking the path
+    ctl.collided(0.5)
+    after = ctl.update(0.501, q, qd, np.zeros(2), Phase.COLLISION).tau
+    np.testing.assert_allclose(after, MODEL.g(q), rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match=r"on_collision must be one of"):
+        TaskController(MODEL, ct, path, 1e-3, "retreat")
+    with pytest.raises(ValueError, match=r"'hybrid' needs a hybrid task"):
+        TaskController(MODEL, ct, path, 1e-3, "hybrid")
+
+
+def test_collision_behaviour_refuses_lower_above_upper_by_name() -> None:
+    with pytest.raises(ValueError, match=r"lower_nominal\[1\] = 3.0 N·m exceeds upper_nominal"):
+        CollisionBehavior(1.0, 2.0, [1.0, 3.0], [2.0, 2.0], n=2)
+    with pytest.raises(ValueError, match=r"lower_acceleration\[0\]"):
+        CollisionBehavior(5.0, 2.0, 1.0, 2.0, n=2)
+    with pytest.raises(ValueError, match=r"acceleration_threshold must be finite and > 0"):
+        CollisionBehavior(1.0, 2.0, 1.0, 2.0, n=2, acceleration_threshold=0.0)
+
+
+def test_collision_behaviour_levels_per_phase_and_contact_versus_collision() -> None:
+    det = CollisionBehavior([2.0, 2.0], [4.0, 4.0], [0.5, 0.5], [1.0, 1.0], n=2,
+                            acceleration_threshold=1.0)  # fmt: skip
+    np.testing.assert_array_equal(det.level(0.0, np.zeros(2)), [0.5, 0.5])
+    np.testing.assert_array_equal(det.level(0.01, np.array([0.1, 0.0])), [2.0, 2.0])  # 10 rad/s²
+    np.testing.assert_array_equal(det.collision_level(np.zeros(2)), [4.0, 4.0])
+    np.testing.assert_array_equal(det.level(0.02, np.array([0.1, 0.0])), [0.5, 0.5])  # steady
+    # in a monitor: between lower and upper is contact only; above upper latches
+    mon = CollisionMonitor(MODEL, 50.0, det, 1e-3)
+    q = np.array([0.3, 0.2])
+    push = np.array([0.0, 0.7])  # steady: r → 0.7 N·m, above 0.5 (contact), below 1.0
+    rec = None
+    for k in range(400):
+        rec = mon.step(k * 1e-3, q, np.zeros(2), MODEL.g(q) - push)
+    assert rec is not None and rec.contact[1] and not rec.collision
+    for k in range(400, 800):
+        rec = mon.step(k * 1e-3, q, np.zeros(2), MODEL.g(q) - 2 * push)  # 1.4 N·m > 1.0
+    assert rec.collision and rec.link == 2
+    mon.recover(0.8, "operator")
+    assert not mon.collision
+    ThresholdDetector(0.1, 2)  # the other detectors have no collision_level: factor · θ
