@@ -1,191 +1,19 @@
-"""After detection: every reaction strategy against a transient hit and a clamping hit of
-the Panda's link 7, at link speeds of 0.25, 0.5 and 1.0 m/s, in MuJoCo.
-
-* transient — a free-standing compliant object: a 0.5 kg sphere on a 1 kN/m, 20 N·s/m
-  mount (it is pushed away and comes back);
-* clamping — a hand on a table: a sphere of 0.5 m radius (nearly flat where the link meets
-  it, so that the link cannot slide off it) touching the same point, on a 75 kN/m mount
-  (ISO/TS 15066's effective spring constant of the hand, 75 N/mm) with 116 N·s/m
-  (ζ ≈ 0.3) anchored to the world: the link squeezes it and cannot push it away.
-
-Each hit is a scenario of `sensorless scenario new` (the point of link 7 that moves fastest
-along its outward normal meets the sphere at the asked speed), run with each strategy of
-``sensorless.core.reactions`` (``on_collision``), for 1.5 s after the onset. Writes
-``DIR/table.csv``, ``DIR/table.md`` and ``DIR/contact_force.png`` (one panel per strategy,
-with the ISO/TS 15066 hand limits). Run from the repository root:
+"""Every reaction strategy against a transient and a clamping hit of the Panda's link 7 at
+0.25, 0.5 and 1.0 m/s in MuJoCo (:mod:`sensorless.report.reactions`): writes the table and
+the contact-force figure. Run from the repository root (about 25 s on 2 cores):
 
     .venv/bin/python studies/reactions.py [DIR] [WORKERS]     # DIR: out/reactions
 """
 
 from __future__ import annotations
 
-import csv
 import sys
-import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from sensorless.core.reactions import REACTIONS
-from sensorless.report.outcomes import ISO_TS_15066_HAND_N
-from sensorless.report.summary import summarize
-from sensorless.sim.generate import new_scenario
-from sensorless.sim.runner import build_model, run
-from sensorless.sim.scenario import scenario_from_dict
-
-ROOT = Path(__file__).resolve().parents[1]
-ARM = "example-robot-data:panda_description/urdf/panda_collision.urdf"
-LINK = "panda_link7"
-SPEEDS = (0.25, 0.5, 1.0)
-CASES = {
-    "transient": {"stiffness": 1000.0, "damping": 20.0, "mass": 0.5},
-    "clamping": {"stiffness": 75000.0, "damping": 116.0, "mass": 0.5, "radius": 0.5},
-}
-AFTER_ONSET = 1.5  # s simulated after the contact onset
-# the paper's reaction needs the supervisor and the hybrid task (scenarios/panda/panda_hybrid)
-HYBRID = tomllib.loads((ROOT / "scenarios" / "panda" / "panda_hybrid.toml").read_text())
-KEYS = (
-    "first_peak_n", "peak_contact_force_n", "clamp_force_n", "impulse_ns",
-    "contact_duration_s", "time_to_stop_s", "retraction_m", "detection_delay_s",
-    "max_abs_tau_nm", "saturated_s",
-)  # fmt: skip
-
-
-def base_scenarios() -> dict[float, dict[str, Any]]:
-    """One generated hit per speed (a TOML document as a dict)."""
-    out = {}
-    for v in SPEEDS:
-        gen = new_scenario(ARM, ROOT, link=LINK, speed=v, seed=0)
-        out[v] = tomllib.loads(gen.text)
-    return out
-
-
-def variant(doc: dict[str, Any], case: str, reaction: str, point: np.ndarray) -> dict[str, Any]:
-    """``doc`` with the obstacle of ``case`` (touching the link at ``point`` (3,) [m], where
-    the generated sphere does) and the strategy ``reaction``."""
-    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
-    sphere = {**doc["obstacles"][0], **CASES[case]}
-    small = np.array(doc["obstacles"][0]["center"])
-    u = (small - point) / np.linalg.norm(small - point)  # from the link into the sphere
-    gap = np.linalg.norm(small - point) - doc["obstacles"][0]["radius"]
-    sphere["center"] = (point + u * (sphere["radius"] + gap)).tolist()
-    d["obstacles"] = [sphere]
-    d["free_motion"] = {**doc["free_motion"], "on_collision": reaction}
-    if reaction == "hybrid":
-        d["supervisor"] = dict(HYBRID["supervisor"])
-        hybrid = dict(HYBRID["hybrid"])
-        hybrid["r_min"] = min(min(d["detection"]["thresholds"]), hybrid["r_min"])
-        d["hybrid"] = hybrid
-        d["report"] = {"settle_after_switch": 0.5}
-    return d
-
-
-def one(task: tuple[float, str, str, dict[str, Any]]) -> dict[str, Any]:
-    speed, case, reaction, doc = task
-    sc = scenario_from_dict(doc, ROOT)
-    res = run(sc)
-    s = summarize(sc, res, build_model(sc))
-    L = res.log
-    force = np.linalg.norm(L.contact_force, axis=1)
-    row = {"reaction": reaction, "case": case, "speed_m_s": speed}
-    row |= {k: s.get(k) for k in KEYS}
-    row["finite"] = bool(np.all(np.isfinite(L.tau)) and np.all(np.isfinite(L.q)))
-    return {"row": row, "t": L.t - (s.get("contact_onset_s") or 0.0), "force": force}
-
-
-def tasks() -> list[tuple[float, str, str, dict[str, Any]]]:
-    out = []
-    for speed, doc in base_scenarios().items():
-        onset, point = _first_touch(doc)
-        doc = {**doc, "simulation": {**doc["simulation"], "duration": onset + AFTER_ONSET}}
-        for case in CASES:
-            for reaction in REACTIONS:
-                out.append((speed, case, reaction, variant(doc, case, reaction, point)))
-    return out
-
-
-def _first_touch(doc: dict[str, Any]) -> tuple[float, np.ndarray]:
-    """Onset [s] and world point (3,) [m] of the generated hit (its run, up to the onset)."""
-    res = run(scenario_from_dict(doc, ROOT))
-    touching = np.flatnonzero(res.log.contact_link > 0)
-    if not touching.size:
-        raise RuntimeError(f"the generated hit of {doc['name']} touches nothing")
-    k = int(touching[0])
-    return float(res.log.t[k]), res.log.contact_point[k]
-
-
-def markdown(rows: list[dict[str, Any]]) -> str:
-    """The table: one line per strategy × case × speed."""
-    head = ["reaction", "case", "speed [m/s]", "first peak [N]", "peak [N]", "clamp [N]",
-            "impulse [N·s]", "contact [s]", "stop [s]", "retraction [mm]"]  # fmt: skip
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-
-    def fmt(v: Any, scale: float = 1.0, digits: int = 1) -> str:
-        return "–" if v is None else f"{v * scale:.{digits}f}"
-
-    for r in rows:
-        lines.append(
-            f"| {r['reaction']} | {r['case']} | {r['speed_m_s']} | {fmt(r['first_peak_n'])}"
-            f" | {fmt(r['peak_contact_force_n'])} | {fmt(r['clamp_force_n'])}"
-            f" | {fmt(r['impulse_ns'], digits=2)} | {fmt(r['contact_duration_s'], digits=2)}"
-            f" | {fmt(r['time_to_stop_s'], digits=2)} | {fmt(r['retraction_m'], 1e3)} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def figure(results: list[dict[str, Any]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 3, figsize=(13, 10), sharex=True, sharey=True)
-    colors = dict(zip(SPEEDS, ("tab:blue", "tab:orange", "tab:red"), strict=True))
-    for ax, reaction in zip(axes.flat, REACTIONS, strict=True):
-        for res in results:
-            row = res["row"]
-            if row["reaction"] != reaction:
-                continue
-            style = "-" if row["case"] == "clamping" else "--"
-            ax.plot(res["t"], res["force"], style, color=colors[row["speed_m_s"]], lw=1,
-                    label=f"{row['case']} {row['speed_m_s']} m/s")  # fmt: skip
-        for key, value in ISO_TS_15066_HAND_N.items():
-            ax.axhline(value, color="k", lw=0.6, ls=":" if key == "transient" else "-.")
-        ax.set_title(reaction)
-        ax.set_xlim(-0.05, AFTER_ONSET)
-        ax.grid(alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("time after contact onset [s]")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("contact force [N]")
-    axes.flat[0].legend(fontsize=7)
-    fig.suptitle("Panda link 7: contact force per reaction (ISO/TS 15066 hand: 140 N quasi-"
-                 "static -., 280 N transient :)")  # fmt: skip
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def study(out: Path, workers: int = 2) -> list[dict[str, Any]]:
-    """Run every case and write the table and the figure into ``out``; the rows."""
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = tasks()
-    with ProcessPoolExecutor(workers) as pool:
-        results = list(pool.map(one, jobs))
-    rows = [r["row"] for r in results]
-    with (out / "table.csv").open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    (out / "table.md").write_text(markdown(rows))
-    figure(results, out / "contact_force.png")
-    return rows
-
+from sensorless.report.reactions import study
 
 if __name__ == "__main__":
-    target = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "out" / "reactions"
-    n_workers = int(sys.argv[2]) if len(sys.argv) > 2 else 2
-    study(target, n_workers)
+    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("out") / "reactions"
+    workers = int(sys.argv[2]) if len(sys.argv) > 2 else 2
+    study(target, workers)
     print((target / "table.md").read_text())
