@@ -83,3 +83,17 @@ def test_the_papers_hybrid_keeps_the_slow_contact_and_regulates_f(rows) -> None:
     assert row["switch_s"] is not None and row["contact_duration_s"] > 1.4
     assert row["f_error_rel"] is not None and row["f_error_rel"] < 0.1
     assert np.isfinite(row["f_mean"])
+
+
+def test_every_strategy_stays_finite_and_within_effort_limits_over_100_random_hits() -> None:
+    from collections import Counter
+
+    from sensorless.report.reactions import randomized_hits
+
+    hits = randomized_hits(n_bases=20, per_base=5, workers=2)  # link, speed, obstacle drawn
+    assert len(hits) == 100 and not [h for h in hits if "error" in h]
+    assert Counter(h["reaction"] for h in hits).keys() == set(REACTIONS)
+    assert all(h["finite"] and h["latched"] for h in hits)
+    worst = max(hits, key=lambda h: h["command_over_limit_nm"])
+    assert worst["command_over_limit_nm"] <= 1e-9, worst  # every reaction's own command
+    assert max(h["applied_over_limit_nm"] for h in hits) <= 1e-9

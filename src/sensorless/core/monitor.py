@@ -168,7 +168,8 @@ class TaskController:
             s_d[task.s_component] = task.s_amplitude * math.sin(w * t_rel)
             sd_dot[task.s_component] = task.s_amplitude * w * math.cos(w * t_rel)
             cmd = self.hybrid.update(dt, q, qd, r_ctrl, s_d, sd_dot, task.f_d)
-            return ControlOutput(cmd.tau, self._nan.copy(), cmd.f, cmd.s, s_d)
+            tau = self.reaction.clip(cmd.tau)  # within the effort limits, as every reaction
+            return ControlOutput(tau, self._nan.copy(), cmd.f, cmd.s, s_d)
         self._t_prev = t
         if self._reacting:
             if not self._react_started:

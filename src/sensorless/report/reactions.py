@@ -31,7 +31,7 @@ from sensorless.core.reactions import REACTIONS
 from sensorless.report.outcomes import ISO_TS_15066_HAND_N
 from sensorless.report.summary import summarize
 from sensorless.sim.generate import new_scenario
-from sensorless.sim.runner import build_model, run
+from sensorless.sim.runner import build_model, effort_limits, run
 from sensorless.sim.scenario import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[3]  # the repository (scenarios/panda/panda_hybrid)
@@ -61,11 +61,18 @@ def base_scenarios() -> dict[float, dict[str, Any]]:
     return out
 
 
-def variant(doc: dict[str, Any], case: str, reaction: str, point: np.ndarray) -> dict[str, Any]:
-    """``doc`` with the obstacle of ``case`` (touching the link at ``point`` (3,) [m], where
-    the generated sphere does) and the strategy ``reaction``."""
+def variant(
+    doc: dict[str, Any],
+    case: str,
+    reaction: str,
+    point: np.ndarray,
+    cases: dict[str, dict[str, float]] | None = None,
+) -> dict[str, Any]:
+    """``doc`` with the obstacle of ``case`` (of ``cases``, default :data:`CASES`; touching
+    the link at ``point`` (3,) [m], where the generated sphere does) and the strategy
+    ``reaction``."""
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
-    sphere = {**doc["obstacles"][0], **CASES[case]}
+    sphere = {**doc["obstacles"][0], **(cases or CASES)[case]}
     small = np.array(doc["obstacles"][0]["center"])
     u = (small - point) / np.linalg.norm(small - point)  # from the link into the sphere
     gap = np.linalg.norm(small - point) - doc["obstacles"][0]["radius"]
@@ -179,3 +186,57 @@ def study(out: Path, workers: int = 2) -> list[dict[str, Any]]:
     (out / "table.md").write_text(markdown(rows))
     figure(results, out / "contact_force.png")
     return rows
+
+
+def _random_base(job: tuple[int, int]) -> list[dict[str, Any]]:
+    """One drawn hit (link 5, 6 or 7 at 0.25–1 m/s) and ``per_base`` variants of it
+    (obstacle stiffness, size, damping; the strategy cycles through every one)."""
+    index, per_base = job
+    rng = np.random.default_rng(7000 + index)
+    link = ("panda_link5", "panda_link6", "panda_link7")[index % 3]
+    speed = float(rng.uniform(0.25, 1.0))
+    gen = new_scenario(ARM, ROOT, link=link, speed=speed, seed=int(rng.integers(1000)))
+    doc = tomllib.loads(gen.text)
+    onset, point = _first_touch(doc)
+    doc = {**doc, "simulation": {**doc["simulation"], "duration": onset + 1.0}}
+    rows = []
+    for j in range(per_base):
+        reaction = REACTIONS[(index * per_base + j) % len(REACTIONS)]
+        stiffness = float(10 ** rng.uniform(3.0, np.log10(75000.0)))
+        zeta, mass = float(rng.uniform(0.1, 0.5)), 0.5
+        obstacle = {
+            "stiffness": stiffness,
+            "damping": 2.0 * zeta * np.sqrt(stiffness * mass),
+            "mass": mass,
+            "radius": float(rng.choice([0.05, 0.5])),
+        }
+        d = variant(doc, "random", reaction, point, {"random": obstacle})
+        sc = scenario_from_dict(d, ROOT)
+        row: dict[str, Any] = {"link": link, "speed_m_s": round(gen.placement.speed, 3),
+                               "reaction": reaction, **obstacle}  # fmt: skip
+        try:
+            res = run(sc)
+        except Exception as exc:  # a diverged run is a row with its error, never lost
+            rows.append({**row, "error": f"{type(exc).__name__}: {exc}"[:200]})
+            continue
+        L = res.log
+        limit = effort_limits(sc, build_model(sc))
+        latched = np.flatnonzero(L.collision > 0)
+        after = slice(int(latched[0]) if latched.size else len(L.t), None)
+        row["latched"] = bool(latched.size)
+        row["finite"] = bool(np.all(np.isfinite(L.tau_cmd)) and np.all(np.isfinite(L.q)))
+        row["command_over_limit_nm"] = float(
+            np.max(np.abs(L.tau_cmd[after]) - limit, initial=-np.inf)
+        )
+        row["applied_over_limit_nm"] = float(np.max(np.abs(L.tau) - limit))
+        rows.append(row)
+    return rows
+
+
+def randomized_hits(n_bases: int = 20, per_base: int = 5, workers: int = 2) -> list[dict]:
+    """``n_bases · per_base`` randomized hits (link, speed, obstacle, strategy), one row each:
+    whether the run stayed finite and how far any command after the latch, and any applied
+    torque, went past the effort limits [N·m] (<= 0: within)."""
+    with ProcessPoolExecutor(workers) as pool:
+        chunks = list(pool.map(_random_base, [(i, per_base) for i in range(n_bases)]))
+    return [row for chunk in chunks for row in chunk]
