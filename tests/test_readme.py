@@ -59,6 +59,7 @@ def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
         "pyproject.toml",
         "src",
         "CMakeLists.txt",
+        "studies",
         "native",
     ):
         (tmp_path / name).symlink_to(ROOT / name)

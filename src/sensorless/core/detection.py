@@ -150,7 +150,7 @@ class CollisionBehavior:
         up_a = check_positive_vector("upper_acceleration", upper_acceleration, n)
         lo_n = check_positive_vector("lower_nominal", lower_nominal, n)
         up_n = check_positive_vector("upper_nominal", upper_nominal, n)
-        for phase, lo, up in (("acceleration", lo_a, up_a), ("nominal", lo_n, up_n)):
+        for phase, lo, up in (("nominal", lo_n, up_n), ("acceleration", lo_a, up_a)):
             bad = np.flatnonzero(lo > up)
             if bad.size:
                 j = int(bad[0])

@@ -43,6 +43,7 @@ CASES = {
     "clamping": {"stiffness": 75000.0, "damping": 116.0, "mass": 0.5, "radius": 0.5},
 }
 AFTER_ONSET = 1.5  # s simulated after the contact onset
+Y_MAX = 320.0  # N, the figure's force axis: the ISO/TS 15066 values and every reaction
 # the paper's reaction needs the supervisor and the hybrid task (scenarios/panda/panda_hybrid)
 HYBRID = tomllib.loads((ROOT / "scenarios" / "panda" / "panda_hybrid.toml").read_text())
 KEYS = (
@@ -158,8 +159,11 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
                     label=f"{row['case']} {row['speed_m_s']} m/s")  # fmt: skip
         for key, value in ISO_TS_15066_HAND_N.items():
             ax.axhline(value, color="k", lw=0.6, ls=":" if key == "transient" else "-.")
-        ax.set_title(reaction)
+        top = max((float(r["force"].max()) for r in results if r["row"]["reaction"] == reaction),
+                  default=0.0)  # fmt: skip
+        ax.set_title(reaction + (f" (peaks to {top:.0f} N, cut)" if top > Y_MAX else ""))
         ax.set_xlim(-0.05, AFTER_ONSET)
+        ax.set_ylim(0.0, Y_MAX)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time after contact onset [s]")

@@ -136,7 +136,7 @@ def build_monitor(scenario: Scenario, model: RobotModel) -> CollisionMonitor:
     return CollisionMonitor(
         model,
         np.array(scenario.observer.K),
-        ThresholdDetector(np.array(det.thresholds), n, det.collision_factor),
+        det.behaviour(n) or ThresholdDetector(np.array(det.thresholds), n, det.collision_factor),
         Ts,
         residual_filter=scenario.observer.residual_filter,
         arming_delay=det.arming_delay,

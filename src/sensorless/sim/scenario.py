@@ -113,6 +113,11 @@ class Scenario:
         optional = {
             "simulation.qd0": self.simulation.qd0,
             "sensors.counts_per_turn": self.sensors.counts_per_turn,
+            "detection.upper_thresholds": self.detection.upper_thresholds,
+            "detection.acceleration_thresholds": self.detection.acceleration_thresholds,
+            "detection.acceleration_upper_thresholds": (
+                self.detection.acceleration_upper_thresholds
+            ),
         }
         per_joint.update({k: v for k, v in optional.items() if v})
         for key, values in per_joint.items():
@@ -121,6 +126,7 @@ class Scenario:
         for key in ("observer.K", "detection.thresholds", "free_motion.Kp", "free_motion.Kd"):
             if any(not v > 0 for v in per_joint[key]):
                 raise ConfigError(f"{key} must be > 0 in every entry, got {list(per_joint[key])}")
+        self.detection.behaviour(n)  # lower above upper, named by key
         sim, plant = self.simulation, self.plant
         ratio = sim.control_period / plant.step
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -7,8 +7,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from sensorless.config import ALLOW_INF, ConfigError
 from sensorless.core.control import HybridGains, HybridTask
+from sensorless.core.detection import CollisionBehavior
 from sensorless.core.monitor import ON_COLLISION
 from sensorless.core.planar2r import Planar2RParams
 from sensorless.core.reactions import ReactionSettings
@@ -160,11 +163,21 @@ class ObserverConfig:
 @dataclass(frozen=True)
 class DetectionConfig:
     """``[detection]``: contact level per joint ``thresholds`` (n,) [N·m]; collision level
-    ``collision_factor`` × it (1: one level, the paper's); ``arming_delay`` [s]."""
+    ``collision_factor`` × it (1: one level, the paper's); ``arming_delay`` [s].
+
+    libfranka's collision behaviour instead (:class:`~sensorless.core.CollisionBehavior`):
+    ``upper_thresholds`` (n,) [N·m], the collision level of the nominal phase, and
+    optionally ``acceleration_thresholds`` and ``acceleration_upper_thresholds`` (n,) [N·m],
+    the two levels while ``‖q̈‖ > acceleration_phase`` [rad/s²] (default: the nominal ones).
+    """
 
     thresholds: tuple[float, ...]
     collision_factor: float = 1.0
     arming_delay: float = 0.0
+    upper_thresholds: tuple[float, ...] = ()
+    acceleration_thresholds: tuple[float, ...] = ()
+    acceleration_upper_thresholds: tuple[float, ...] = ()
+    acceleration_phase: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.collision_factor >= 1.0:
@@ -172,6 +185,41 @@ class DetectionConfig:
                 f"detection.collision_factor must be >= 1, got {self.collision_factor!r}"
             )
         _nonneg("detection.arming_delay", self.arming_delay)
+        _pos("detection.acceleration_phase", self.acceleration_phase)
+        behaviour = self.acceleration_thresholds or self.acceleration_upper_thresholds
+        if behaviour and not self.upper_thresholds:
+            raise ConfigError(
+                "detection.acceleration_thresholds need detection.upper_thresholds (the"
+                " nominal collision level)"
+            )
+        if self.upper_thresholds and self.collision_factor != 1.0:
+            raise ConfigError(
+                "detection.upper_thresholds and detection.collision_factor are two ways to"
+                " give the collision level: give one"
+            )
+
+    def behaviour(self, n: int) -> CollisionBehavior | None:
+        """libfranka's collision behaviour if ``upper_thresholds`` is given (errors name the
+        key), else ``None``."""
+        if not self.upper_thresholds:
+            return None
+        lower_acc = self.acceleration_thresholds or self.thresholds
+        upper_acc = self.acceleration_upper_thresholds or self.upper_thresholds
+        try:
+            return CollisionBehavior(
+                np.array(lower_acc), np.array(upper_acc), np.array(self.thresholds),
+                np.array(self.upper_thresholds), n, self.acceleration_phase,
+            )  # fmt: skip
+        except ValueError as exc:
+            names = {
+                "lower_nominal": "thresholds", "upper_nominal": "upper_thresholds",
+                "lower_acceleration": "acceleration_thresholds",
+                "upper_acceleration": "acceleration_upper_thresholds",
+            }  # fmt: skip
+            message = str(exc)
+            for core, key in names.items():
+                message = message.replace(core, f"detection.{key}")
+            raise ConfigError(message) from None
 
 
 @dataclass(frozen=True)
