@@ -27,20 +27,28 @@ def setup(name: str, settings: ReactionSettings | None = None):
     return reaction, q, qd
 
 
-def test_torque_reflex_is_gravity_plus_gain_times_residual() -> None:
-    reaction, q, qd = setup("torque_reflex", ReactionSettings(K_R_torque=2.0))
+def test_torque_reflex_is_gravity_plus_gain_times_residual_minus_damping() -> None:
+    reaction, q, qd = setup("torque_reflex", ReactionSettings(K_R_torque=2.0, damping=0.0))
     r = np.array([0.05, -0.02])
     tau, _ = reaction.torque(1.001, q, qd, r)
     np.testing.assert_allclose(tau, MODEL.g(q) + 2.0 * r, rtol=0, atol=1e-15)
     tau0, _ = reaction.torque(1.002, q, qd, np.zeros(2))  # ‖r‖ → 0: floating
     np.testing.assert_allclose(tau0, MODEL.g(q), rtol=0, atol=1e-15)
 
+    damped, _, _ = setup("torque_reflex", ReactionSettings(K_R_torque=2.0, damping=5.0))
+    tau, _ = damped.torque(1.001, q, qd, r)
+    expected = MODEL.g(q) + 2.0 * r - MODEL.M(q) @ (5.0 * qd)
+    np.testing.assert_allclose(tau, np.clip(expected, -LIMITS, LIMITS), rtol=0, atol=1e-15)
 
-def test_floating_is_gravity_compensation() -> None:
-    reaction, q, qd = setup("floating")
+
+def test_floating_is_gravity_compensation_with_joint_damping() -> None:
+    reaction, q, qd = setup("floating", ReactionSettings(damping=0.0))
     tau, q_ref = reaction.torque(1.001, q, qd, np.array([0.3, 0.3]))
     np.testing.assert_allclose(tau, MODEL.g(q), rtol=0, atol=1e-15)
     assert np.all(np.isnan(q_ref))
+    damped, _, _ = setup("floating", ReactionSettings(damping=5.0))
+    tau, _ = damped.torque(1.001, q, qd, np.zeros(2))
+    np.testing.assert_allclose(tau, MODEL.g(q) - MODEL.M(q) @ (5.0 * qd), rtol=0, atol=1e-15)
 
 
 def test_admittance_moves_the_reference_along_the_residual_and_holds_without_one() -> None:

@@ -97,3 +97,21 @@ def test_every_strategy_stays_finite_and_within_effort_limits_over_100_random_hi
     worst = max(hits, key=lambda h: h["command_over_limit_nm"])
     assert worst["command_over_limit_nm"] <= 1e-9, worst  # every reaction's own command
     assert max(h["applied_over_limit_nm"] for h in hits) <= 1e-9
+
+
+def test_the_damped_reflexes_come_to_rest_without_a_second_impact(rows) -> None:
+    for name in ("floating", "torque_reflex"):
+        for case in ("transient", "clamping"):
+            for speed in (0.25, 0.5, 1.0):
+                row = pick(rows, name, case, speed)
+                assert row["time_to_stop_s"] is not None and row["time_to_stop_s"] < 1.5
+                assert row["clamp_force_n"] == 0.0  # nothing touches from 0.5 s to 1 s
+
+
+def test_the_committed_scenarios_are_what_generate_writes() -> None:
+    from sensorless.report.reactions import SCENARIOS, scenario_texts
+
+    texts = scenario_texts()
+    assert sorted(texts) == sorted(p.name for p in SCENARIOS.glob("*.toml"))
+    for name, text in texts.items():
+        assert (SCENARIOS / name).read_text(encoding="utf-8") == text, name

@@ -18,11 +18,16 @@ Names, equations and sources:
   category 1 removes power at standstill and the brakes hold the pose, category 2 keeps the
   drives holding it. The plants cannot tell a brake holding a pose from a drive holding it,
   so both give the same motion here; they differ in what a real cell does after a fault.
-* ``floating`` — gravity compensation, ``τ = g(q)``: the arm yields to the contact
-  (De Luca et al., IROS 2006; DLR's lightweight arms).
-* ``torque_reflex`` — ``τ = g(q) + K_R r`` (De Luca et al., IROS 2006, eq. 14): the
-  residual, an estimate of the external torque, is fed back so that the arm moves with the
-  contact force, away from the obstacle. ``K_R`` [-] > 0 per joint.
+* ``floating`` — gravity compensation, ``τ = g(q) − M(q) K_v q̇``: the arm yields to the
+  contact (De Luca et al., IROS 2006; DLR's lightweight arms).
+* ``torque_reflex`` — ``τ = g(q) + K_R r − M(q) K_v q̇`` (De Luca et al., IROS 2006, eq. 14):
+  the residual, an estimate of the external torque, is fed back so that the arm moves with
+  the contact force, away from the obstacle. ``K_R`` [-] > 0 per joint.
+
+  Both add a joint damping ``M(q) K_v q̇`` (``K_v`` [1/s], ``ReactionSettings.damping``; 0
+  gives the published laws). Without it, an arm pushed away keeps the speed it was given
+  and drifts on. Here that drift took a joint of the Panda past its position limit at
+  1.5× its velocity limit after a 0.5 m/s clamp.
 * ``admittance`` — the admittance reflex ``q̇_d = K_R r``, integrated to ``q_d``, tracked
   by computed torque (Haddadin et al., IROS 2008; survey of Haddadin, De Luca and
   Albu-Schäffer, T-RO 2017, sec. VI): the arm retracts along the residual direction.
@@ -162,18 +167,36 @@ class ControlledStopReaction(Reaction):
 
 
 class Floating(Reaction):
-    """``floating``: ``τ = g(q)``, gravity compensation only."""
+    """``floating``: ``τ = g(q) − M(q) K_v q̇``, gravity compensation and joint damping
+    ``K_v`` [1/s] >= 0."""
 
     name = "floating"
+
+    def __init__(
+        self,
+        model: RobotModel,
+        ct: ComputedTorqueController,
+        limits: FloatArray | None,
+        damping: float = 0.0,
+    ) -> None:
+        super().__init__(model, ct, limits)
+        self.damping = check_scalar("damping", damping, "1/s", allow_zero=True)
+
+    def yielding(self, q: FloatArray, qd: FloatArray) -> FloatArray:
+        """``g(q) − M(q) K_v q̇`` [N·m]."""
+        tau = self.model.g(q)
+        if self.damping > 0.0:
+            tau = tau - self.model.M(q) @ (self.damping * qd)
+        return tau
 
     def torque(
         self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        return self.clip(self.model.g(q)), np.full(self.model.n, math.nan)
+        return self.clip(self.yielding(q, qd)), np.full(self.model.n, math.nan)
 
 
-class TorqueReflex(Reaction):
-    """``torque_reflex``: ``τ = g(q) + K_R r`` with ``K_R`` (n,) [-] > 0."""
+class TorqueReflex(Floating):
+    """``torque_reflex``: ``τ = g(q) + K_R r − M(q) K_v q̇`` with ``K_R`` (n,) [-] > 0."""
 
     name = "torque_reflex"
 
@@ -183,14 +206,16 @@ class TorqueReflex(Reaction):
         ct: ComputedTorqueController,
         limits: FloatArray | None,
         K_R: float | FloatArray,
+        damping: float = 0.0,
     ) -> None:
-        super().__init__(model, ct, limits)
+        super().__init__(model, ct, limits, damping)
         self.K_R = check_positive_vector("K_R", K_R, model.n)
 
     def torque(
         self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        return self.clip(self.model.g(q) + self.K_R * r), np.full(self.model.n, math.nan)
+        tau = self.yielding(q, qd) + self.K_R * r
+        return self.clip(tau), np.full(self.model.n, math.nan)
 
 
 class AdmittanceReflex(Reaction):
@@ -285,13 +310,15 @@ class PathReversal(Reaction):
 class ReactionSettings:
     """Parameters of the strategies: ``stop_time`` [s] (categories 1, 2, reversal),
     ``K_R_torque`` [-] (torque reflex), ``K_R_admittance`` [rad/(N·m·s)] and
-    ``max_speed`` [rad/s] (admittance), ``reverse_time`` [s] (reversal)."""
+    ``max_speed`` [rad/s] (admittance), ``reverse_time`` [s] (reversal), ``damping``
+    ``K_v`` [1/s] (floating and torque reflex; 0: the published laws)."""
 
     stop_time: float = 0.1
     K_R_torque: float = 1.0
     K_R_admittance: float = 0.05
     max_speed: float = 1.0
     reverse_time: float = 0.3
+    damping: float = 5.0
 
 
 def make_reaction(
@@ -313,9 +340,9 @@ def make_reaction(
         stop.name = name
         return stop
     if name == "floating":
-        return Floating(model, ct, limits)
+        return Floating(model, ct, limits, s.damping)
     if name == "torque_reflex":
-        return TorqueReflex(model, ct, limits, s.K_R_torque)
+        return TorqueReflex(model, ct, limits, s.K_R_torque, s.damping)
     if name == "admittance":
         return AdmittanceReflex(model, ct, limits, s.K_R_admittance, s.max_speed)
     if name == "reversal":

@@ -9,8 +9,10 @@ the Panda's link 7, at link speeds of 0.25, 0.5 and 1.0 m/s, in MuJoCo.
   (ζ ≈ 0.3) anchored to the world: the link squeezes it and cannot push it away.
 
 Each hit is a scenario of `sensorless scenario new` (the point of link 7 that moves fastest
-along its outward normal meets the sphere at the asked speed), run with each strategy of
-``sensorless.core.reactions`` (``on_collision``), for 1.5 s after the onset. Writes
+along its outward normal meets the sphere at the asked speed), written to
+``scenarios/reactions/{case}_{speed}.toml`` by ``scenarios/reactions/generate.py`` (any arm
+and link: :func:`scenario_texts`), and run with each strategy of
+``sensorless.core.reactions`` (``on_collision``) for 1.5 s after the onset. Writes
 ``DIR/table.csv``, ``DIR/table.md`` and ``DIR/contact_force.png`` (one panel per strategy,
 with the ISO/TS 15066 hand limits). Run from the repository root (about 25 s on 2 cores):
 
@@ -20,6 +22,7 @@ with the ISO/TS 15066 hand limits). Run from the repository root (about 25 s on 
 from __future__ import annotations
 
 import csv
+import re
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -42,6 +45,10 @@ CASES = {
     "transient": {"stiffness": 1000.0, "damping": 20.0, "mass": 0.5},
     "clamping": {"stiffness": 75000.0, "damping": 116.0, "mass": 0.5, "radius": 0.5},
 }
+CASE_NOTES = {
+    "transient": "a free-standing compliant object: 0.5 kg on a 1 kN/m mount",
+    "clamping": "a hand on a table: 75 kN/m (ISO/TS 15066 hand), 0.5 m radius, anchored",
+}
 AFTER_ONSET = 1.5  # s simulated after the contact onset
 Y_MAX = 320.0  # N, the figure's force axis: the ISO/TS 15066 values and every reaction
 # the paper's reaction needs the supervisor and the hybrid task (scenarios/panda/panda_hybrid)
@@ -53,13 +60,71 @@ KEYS = (
 )  # fmt: skip
 
 
-def base_scenarios() -> dict[float, dict[str, Any]]:
-    """One generated hit per speed (a TOML document as a dict)."""
+SCENARIOS = ROOT / "scenarios" / "reactions"
+
+
+def scenario_texts(
+    arm: str = ARM, link: str = LINK, speeds: tuple[float, ...] = SPEEDS
+) -> dict[str, str]:
+    """The study's scenario files, ``{file name: TOML text}``: for each speed, the hit of
+    `sensorless scenario new` and its two cases (module docstring), ``on_collision`` set to
+    ``torque_reflex`` (the study varies it), run for ``AFTER_ONSET`` after the onset."""
     out = {}
-    for v in SPEEDS:
-        gen = new_scenario(ARM, ROOT, link=LINK, speed=v, seed=0)
-        out[v] = tomllib.loads(gen.text)
+    for speed in speeds:
+        gen = new_scenario(arm, ROOT, link=link, speed=speed, seed=0, written_to=SCENARIOS)
+        doc = tomllib.loads(gen.text)
+        onset, point = _first_touch(doc)
+        head = gen.text[: gen.text.index("[[obstacles]]")]
+        head = re.sub(r"(?m)^duration = .*$",
+                      f"duration = {onset + AFTER_ONSET:.3f}   # s; {AFTER_ONSET} s after the"
+                      f" contact onset at {onset:.3f} s", head)  # fmt: skip
+        head = re.sub(r"(?m)^on_collision = .*$",
+                      'on_collision = "torque_reflex"   # any of sensorless.core.reactions'
+                      ".REACTIONS (studies/reactions.py runs each)", head)  # fmt: skip
+        for case in CASES:
+            sphere = obstacle(doc, case, point)
+            name = f"{case}_{speed:.2f}"
+            text = re.sub(r'(?m)^name = ".*"$', f'name = "reactions_{name}"', head)
+            out[f"{name}.toml"] = (
+                f"# The reactions study's {case} hit at {speed} m/s (scenarios/reactions/"
+                "generate.py;\n# sensorless.report.reactions).\n"
+                + text
+                + "[[obstacles]]\n"
+                + f'type = "sphere"   # {CASE_NOTES[case]}\n'
+                + f"center = [{', '.join(f'{c:.6f}' for c in sphere['center'])}]   # m; it"
+                " touches the generated hit point\n"
+                + f"radius = {sphere['radius']}\n"
+                + f"stiffness = {sphere['stiffness']}   # N/m\n"
+                + f"damping = {sphere['damping']}   # N·s/m\n"
+                + f"mass = {sphere['mass']}   # kg\n"
+            )
     return out
+
+
+def obstacle(doc: dict[str, Any], case: str, point: np.ndarray,
+             cases: dict[str, dict[str, float]] | None = None) -> dict[str, Any]:  # fmt: skip
+    """The sphere of ``case`` (of ``cases``, default :data:`CASES`) touching the link at
+    ``point`` (3,) [m], where the generated sphere of ``doc`` does."""
+    sphere = {**doc["obstacles"][0], **(cases or CASES)[case]}
+    small = np.array(doc["obstacles"][0]["center"])
+    u = (small - point) / np.linalg.norm(small - point)  # from the link into the sphere
+    gap = np.linalg.norm(small - point) - doc["obstacles"][0]["radius"]
+    sphere["center"] = (point + u * (sphere["radius"] + gap)).tolist()
+    return sphere
+
+
+def with_reaction(doc: dict[str, Any], reaction: str) -> dict[str, Any]:
+    """``doc`` with ``on_collision = reaction`` (and, for the paper's ``hybrid``, the
+    supervisor and hybrid task of scenarios/panda/panda_hybrid.toml)."""
+    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
+    d["free_motion"] = {**doc["free_motion"], "on_collision": reaction}
+    if reaction == "hybrid":
+        d["supervisor"] = dict(HYBRID["supervisor"])
+        hybrid = dict(HYBRID["hybrid"])
+        hybrid["r_min"] = min(min(d["detection"]["thresholds"]), hybrid["r_min"])
+        d["hybrid"] = hybrid
+        d["report"] = {"settle_after_switch": 0.5}
+    return d
 
 
 def variant(
@@ -69,23 +134,9 @@ def variant(
     point: np.ndarray,
     cases: dict[str, dict[str, float]] | None = None,
 ) -> dict[str, Any]:
-    """``doc`` with the obstacle of ``case`` (of ``cases``, default :data:`CASES`; touching
-    the link at ``point`` (3,) [m], where the generated sphere does) and the strategy
-    ``reaction``."""
-    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
-    sphere = {**doc["obstacles"][0], **(cases or CASES)[case]}
-    small = np.array(doc["obstacles"][0]["center"])
-    u = (small - point) / np.linalg.norm(small - point)  # from the link into the sphere
-    gap = np.linalg.norm(small - point) - doc["obstacles"][0]["radius"]
-    sphere["center"] = (point + u * (sphere["radius"] + gap)).tolist()
-    d["obstacles"] = [sphere]
-    d["free_motion"] = {**doc["free_motion"], "on_collision": reaction}
-    if reaction == "hybrid":
-        d["supervisor"] = dict(HYBRID["supervisor"])
-        hybrid = dict(HYBRID["hybrid"])
-        hybrid["r_min"] = min(min(d["detection"]["thresholds"]), hybrid["r_min"])
-        d["hybrid"] = hybrid
-        d["report"] = {"settle_after_switch": 0.5}
+    """``doc`` with the obstacle of ``case`` at ``point`` and the strategy ``reaction``."""
+    d = with_reaction(doc, reaction)
+    d["obstacles"] = [obstacle(doc, case, point, cases)]
     return d
 
 
@@ -99,17 +150,20 @@ def one(task: tuple[float, str, str, dict[str, Any]]) -> dict[str, Any]:
     row = {"reaction": reaction, "case": case, "speed_m_s": speed}
     row |= {k: s.get(k) for k in KEYS}
     row["finite"] = bool(np.all(np.isfinite(L.tau)) and np.all(np.isfinite(L.q)))
+    row["warnings"] = " ".join(w["code"] for w in s.get("warnings", []))
     return {"row": row, "t": L.t - (s.get("contact_onset_s") or 0.0), "force": force}
 
 
-def tasks() -> list[tuple[float, str, str, dict[str, Any]]]:
+def tasks(folder: Path = SCENARIOS) -> list[tuple[float, str, str, dict[str, Any]]]:
+    """Every scenario file of ``folder`` (``{case}_{speed}.toml``) with every strategy."""
     out = []
-    for speed, doc in base_scenarios().items():
-        onset, point = _first_touch(doc)
-        doc = {**doc, "simulation": {**doc["simulation"], "duration": onset + AFTER_ONSET}}
-        for case in CASES:
-            for reaction in REACTIONS:
-                out.append((speed, case, reaction, variant(doc, case, reaction, point)))
+    for path in sorted(folder.glob("*.toml")):
+        case, speed = path.stem.rsplit("_", 1)
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        for reaction in REACTIONS:
+            out.append((float(speed), case, reaction, with_reaction(doc, reaction)))
+    if not out:
+        raise FileNotFoundError(f"no scenario files in {folder}")
     return out
 
 
@@ -176,10 +230,11 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
-def study(out: Path, workers: int = 2) -> list[dict[str, Any]]:
-    """Run every case and write the table and the figure into ``out``; the rows."""
+def study(out: Path, workers: int = 2, folder: Path = SCENARIOS) -> list[dict[str, Any]]:
+    """Run every scenario of ``folder`` with every strategy and write the table and the
+    figure into ``out``; the rows (ordered by speed, case, strategy)."""
     out.mkdir(parents=True, exist_ok=True)
-    jobs = tasks()
+    jobs = sorted(tasks(folder), key=lambda j: (j[0], -ord(j[1][0]), REACTIONS.index(j[2])))
     with ProcessPoolExecutor(workers) as pool:
         results = list(pool.map(one, jobs))
     rows = [r["row"] for r in results]

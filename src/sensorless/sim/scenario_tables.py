@@ -229,7 +229,8 @@ class FreeMotionConfig:
     ``none``, ``stop0``, ``stop1``, ``stop2``, ``floating``, ``torque_reflex``,
     ``admittance``, ``reversal``, ``hybrid``; ``"continue"`` = ``none``, ``"stop"`` =
     ``stop2``), with ``stop_time`` [s] (stops along the path), ``reflex_gain`` [-],
-    ``admittance_gain`` [rad/(N·m·s)], ``retract_speed`` [rad/s], ``reverse_time`` [s]."""
+    ``admittance_gain`` [rad/(N·m·s)], ``retract_speed`` [rad/s], ``reverse_time`` [s],
+    ``reflex_damping`` [1/s] (floating and torque reflex)."""
 
     Kp: tuple[float, ...]
     Kd: tuple[float, ...]
@@ -239,18 +240,20 @@ class FreeMotionConfig:
     admittance_gain: float = 0.05  # K_R of the admittance reflex [rad/(N·m·s)]
     retract_speed: float = 1.0  # bound of the admittance reflex's q̇_d [rad/s]
     reverse_time: float = 0.3  # path time the reversal retraces [s]
+    reflex_damping: float = 5.0  # K_v of floating and torque reflex [1/s]; 0: none
 
     def __post_init__(self) -> None:
         _choice("free_motion.on_collision", self.on_collision, ON_COLLISION)
         _pos("free_motion.stop_time", self.stop_time)
         for name in ("reflex_gain", "admittance_gain", "retract_speed", "reverse_time"):
             _pos(f"free_motion.{name}", getattr(self, name))
+        _nonneg("free_motion.reflex_damping", self.reflex_damping)
 
     def reaction_settings(self) -> ReactionSettings:
         """The reaction strategies' parameters."""
         return ReactionSettings(
             self.stop_time, self.reflex_gain, self.admittance_gain, self.retract_speed,
-            self.reverse_time,
+            self.reverse_time, self.reflex_damping,
         )  # fmt: skip
 
 
