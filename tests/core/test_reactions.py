@@ -111,11 +111,13 @@ def test_collision_behaviour_refuses_lower_above_upper_by_name() -> None:
 
 def test_collision_behaviour_levels_per_phase_and_contact_versus_collision() -> None:
     det = CollisionBehavior([2.0, 2.0], [4.0, 4.0], [0.5, 0.5], [1.0, 1.0], n=2,
-                            acceleration_threshold=1.0)  # fmt: skip
+                            acceleration_threshold=1.0, phase_delay=1)  # fmt: skip
     np.testing.assert_array_equal(det.level(0.0, np.zeros(2)), [0.5, 0.5])
-    np.testing.assert_array_equal(det.level(0.01, np.array([0.1, 0.0])), [2.0, 2.0])  # 10 rad/s²
+    # 10 rad/s² at 0.01 s: the phase one sample later is the acceleration one
+    np.testing.assert_array_equal(det.level(0.01, np.array([0.1, 0.0])), [0.5, 0.5])
+    np.testing.assert_array_equal(det.level(0.02, np.array([0.1, 0.0])), [2.0, 2.0])
     np.testing.assert_array_equal(det.collision_level(np.zeros(2)), [4.0, 4.0])
-    np.testing.assert_array_equal(det.level(0.02, np.array([0.1, 0.0])), [0.5, 0.5])  # steady
+    np.testing.assert_array_equal(det.level(0.03, np.array([0.1, 0.0])), [0.5, 0.5])  # steady
     # in a monitor: between lower and upper is contact only; above upper latches
     mon = CollisionMonitor(MODEL, 50.0, det, 1e-3)
     q = np.array([0.3, 0.2])

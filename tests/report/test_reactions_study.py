@@ -50,6 +50,9 @@ def test_the_table_covers_every_strategy_case_and_speed(rows) -> None:
     assert len(rows) == len(REACTIONS) * 2 * 3
     assert all(r["finite"] for r in rows)
     assert all(r["peak_contact_force_n"] for r in rows)  # every run touched
+    assert all(r["true_link"] == 7 for r in rows)  # link 7 is hit first, as the files say
+    # no run blew up: joint speeds stay within 3x the URDF limits (the impact's rebound)
+    assert max(r["velocity_limit_ratio"] for r in rows) < 3.0
 
 
 @pytest.mark.parametrize("speed", [0.25, 0.5, 1.0])
@@ -64,7 +67,7 @@ def test_the_transient_impact_peak_is_the_same_for_every_reaction(rows, speed) -
 def test_reflex_and_admittance_cut_the_clamping_force(rows, speed) -> None:
     none = pick(rows, "none", "clamping", speed)["clamp_force_n"]
     stop2 = pick(rows, "stop2", "clamping", speed)["clamp_force_n"]
-    assert none > 50.0 and stop2 > 5.0  # a clamp to cut: the arm keeps pressing
+    assert none > 40.0 and stop2 > 2.0  # a clamp to cut: the arm keeps pressing
     for name in ("torque_reflex", "admittance"):
         clamp = pick(rows, name, "clamping", speed)["clamp_force_n"]
         assert clamp <= 0.2 * none and clamp <= 0.2 * stop2, name
@@ -75,7 +78,7 @@ def test_stops_hold_the_clamp_while_the_reflexes_back_off(rows) -> None:
     for speed in (0.25, 0.5, 1.0):
         assert pick(rows, "stop2", "clamping", speed)["contact_duration_s"] > 1.4
         assert pick(rows, "reversal", "clamping", speed)["retraction_m"] > 0.04
-        assert pick(rows, "admittance", "clamping", speed)["retraction_m"] > 0.002
+        assert pick(rows, "admittance", "clamping", speed)["retraction_m"] > 0.001
 
 
 def test_the_papers_hybrid_keeps_the_slow_contact_and_regulates_f(rows) -> None:

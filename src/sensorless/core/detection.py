@@ -12,6 +12,7 @@ libfranka's lower/upper thresholds per phase (:class:`CollisionBehavior`).
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import Protocol
 
@@ -126,12 +127,19 @@ class CollisionBehavior:
     The acceleration phase is where the arm accelerates: ``‖q̈‖ > acceleration_threshold``
     [rad/s²], ``q̈`` the backward difference of the measured ``q̇`` over the actual step (the
     model errors, and with them the residual in free motion, grow with the acceleration).
+    libfranka takes the phase from the commanded motion; a detector sees only the measured
+    one, in which an impact's own deceleration would switch to the (higher) acceleration
+    levels and judge the collision by them. So the phase of a sample is the one measured
+    ``phase_delay`` samples earlier: a collision is judged by the phase the arm was in
+    before it (a hit whose residual stays between the two upper levels for longer than the
+    delay is then judged by the acceleration ones).
 
     Parameters
     ----------
     lower_acceleration, upper_acceleration, lower_nominal, upper_nominal : float or (n,)
         thresholds [N·m], > 0, each lower <= its upper (else ``ValueError`` naming them)
     n : int — joints;  acceleration_threshold : float [rad/s²], > 0
+    phase_delay : int — samples, >= 1
     """
 
     def __init__(
@@ -142,10 +150,15 @@ class CollisionBehavior:
         upper_nominal: float | FloatArray,
         n: int,
         acceleration_threshold: float = 1.0,
+        phase_delay: int = 20,
     ) -> None:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"n must be an integer >= 1 (joints), got {n!r}")
+        if isinstance(phase_delay, bool) or not isinstance(phase_delay, int) or phase_delay < 1:
+            raise ValueError(f"phase_delay must be an integer >= 1 (samples), got {phase_delay!r}")
         self._n = n
+        self.phase_delay = phase_delay
+        self._flags: collections.deque[bool] = collections.deque(maxlen=phase_delay + 1)
         lo_a = check_positive_vector("lower_acceleration", lower_acceleration, n)
         up_a = check_positive_vector("upper_acceleration", upper_acceleration, n)
         lo_n = check_positive_vector("lower_nominal", lower_nominal, n)
@@ -184,8 +197,9 @@ class CollisionBehavior:
         return float(max(np.max(self.upper[p] / self.lower[p]) for p in self.lower))
 
     def reset(self) -> None:
-        """Forget the previous sample (the phase starts nominal)."""
+        """Forget the previous samples (the phase starts nominal)."""
         self._prev = None
+        self._flags.clear()
         self.phase = "nominal"
 
     def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
@@ -200,11 +214,15 @@ class CollisionBehavior:
 
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a checked sample."""
+        accelerating = False
         if self._prev is not None:
             t_prev, qd_prev = self._prev
             qdd = (qd - qd_prev) / (t - t_prev)
             accelerating = float(np.sqrt(qdd.dot(qdd))) > self.acceleration_threshold
-            self.phase = "acceleration" if accelerating else "nominal"
+        self._flags.append(accelerating)
+        # the phase measured phase_delay samples ago (class docstring); nominal before that
+        full = len(self._flags) == self._flags.maxlen
+        self.phase = "acceleration" if full and self._flags[0] else "nominal"
         self._prev = (float(t), np.array(qd, dtype=float))
         return self.lower[self.phase]
 

@@ -109,6 +109,8 @@ class TaskController:
         )
         self._reacting = self._react_started = False
         self._react_at = math.nan
+        # the hybrid law follows the paper's reaction (and the older "stop" / "continue")
+        self._hybrid_after_stop = on_collision in ("hybrid", "stop", "continue")
         self.task = hybrid
         self.hybrid = HybridForceMotionController(model, hybrid.gains) if hybrid else None
         self._force_lp = LowPass(period, hybrid.force_filter if hybrid else 0.0)
@@ -148,6 +150,7 @@ class TaskController:
         r_ctrl = self._force_lp.update(r)
         if (
             phase is Phase.HYBRID
+            and self._hybrid_after_stop
             and self.hybrid is not None
             and self.task is not None
             and (self._t_switch is not None or self._can_start(r_ctrl, self.task))

@@ -284,6 +284,10 @@ class PathReversal(Reaction):
         end = self.stop.sample(t + self.stop.duration)[0]
         dq = self.path.q_goal - self.path.q0
         i = int(np.argmax(np.abs(dq)))
+        if dq[i] == 0.0:  # a path that goes nowhere: nothing to retrace, hold
+            self.reference = HoldPose(q)
+            self.path = None
+            return
         self.s_end = float((end[i] - self.path.q0[i]) / dq[i])  # path parameter at rest
         s_back = max(self.s_end - self.path.point(t).sd * self.reverse_time, 0.0)
         self.s_back = s_back

@@ -46,7 +46,8 @@ def outcomes(
     peak_contact_force_n, first_peak_n (within ``FIRST_PEAK_WINDOW`` of the onset),
     clamp_force_n (mean over ``CLAMP_WINDOW`` after the onset; ``None`` if the run ends
     before), impulse_ns (∫‖F‖ dt), contact_duration_s (time in contact), contact_onset_s,
-    time_to_stop_s (latch → first ‖q̇‖ < ``STOPPED_SPEED``), retraction_m (how far the first
+    time_to_stop_s (latch → ‖q̇‖ < ``STOPPED_SPEED`` to the end of the run), retraction_m
+    (how far the first
     touching point moved back against its approach direction after the latch, at most)
     """
     f = np.linalg.norm(force, axis=1)
@@ -72,8 +73,10 @@ def outcomes(
     out["contact_duration_s"] = float(np.sum(dt[f > 0.0]))
     if latch_s is not None:
         after = t >= latch_s
-        still = after & (np.linalg.norm(qd, axis=1) < STOPPED_SPEED)
-        out["time_to_stop_s"] = float(t[np.argmax(still)] - latch_s) if still.any() else None
+        moving = np.flatnonzero(after & (np.linalg.norm(qd, axis=1) >= STOPPED_SPEED))
+        k_end = int(moving[-1]) + 1 if moving.size else int(np.argmax(after))
+        # at rest from then to the end of the run (never: None)
+        out["time_to_stop_s"] = float(t[k_end] - latch_s) if k_end < len(t) else None
         if point_path is not None and k0 > 0:
             approach = point_path[k0] - point_path[max(k0 - 10, 0)]
             norm = float(np.linalg.norm(approach))

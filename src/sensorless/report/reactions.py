@@ -3,8 +3,9 @@ the Panda's link 7, at link speeds of 0.25, 0.5 and 1.0 m/s, in MuJoCo.
 
 * transient — a free-standing compliant object: a 0.5 kg sphere on a 1 kN/m, 20 N·s/m
   mount (it is pushed away and comes back);
-* clamping — a hand on a table: a sphere of 0.5 m radius (nearly flat where the link meets
-  it, so that the link cannot slide off it) touching the same point, on a 75 kN/m mount
+* clamping — a hand on a table: a sphere of 0.1 m radius (wide enough that the link does not
+  slide off it, small enough that link 7 is still the first link it meets; it touches link
+  7 8–35 ms before the generated hit) touching the same point, on a 75 kN/m mount
   (ISO/TS 15066's effective spring constant of the hand, 75 N/mm) with 116 N·s/m
   (ζ ≈ 0.3) anchored to the world: the link squeezes it and cannot push it away.
 
@@ -43,11 +44,11 @@ LINK = "panda_link7"
 SPEEDS = (0.25, 0.5, 1.0)
 CASES = {
     "transient": {"stiffness": 1000.0, "damping": 20.0, "mass": 0.5},
-    "clamping": {"stiffness": 75000.0, "damping": 116.0, "mass": 0.5, "radius": 0.5},
+    "clamping": {"stiffness": 75000.0, "damping": 116.0, "mass": 0.5, "radius": 0.1},
 }
 CASE_NOTES = {
     "transient": "a free-standing compliant object: 0.5 kg on a 1 kN/m mount",
-    "clamping": "a hand on a table: 75 kN/m (ISO/TS 15066 hand), 0.5 m radius, anchored",
+    "clamping": "a hand on a table: 75 kN/m (ISO/TS 15066 hand), 0.1 m radius, anchored",
 }
 AFTER_ONSET = 1.5  # s simulated after the contact onset
 Y_MAX = 320.0  # N, the figure's force axis: the ISO/TS 15066 values and every reaction
@@ -56,7 +57,8 @@ HYBRID = tomllib.loads((ROOT / "scenarios" / "panda" / "panda_hybrid.toml").read
 KEYS = (
     "first_peak_n", "peak_contact_force_n", "clamp_force_n", "impulse_ns",
     "contact_duration_s", "time_to_stop_s", "retraction_m", "detection_delay_s",
-    "max_abs_tau_nm", "saturated_s", "switch_s", "f_mean", "f_error_rel",
+    "max_abs_tau_nm", "saturated_s", "switch_s", "f_mean", "f_error_rel", "true_link",
+    "velocity_limit_ratio",
 )  # fmt: skip
 
 

@@ -205,21 +205,31 @@ class DetectionConfig:
             return None
         lower_acc = self.acceleration_thresholds or self.thresholds
         upper_acc = self.acceleration_upper_thresholds or self.upper_thresholds
-        try:
-            return CollisionBehavior(
-                np.array(lower_acc), np.array(upper_acc), np.array(self.thresholds),
-                np.array(self.upper_thresholds), n, self.acceleration_phase,
-            )  # fmt: skip
-        except ValueError as exc:
-            names = {
-                "lower_nominal": "thresholds", "upper_nominal": "upper_thresholds",
-                "lower_acceleration": "acceleration_thresholds",
-                "upper_acceleration": "acceleration_upper_thresholds",
-            }  # fmt: skip
-            message = str(exc)
-            for core, key in names.items():
-                message = message.replace(core, f"detection.{key}")
-            raise ConfigError(message) from None
+        nominal = {"lower": "thresholds", "upper": "upper_thresholds"}
+        acceleration = {  # a level not given is the nominal one: name what the user wrote
+            "lower": "acceleration_thresholds" if self.acceleration_thresholds else "thresholds",
+            "upper": "acceleration_upper_thresholds"
+            if self.acceleration_upper_thresholds
+            else "upper_thresholds",
+        }
+        checks = (  # the nominal pair alone first, then the acceleration pair
+            (self.thresholds, self.upper_thresholds, nominal),
+            (lower_acc, upper_acc, acceleration),
+        )
+        for lower, upper, keys in checks:
+            try:
+                CollisionBehavior(np.array(lower), np.array(upper), np.array(lower),
+                                  np.array(upper), n, self.acceleration_phase)  # fmt: skip
+            except ValueError as exc:
+                message = str(exc)
+                for phase in ("acceleration", "nominal"):
+                    message = message.replace(f"lower_{phase}", f"detection.{keys['lower']}")
+                    message = message.replace(f"upper_{phase}", f"detection.{keys['upper']}")
+                raise ConfigError(message) from None
+        return CollisionBehavior(
+            np.array(lower_acc), np.array(upper_acc), np.array(self.thresholds),
+            np.array(self.upper_thresholds), n, self.acceleration_phase,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
