@@ -356,6 +356,22 @@ def _margin(text: str) -> float | str:
     return "auto" if text == "auto" else _above(0.0, 1e3)(text)
 
 
+def _study(args: argparse.Namespace) -> int:
+    from sensorless.study import execute, load_study, missing
+
+    study = load_study(args.study)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} is a file: give a folder (it holds the runs)")
+    if out.is_dir() and any(out.iterdir()) and not (out / "runs").is_dir():
+        raise ConfigError(f"--out {out} holds other files: give a new folder or a study's own")
+    todo = len(missing(study, out)) if out.is_dir() else study.size
+    print(f"study {study.name}: {study.size} runs, {todo} to run")
+    path = execute(study, out, args.workers)
+    print(f"wrote {path}")
+    return 0
+
+
 def _scenario_new(args: argparse.Namespace) -> int:
     from sensorless.report.files import write_file_atomic
     from sensorless.sim.generate import new_scenario
@@ -437,6 +453,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     p_new.add_argument("--seed", type=_count, default=0, help="seed of the drawn motion (0)")
     p_new.set_defaults(func=_scenario_new)
+    p_st = sub.add_parser("study", help="many runs of a scenario with what varies (resumable)")
+    p_st.add_argument("study", help="study TOML")
+    p_st.add_argument("--out", required=True, help="folder: runs/, results.parquet")
+    p_st.add_argument("--workers", type=_count, default=None, help="local processes (all cores)")
+    p_st.set_defaults(func=_study)
     p_mon = sub.add_parser("monitor", help="replay a log through the live monitor (JSON lines)")
     p_mon.add_argument("--robot", required=True, help="robot TOML")
     p_mon.add_argument("--thresholds", required=True, help="thresholds TOML from calibrate")
@@ -449,6 +470,7 @@ EXTRAS = {
     "matplotlib": "plot",
     "mujoco": "sim",
     "rosbags": "ros",
+    "pyarrow": "study",
 }  # optional module → the extra that installs it
 
 
