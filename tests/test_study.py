@@ -136,3 +136,44 @@ def test_the_cli_refuses_a_file_as_out_and_a_missing_base(tmp_path) -> None:
     (tmp_path / "study.toml").write_text('[study]\nname = "t"\nbase = "nope.toml"\n')
     proc = cli(str(study), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2 and "study.base: no file" in proc.stderr
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def test_a_local_dask_cluster_gives_the_rows_of_the_local_run(tmp_path) -> None:
+    """A real cluster: a `dask scheduler` and two `dask worker` processes on 127.0.0.1."""
+    from distributed import Client
+
+    dask = Path(sys.executable).with_name("dask")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    common = {"cwd": tmp_path, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL,
+              "start_new_session": True}  # fmt: skip
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port",
+                               str(port), "--no-dashboard"], **common)]  # fmt: skip
+    try:
+        worker = [str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                  "--no-dashboard"]  # fmt: skip
+        procs += [subprocess.Popen(worker, **common) for _ in range(2)]
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=60)
+            assert len(client.scheduler_info()["workers"]) == 2
+        study_file = write(tmp_path, GRID + RANDOM)
+        proc = cli(str(study_file), "--out", str(tmp_path / "cluster"), "--scheduler", address)
+        assert proc.returncode == 0, proc.stderr
+        local = tmp_path / "local"
+        execute(load_study(study_file), local, workers=2, progress=False)
+        assert table(tmp_path / "cluster") == table(local)
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    both = cli(str(study_file), "--out", str(tmp_path / "x"), "--scheduler", address,
+               "--workers", "2")  # fmt: skip
+    assert both.returncode == 2 and "give one" in both.stderr

@@ -367,7 +367,9 @@ def _study(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {out} holds other files: give a new folder or a study's own")
     todo = len(missing(study, out)) if out.is_dir() else study.size
     print(f"study {study.name}: {study.size} runs, {todo} to run")
-    path = execute(study, out, args.workers)
+    if args.scheduler is not None and args.workers is not None:
+        raise ConfigError("--workers and --scheduler: give one (a cluster has its own workers)")
+    path = execute(study, out, args.workers, scheduler=args.scheduler)
     print(f"wrote {path}")
     return 0
 
@@ -457,6 +459,7 @@ def _parser() -> argparse.ArgumentParser:
     p_st.add_argument("study", help="study TOML")
     p_st.add_argument("--out", required=True, help="folder: runs/, results.parquet")
     p_st.add_argument("--workers", type=_count, default=None, help="local processes (all cores)")
+    p_st.add_argument("--scheduler", default=None, help="a Dask cluster: tcp://HOST:PORT")
     p_st.set_defaults(func=_study)
     p_mon = sub.add_parser("monitor", help="replay a log through the live monitor (JSON lines)")
     p_mon.add_argument("--robot", required=True, help="robot TOML")
@@ -471,6 +474,8 @@ EXTRAS = {
     "mujoco": "sim",
     "rosbags": "ros",
     "pyarrow": "study",
+    "distributed": "study",
+    "dask": "study",
 }  # optional module → the extra that installs it
 
 

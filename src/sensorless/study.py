@@ -1,5 +1,5 @@
-"""Studies: one base scenario, what varies, thousands of independent runs (issue 14, first
-part: local processes, parquet results, resumable).
+"""Studies: one base scenario, what varies, thousands of independent runs, on local
+processes or a Dask distributed cluster, parquet results, resumable.
 
 A study file (TOML)::
 
@@ -232,30 +232,46 @@ def _write_row(out: Path, row: dict[str, Any]) -> None:
     os.replace(tmp, final)
 
 
-def execute(study: Study, out: Path, workers: int | None = None, progress: bool = True) -> Path:
-    """Run what is missing of ``study`` into ``out`` with ``workers`` local processes
-    (default: all cores), then gather ``out/results.parquet``; its path."""
+def execute(
+    study: Study,
+    out: Path,
+    workers: int | None = None,
+    progress: bool = True,
+    scheduler: str | None = None,
+) -> Path:
+    """Run what is missing of ``study`` into ``out`` — with ``workers`` local processes
+    (default: all cores), or, given a ``scheduler`` address (``tcp://HOST:PORT``), as tasks
+    of that Dask distributed cluster — then gather ``out/results.parquet``; its path."""
     (out / "runs").mkdir(parents=True, exist_ok=True)
     todo = missing(study, out)
-    workers = workers or os.cpu_count() or 1
     t0, done, failed = time.perf_counter(), 0, 0
-    if todo:
-        with ProcessPoolExecutor(workers) as pool:
+
+    def finished(row: dict[str, Any]) -> None:
+        nonlocal done, failed
+        _write_row(out, row)
+        done += 1
+        failed += row["error"] is not None
+        if progress:
+            eta = (len(todo) - done) / (done / (time.perf_counter() - t0))
+            print(f"\r{done}/{len(todo)} runs, {failed} failed, ETA {eta:6.1f} s",
+                  end="", file=sys.stderr, flush=True)  # fmt: skip
+
+    if todo and scheduler is not None:
+        from distributed import Client, as_completed
+
+        with Client(scheduler, timeout="30s") as client:
+            futures = client.map(run_one, [study] * len(todo), todo, pure=False)
+            for future in as_completed(futures):
+                finished(future.result())
+    elif todo:
+        with ProcessPoolExecutor(workers or os.cpu_count() or 1) as pool:
             pending = {pool.submit(_task, (study, i)) for i in todo}
             while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    row = fut.result()
-                    _write_row(out, row)
-                    done += 1
-                    failed += row["error"] is not None
-                    if progress:
-                        rate = done / (time.perf_counter() - t0)
-                        eta = (len(todo) - done) / rate
-                        print(f"\r{done}/{len(todo)} runs, {failed} failed, ETA {eta:6.1f} s",
-                              end="", file=sys.stderr, flush=True)  # fmt: skip
-        if progress:
-            print(file=sys.stderr)
+                ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in ready:
+                    finished(fut.result())
+    if todo and progress:
+        print(file=sys.stderr)
     return gather(out)
 
 
