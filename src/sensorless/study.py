@@ -145,8 +145,9 @@ def load_study(path: str | Path) -> Study:
     st = data.get("study")
     if not isinstance(st, dict):
         raise ConfigError("[study] is missing")
-    for key in sorted(set(st) - {"name", "base", "seed", "runs"}):
-        raise ConfigError(f"unknown key study.{key} (allowed: name, base, seed, runs)")
+    extra = sorted(set(st) - {"name", "base", "seed", "runs"})
+    if extra:
+        raise ConfigError(f"unknown key study.{extra[0]} (allowed: name, base, seed, runs)")
     name = st.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"study.name must be a non-empty string, got {name!r}")

@@ -60,16 +60,37 @@ def test_admittance_moves_the_reference_along_the_residual_and_holds_without_one
     np.testing.assert_array_equal(again, q_ref)  # no residual: the reference holds
 
 
-def test_stops_end_at_rest_on_the_path_and_category_0_holds_the_latch_pose() -> None:
-    for name in ("stop1", "stop2", "reversal", "hybrid"):
+def test_stops_end_at_rest_where_the_path_deceleration_puts_them() -> None:
+    """Latched at t = 1 s of a 2 s quintic: s_b = 0.5, ṡ_b = 15/16 1/s (the quintic's
+    derivative by hand); a constant deceleration over 0.1 s rests at s_b + ṡ_b 0.1 / 2, and
+    the reversal retraces ṡ_b · 0.3 s of path from there."""
+    dq = np.array([1.0, 0.5])
+    s_b, sd_b = 0.5, 30.0 * 0.25 * 0.25 / 2.0
+    rest = s_b + sd_b * 0.1 / 2.0
+    for name in ("stop1", "stop2", "hybrid"):
         reaction, q, qd = setup(name)
         _, q_ref = reaction.torque(5.0, q, qd, np.zeros(2))
-        path = StraightPath(np.zeros(2), np.array([1.0, 0.5]), 0.0, 2.0)
-        s = q_ref[0] / 1.0
-        np.testing.assert_allclose(q_ref, path.at(path.point(0.0))[0] + s * np.array([1, 0.5]))
+        np.testing.assert_allclose(q_ref, rest * dq, rtol=0, atol=1e-15)
+    reversal, q, qd = setup("reversal", ReactionSettings(stop_time=0.1, reverse_time=0.3))
+    _, at_rest = reversal.torque(1.1, q, qd, np.zeros(2))  # the stop's end: s = rest
+    np.testing.assert_allclose(at_rest, rest * dq, rtol=0, atol=1e-15)
+    _, back = reversal.torque(5.0, q, qd, np.zeros(2))
+    np.testing.assert_allclose(back, (rest - sd_b * 0.3) * dq, rtol=0, atol=1e-15)
     stop0, q, qd = setup("stop0")
     _, q_ref = stop0.torque(1.5, q * 2, qd, np.zeros(2))
     np.testing.assert_array_equal(q_ref, q)
+
+
+def test_reversal_on_a_path_that_goes_nowhere_holds_finite() -> None:
+    path = StraightPath(np.full(2, 0.3), np.full(2, 0.3), 0.0, 2.0)
+    ct = ComputedTorqueController(MODEL, 100.0, 20.0, path.q_goal)
+    reaction = make_reaction("reversal", MODEL, ct, LIMITS)
+    q = np.full(2, 0.3)
+    reaction.start(1.0, q, np.zeros(2), np.zeros(2), path)
+    for t in (1.05, 1.3, 3.0):
+        tau, q_ref = reaction.torque(t, q, np.zeros(2), np.zeros(2))
+        assert np.all(np.isfinite(tau))
+        np.testing.assert_array_equal(q_ref, q)
 
 
 @pytest.mark.parametrize("name", REACTIONS)

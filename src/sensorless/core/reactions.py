@@ -52,7 +52,13 @@ import numpy as np
 
 from sensorless.core.control import ComputedTorqueController
 from sensorless.core.model import FloatArray, RobotModel, check_positive_vector, check_scalar
-from sensorless.core.trajectory import ControlledStop, JointReference, PathPoint, StraightPath
+from sensorless.core.trajectory import (
+    ControlledStop,
+    JointReference,
+    PathPoint,
+    StraightPath,
+    quintic,
+)
 
 REACTIONS = (
     "none", "stop0", "stop1", "stop2", "floating", "torque_reflex", "admittance", "reversal",
@@ -281,16 +287,8 @@ class PathReversal(Reaction):
             self.path = None
             return
         self.stop = ControlledStop(self.path, t, self.stop_time)
-        end = self.stop.sample(t + self.stop.duration)[0]
-        dq = self.path.q_goal - self.path.q0
-        i = int(np.argmax(np.abs(dq)))
-        if dq[i] == 0.0:  # a path that goes nowhere: nothing to retrace, hold
-            self.reference = HoldPose(q)
-            self.path = None
-            return
-        self.s_end = float((end[i] - self.path.q0[i]) / dq[i])  # path parameter at rest
-        s_back = max(self.s_end - self.path.point(t).sd * self.reverse_time, 0.0)
-        self.s_back = s_back
+        self.s_end = self.stop.rest.s  # path parameter at rest
+        self.s_back = max(self.s_end - self.path.point(t).sd * self.reverse_time, 0.0)
 
     def torque(
         self, t: float, q: FloatArray, qd: FloatArray, r: FloatArray
@@ -300,13 +298,10 @@ class PathReversal(Reaction):
         t_rev = self.t0 + self.stop.duration
         if t < t_rev:
             ref = self.stop.sample(t)
-        else:  # back along the path: s from s_end to s_back in a quintic over reverse_time
-            u = min((t - t_rev) / self.reverse_time, 1.0)
+        else:  # back along the path: s from s_end to s_back, a quintic over reverse_time
+            u, ud, udd = quintic(t, t_rev, self.reverse_time)
             ds = self.s_back - self.s_end
-            s = self.s_end + ds * u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
-            sd = ds * 30.0 * u**2 * (1.0 - u) ** 2 / self.reverse_time
-            sdd = ds * 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.reverse_time**2
-            ref = self.path.at(PathPoint(s, sd, sdd))
+            ref = self.path.at(PathPoint(self.s_end + ds * u, ds * ud, ds * udd))
         return self.clip(self.ct.update(q, qd, ref)), ref[0]
 
 

@@ -110,6 +110,11 @@ class ControlledStop:
         """The stop's actual duration [s] (``stop_time`` or shorter, see above)."""
         return self._T
 
+    @property
+    def rest(self) -> PathPoint:
+        """Where the stop comes to rest on the path: ``s = s(t_stop) + ṡ(t_stop) T / 2``."""
+        return PathPoint(self._start.s + 0.5 * self._start.sd * self._T, 0.0, 0.0)
+
     def sample(self, t: float) -> Reference:
         """``(q_d, q̇_d, q̈_d)`` at ``t`` [s] (``t >= t_stop``)."""
         s_b, sd_b, T = self._start.s, self._start.sd, self._T
