@@ -21,9 +21,9 @@ Keys are the scenario's, dotted (``table.key``, ``obstacles.<i>.key``); distribu
 ``high`` exclusive), ``choice`` (``values``). Runs are independent tasks; run ``i`` is seeded
 from the study seed and ``i`` alone, so that any subset reproduces. Each finished run is
 written to ``DIR/runs/<i>.json`` (atomically) as it ends; ``DIR/results.parquet`` (pyarrow)
-gathers them, one row per run: the run index, every varied key, every scalar summary key,
-and ``error`` (a failed or diverged run is a row with its error, never a lost study).
-After a kill, the same command runs only what is missing.
+gathers them, one row per run: the run index, every varied key, every summary key that is a
+scalar or a list of numbers, and ``error`` (a failed or diverged run is a row with its error,
+never a lost study). After a kill, the same command runs only what is missing.
 """
 
 from __future__ import annotations
@@ -209,11 +209,19 @@ def run_one(study: Study, index: int) -> dict[str, Any]:
         row["wall_s"] = time.perf_counter() - t0
         return row
     for key, value in summary.items():
-        if isinstance(value, bool | int | float | str) or value is None:
-            row[key] = value
+        if _scalar(value) or (isinstance(value, list) and all(map(_number, value))):
+            row[key] = value  # lists of numbers: per joint, per axis, per threshold scale
     row["error"] = None
     row["wall_s"] = time.perf_counter() - t0
     return row
+
+
+def _scalar(value: Any) -> bool:
+    return isinstance(value, bool | int | float | str) or value is None
+
+
+def _number(value: Any) -> bool:
+    return (isinstance(value, int | float) and not isinstance(value, bool)) or value is None
 
 
 def _task(args: tuple[Study, int]) -> dict[str, Any]:

@@ -10,6 +10,7 @@ the same list (``package_dirs``), so Pinocchio and MuJoCo read the same files.
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -26,22 +27,31 @@ def package_dirs(urdf: str | Path) -> list[Path]:
         if entry:
             p = Path(entry).expanduser()
             dirs += [p, p.parent]
-    try:
-        from importlib.metadata import PackageNotFoundError, distribution
-
-        dist = distribution("example-robot-data")
-        for f in dist.files or ():
-            s = str(f)
-            if s.endswith("package.xml") and "/example-robot-data/" in s:
-                dirs.append(Path(str(dist.locate_file(f))).parent.parent)
-                break
-    except PackageNotFoundError:
-        pass
+    share = _example_robot_data_share()
+    if share is not None:
+        dirs.append(share)
     out: list[Path] = []
     for d in dirs:
         if d not in out and d.is_dir():
             out.append(d)
     return out
+
+
+@functools.lru_cache(maxsize=1)
+def _example_robot_data_share() -> Path | None:
+    """example-robot-data's ``share`` folder (None if not installed), looked up once: a
+    distribution's file list takes some 30 ms to read."""
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError:
+        return None
+    for f in dist.files or ():
+        s = str(f)
+        if s.endswith("package.xml") and "/example-robot-data/" in s:
+            return Path(str(dist.locate_file(f))).parent.parent
+    return None
 
 
 def resolve_mesh(filename: str, urdf: str | Path, dirs: list[Path] | None = None) -> Path:

@@ -87,6 +87,19 @@ def outcomes(
     return out
 
 
+def first_touch_path(log: Any, model: Any) -> FloatArray | None:
+    """World path (N, 3) [m] of the robot's point that touched first, through the whole
+    run (the model's kinematics); None without contact or without kinematics."""
+    touching = np.flatnonzero(log.contact_link > 0)
+    placement = getattr(model, "joint_placement", None)
+    if not touching.size or placement is None:
+        return None
+    k0 = int(touching[0])
+    joint = model.joint_names[int(log.contact_link[k0]) - 1]
+    local = placement(log.q[k0], joint).actInv(log.contact_point[k0])
+    return np.array([placement(q, joint).act(local) for q in log.q])
+
+
 def run_outcomes(log: Any, model: Any, reaction: str) -> dict[str, Any]:
     """:func:`outcomes` of a simulated run (``sensorless.sim.runner.RunLog``) on ``model``,
     with ``reaction`` (the strategy's name) and the ISO/TS 15066 hand values beside them.
@@ -95,15 +108,7 @@ def run_outcomes(log: Any, model: Any, reaction: str) -> dict[str, Any]:
 
     latched = np.flatnonzero(log.collision > 0)
     latch_s = float(log.t[latched[0]]) if latched.size else None
-    path = None
-    touching = np.flatnonzero(log.contact_link > 0)
-    placement = getattr(model, "joint_placement", None)
-    if touching.size and placement is not None:
-        k0 = int(touching[0])
-        joint = model.joint_names[int(log.contact_link[k0]) - 1]
-        local = placement(log.q[k0], joint).actInv(log.contact_point[k0])
-        path = np.array([placement(q, joint).act(local) for q in log.q])
-    out = outcomes(log.t, log.contact_force, log.qd, latch_s, path)
+    out = outcomes(log.t, log.contact_force, log.qd, latch_s, first_touch_path(log, model))
     out["reaction"] = ALIASES.get(reaction, reaction)
     out["iso_ts_15066_hand_quasi_static_n"] = ISO_TS_15066_HAND_N["quasi_static"]
     out["iso_ts_15066_hand_transient_n"] = ISO_TS_15066_HAND_N["transient"]

@@ -27,6 +27,11 @@ Definitions (times [s] from the start of the run):
   keys from :mod:`sensorless.report.identify` (URDF arms: on the link the plant says is in
   contact — eq. (8) may name an earlier one —, so identification given the link);
 * ``max_abs_tau_nm`` — largest commanded torque;
+* what a study scores detection on without re-running (ROC over the threshold scale,
+  sensitivity): ``residual_free_peak_ratio``, ``residual_contact_peak_ratio``,
+  ``detection_delay_at_scale_s``, ``roc_exact_up_to_scale``, ``force_at_detection_n``,
+  ``contact_force_before_detection_n``, ``contact_direction``, ``approach_speed_mps``
+  (:mod:`sensorless.report.sensitivity`);
 * ``warnings`` — ``[{"code", "message"}]`` a reader must not miss
   (:func:`sensorless.sim.checks.run_warnings`: plant step too coarse for an obstacle, never
   touched, started in contact, missed contact, false alarm, contact lost, torque saturated,
@@ -41,9 +46,11 @@ from typing import Any
 import numpy as np
 
 from sensorless.core.model import RobotModel
+from sensorless.core.monitor import ALIASES
 from sensorless.core.planar2r import Planar2R
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
-from sensorless.report.outcomes import run_outcomes
+from sensorless.report.outcomes import first_touch_path, run_outcomes
+from sensorless.report.sensitivity import detection_keys
 from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunLog, RunResult
@@ -244,8 +251,23 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     # what the contact did: forces, impulse, the stop (the keys of the reactions study)
     for key, value in run_outcomes(L, model, scenario.free_motion.on_collision).items():
         out.setdefault(key, rounded(value) if isinstance(value, float) else value)
+    # what a study scores detection on without re-running (ROC, sensitivity)
+    keys = detection_keys(
+        L.t, L.r, L.level, armed, L.collision, L.contact_link > 0, L.contact_force,
+        ALIASES.get(scenario.free_motion.on_collision, scenario.free_motion.on_collision),
+        first_touch_path(L, model),
+    )  # fmt: skip
+    for key, value in keys.items():
+        out[key] = _json_number(value)
     out["warnings"] = run_warnings(scenario, out, model)
     return out
+
+
+def _json_number(value: Any) -> Any:
+    """Floats rounded (9 digits), in lists too; None and other values as they are."""
+    if isinstance(value, list):
+        return [_json_number(v) for v in value]
+    return rounded(value, 9) if isinstance(value, float) else value
 
 
 def limits(model: RobotModel, L: RunLog, Ts: float) -> dict[str, Any]:

@@ -124,6 +124,10 @@ class MujocoPlant:
     joint_limits : keep the URDF joint limits (off by default: the observer model has none)
     locked_joints : joint name → locked value [rad or m], removed from the model
     contact_timeconst : robot–obstacle contact ``solref`` time constant [s]
+    payload_mass, payload_com : a point mass [kg] at (3,) [m] in the frame of the last
+        joint's link (a welded body; 1 cm sphere inertia), what the model does not know
+    damping, frictionloss : (n,) joint viscous friction [N·m·s/rad] (MuJoCo's implicit
+        joint damping) and Coulomb friction [N·m] (MuJoCo's friction loss); empty: none
     """
 
     def __init__(
@@ -137,6 +141,10 @@ class MujocoPlant:
         joint_limits: bool = False,
         locked_joints: Mapping[str, float] | None = None,
         contact_timeconst: float | None = None,
+        payload_mass: float = 0.0,
+        payload_com: Sequence[float] = (0.0, 0.0, 0.0),
+        damping: Sequence[float] = (),
+        frictionloss: Sequence[float] = (),
     ) -> None:
         _install_warning_handler()
         path = Path(urdf)
@@ -163,6 +171,25 @@ class MujocoPlant:
             if not joint_limits:
                 joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.joint_names = tuple(j.name for j in spec.joints)
+        n = len(self.joint_names)
+        for name, values in (("damping", damping), ("frictionloss", frictionloss)):
+            if len(values):
+                vec = check_vector(name, values, n)
+                if np.any(vec < 0):
+                    raise ValueError(f"{name} must be >= 0 in every entry, got {vec.tolist()}")
+                for joint, v in zip(spec.joints, vec, strict=True):
+                    if name == "damping":  # linear: MuJoCo 4's further entries are
+                        joint.damping = np.r_[v, np.zeros(len(joint.damping) - 1)]  # higher powers
+                    else:
+                        joint.frictionloss = float(v)
+        if payload_mass > 0:
+            check_scalar("payload_mass", payload_mass, "kg")
+            body = spec.joint(self.joint_names[-1]).parent.add_body()
+            body.name = "payload"
+            body.ipos = list(check_vector("payload_com", payload_com, 3))
+            body.mass = payload_mass
+            body.inertia = [0.4 * payload_mass * 0.01**2] * 3  # a 1 cm sphere: nearly a point
+            body.explicitinertial = True
         for geom in spec.geoms:  # robot geoms: collide with obstacles only, frictionless
             fixed_to_world = geom.parent.name == "world"
             geom.contype, geom.conaffinity, geom.condim = (0 if fixed_to_world else 1), 0, 1

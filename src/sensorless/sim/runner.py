@@ -83,6 +83,10 @@ def build_plant(scenario: Scenario) -> Plant:
         timestep=scenario.plant.step,
         gravity=gravity,
         locked_joints=None if planar else rob.locked_joints,
+        payload_mass=scenario.plant.payload_mass,
+        payload_com=scenario.plant.payload_com,
+        damping=scenario.plant.viscous_friction,
+        frictionloss=scenario.plant.coulomb_friction,
     )
 
 

@@ -19,6 +19,8 @@ A scenario file (TOML) has the tables::
     [supervisor]   optional: v_thres, dwell, test (and then [hybrid])
     [hybrid]       optional: f_d, gains, s_d, force_filter (needs [supervisor])
     [report]       optional: windows of the summary
+    [hit]          optional: place an obstacle where a link's surface point runs into it on
+                   the planned path (link, time, point, speed, after; :mod:`sensorless.sim.hits`)
     [[obstacles]]  type = "circle" (2R plane) | "sphere" | "box", center, size, stiffness,
                    damping, mass
 
@@ -30,6 +32,7 @@ Every error is a :class:`~sensorless.config.ConfigError` naming the key.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,10 +40,11 @@ from typing import Any
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.planar2r import Planar2RParams
 from sensorless.core.supervisor import SupervisorConfig
-from sensorless.sim.obstacles import CircleObstacle, Obstacle
+from sensorless.sim.obstacles import CircleObstacle, Obstacle, SphereObstacle
 from sensorless.sim.scenario_tables import (
     DetectionConfig,
     FreeMotionConfig,
+    HitConfig,
     HybridConfig,
     MotionConfig,
     ObserverConfig,
@@ -55,6 +59,7 @@ from sensorless.sim.scenario_tables import (
 __all__ = [
     "DetectionConfig",
     "FreeMotionConfig",
+    "HitConfig",
     "HybridConfig",
     "MotionConfig",
     "ObserverConfig",
@@ -95,6 +100,7 @@ class Scenario:
     supervisor: SupervisorConfig | None = None
     hybrid: HybridConfig | None = None
     report: ReportConfig = field(default_factory=ReportConfig)
+    hit: HitConfig | None = None
     n: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -113,6 +119,8 @@ class Scenario:
         optional = {
             "simulation.qd0": self.simulation.qd0,
             "sensors.counts_per_turn": self.sensors.counts_per_turn,
+            "plant.viscous_friction": self.plant.viscous_friction,
+            "plant.coulomb_friction": self.plant.coulomb_friction,
             "detection.upper_thresholds": self.detection.upper_thresholds,
             "detection.acceleration_thresholds": self.detection.acceleration_thresholds,
             "detection.acceleration_upper_thresholds": (
@@ -163,6 +171,8 @@ class Scenario:
                     " robots/planar_2r.urdf: [robot.planar2r] must keep the paper's parameters"
                     " (only g0 may change)"
                 )
+        if self.hit is not None:
+            self._check_hit(self.hit)
         if self.free_motion.on_collision == "stop" and self.motion.move_time == 0.0:
             raise ConfigError(
                 "free_motion.on_collision = 'stop' needs a motion (motion.move_time > 0)"
@@ -188,6 +198,20 @@ class Scenario:
                 f"hybrid.s_component must be in 0..{n - 2}, got {self.hybrid.s_component}"
             )
 
+    def _check_hit(self, hit: HitConfig) -> None:
+        if not self.robot.urdf:
+            raise ConfigError("[hit] places obstacles for URDF robots (robot.urdf)")
+        if hit.link > self.n:
+            raise ConfigError(f"hit.link must be in 1..{self.n}, got {hit.link}")
+        if self.motion.move_time <= 0.0:
+            raise ConfigError("[hit] is on the planned path: it needs motion.move_time > 0")
+        if hit.obstacle >= len(self.obstacles):
+            raise ConfigError(
+                f"hit.obstacle must be in 0..{len(self.obstacles) - 1}, got {hit.obstacle}"
+            )
+        if not isinstance(self.obstacles[hit.obstacle], SphereObstacle):
+            raise ConfigError(f"hit.obstacle: obstacles[{hit.obstacle}] must be a sphere")
+
     @property
     def seed(self) -> int:
         """The sensor seed."""
@@ -206,8 +230,9 @@ _TABLES: dict[str, type] = {
     "supervisor": SupervisorConfig,
     "hybrid": HybridConfig,
     "report": ReportConfig,
+    "hit": HitConfig,
 }
-_OPTIONAL = {"sensors", "supervisor", "hybrid", "report"}
+_OPTIONAL = {"sensors", "supervisor", "hybrid", "report", "hit"}
 
 
 def resolve_urdf(spec: str, base: Path) -> Path:
@@ -232,14 +257,24 @@ def count_joints(robot: RobotConfig, urdf: Path | None) -> int:
     """Number of unlocked joints of the robot (Pinocchio reads the URDF)."""
     if robot.model == "planar2r":
         return 2
-    from sensorless.core.pinocchio_model import PinocchioModel
-
     if urdf is None:
         raise ConfigError("robot.urdf: not resolved")
+    if not urdf.is_file():
+        raise ConfigError(f"robot: URDF not found: {urdf}")
     try:
-        return PinocchioModel(urdf, robot.locked_joints, gravity=robot.gravity).n
+        stamp = urdf.stat().st_mtime_ns
+        return _joint_count(urdf, stamp, tuple(sorted(robot.locked_joints.items())))
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         raise ConfigError(f"robot: {exc}") from exc
+
+
+@functools.lru_cache(maxsize=32)
+def _joint_count(urdf: Path, stamp: int, locked: tuple[tuple[str, float], ...]) -> int:
+    """Joints of ``urdf`` (as of modification time ``stamp``) with ``locked`` removed: read
+    once per process, since every ``dataclasses.replace`` of a scenario recounts them."""
+    from sensorless.core.pinocchio_model import PinocchioModel
+
+    return PinocchioModel(urdf, dict(locked)).n
 
 
 def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
@@ -274,7 +309,12 @@ def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
     )
     urdf = resolve_urdf(robot.urdf, base) if robot.urdf else None
     kwargs["urdf"] = urdf
-    return Scenario(**kwargs)
+    scenario = Scenario(**kwargs)
+    if scenario.hit is not None:
+        from sensorless.sim.hits import resolve_hit
+
+        scenario = resolve_hit(scenario)
+    return scenario
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -61,14 +61,75 @@ class RobotConfig:
 @dataclass(frozen=True)
 class PlantConfig:
     """``[plant]``: ``kind`` ``"rk4"`` (the planar 2R's own RK4 plant and compliant circles)
-    or ``"mujoco"`` (semi-implicit Euler); ``step`` [s], a divisor of the control period."""
+    or ``"mujoco"`` (semi-implicit Euler); ``step`` [s], a divisor of the control period.
+
+    What the plant has and the observer's and controller's model does not (model error,
+    MuJoCo only): a point ``payload_mass`` [kg] at ``payload_com`` (3,) [m] in the frame of
+    the last joint's link; joint ``viscous_friction`` (n,) [N·m·s/rad] (MuJoCo joint damping)
+    and ``coulomb_friction`` (n,) [N·m] (MuJoCo friction loss)."""
 
     kind: str
     step: float
+    payload_mass: float = 0.0
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    viscous_friction: tuple[float, ...] = ()
+    coulomb_friction: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         _choice("plant.kind", self.kind, PLANTS)
         _pos("plant.step", self.step)
+        _nonneg("plant.payload_mass", self.payload_mass)
+        for key in ("viscous_friction", "coulomb_friction"):
+            if any(not v >= 0 for v in getattr(self, key)):
+                raise ConfigError(
+                    f"plant.{key} must be >= 0 in every entry, got {list(getattr(self, key))}"
+                )
+        if self.kind == "rk4" and self.model_error:
+            raise ConfigError(
+                "plant.payload_mass, viscous_friction and coulomb_friction are for"
+                " kind = 'mujoco' (the rk4 plant is the paper's exact 2R)"
+            )
+
+    @property
+    def model_error(self) -> bool:
+        """Whether the plant differs from the rigid-body model (a payload or friction)."""
+        return bool(
+            self.payload_mass > 0 or any(self.viscous_friction) or any(self.coulomb_friction)
+        )
+
+
+@dataclass(frozen=True)
+class HitConfig:
+    """``[hit]``: place obstacle ``obstacle`` (0-based) so that link ``link`` (1-based joint
+    that moves it) runs into it on the planned path, at ``time`` (fraction of the move, in
+    (0, 1)); ``point`` in [0, 1) picks the surface point among those that move along their
+    outward normal at >= 0.1 m/s, in order of that speed (0: the fastest); the move time is
+    rescaled so that the point's normal speed is ``speed`` [m/s] (0: keep ``move_time``);
+    ``after`` [s] > 0 sets the duration to the hit time plus it (0: keep the duration);
+    the obstacle's surface sits ``gap`` [m] ahead of the point
+    (:func:`sensorless.sim.hits.resolve_hit`)."""
+
+    link: int
+    time: float = 0.5
+    point: float = 0.0
+    speed: float = 0.0
+    after: float = 0.0
+    gap: float = 0.001
+    obstacle: int = 0
+
+    def __post_init__(self) -> None:
+        if self.link < 1:
+            raise ConfigError(f"hit.link must be a joint number >= 1, got {self.link!r}")
+        if not 0.0 < self.time < 1.0:
+            raise ConfigError(
+                f"hit.time must be in (0, 1) (fraction of the move), got {self.time!r}"
+            )
+        if not 0.0 <= self.point < 1.0:
+            raise ConfigError(f"hit.point must be in [0, 1), got {self.point!r}")
+        for key in ("speed", "after", "gap"):
+            _nonneg(f"hit.{key}", getattr(self, key))
+        if self.obstacle < 0:
+            raise ConfigError(f"hit.obstacle must be >= 0, got {self.obstacle!r}")
 
 
 @dataclass(frozen=True)

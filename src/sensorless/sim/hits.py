@@ -1,0 +1,218 @@
+"""Where a hit happens, placed on the planned path (a scenario's ``[hit]`` table).
+
+A study varies the hit — link, surface point, time, speed — as scenario keys; this module
+turns them into an obstacle position, a move time and a duration, by kinematics alone (no
+simulation: :mod:`sensorless.sim.generate` checks its hits in MuJoCo, at some hundred times
+the cost). On the straight joint path ``q(s) = q0 + s (q_goal − q0)`` of
+:class:`~sensorless.core.trajectory.StraightPath`, the configuration at a fraction ``u`` of
+the move does not depend on the move time ``T``, and every point's velocity scales as
+``1 / T``; so:
+
+1. at ``u = hit.time``: ``q = q0 + s(u) Δq`` and, for the scenario's ``T``,
+   ``q̇ = ṡ(u) Δq``;
+2. the link's collision surface (:func:`~sensorless.core.pinocchio_model.surface_candidates`,
+   every 5 mm) gives each point's outward-normal speed ``v = −n · J q̇``; the points with
+   ``v >= 0.1 m/s`` are ranked by ``v``, fastest first; ``hit.point`` picks one
+   (``floor(point × count)``), or the next in that order whose sphere stays 5 mm clear
+   (coal distances to the URDF's collision shapes) of the other links before the hit and
+   over the next 5 % of the move, and which the point reaches first: before the hit, its
+   own link stays at least half as far from the sphere as the point (32 configurations, 16
+   of them over the last 10 % before the hit);
+3. ``hit.speed > 0``: ``T ← T v / speed`` (then the point meets the sphere at ``speed``);
+4. the sphere's centre goes ``radius + gap`` behind the point along its inward normal;
+   ``hit.after > 0``: the duration becomes ``t_start + u T + after`` (whole control periods).
+
+The plant then decides what really touches: tracking error, the sphere's size and other
+links make MuJoCo's contact (the summary's ``true_link``) the truth a study is scored on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from sensorless.config import ConfigError
+from sensorless.core.pinocchio_model import (
+    PinocchioModel,
+    SurfaceCandidates,
+    candidate_jacobians,
+    surface_candidates,
+)
+from sensorless.core.trajectory import quintic
+from sensorless.sim.obstacles import SphereObstacle
+from sensorless.sim.scenario import Scenario
+
+MIN_NORMAL_SPEED = 0.1  # m/s at the scenario's move time: a collision, not a touch
+SPACING = 0.005  # m, candidate points on the hit link
+SWEEP_MARGIN = 0.005  # m
+SWEEP_FRACTION = 0.05  # of the move after the hit, checked for the other links
+SWEEP_SAMPLES = 6
+APPROACH_SAMPLES = 16  # configurations from the start of the move to the hit
+MOVE_TIME_RANGE = (0.2, 20.0)  # s: a move time outside is refused
+
+
+_Key = tuple[Path, tuple[tuple[str, float], ...], tuple[float, ...]]  # urdf, locked, gravity
+
+
+@functools.lru_cache(maxsize=8)
+def _model(key: _Key) -> PinocchioModel:
+    """One model per process and robot: the hits of a study share it."""
+    urdf, locked, gravity = key
+    return PinocchioModel(urdf, dict(locked), gravity=gravity)
+
+
+@functools.lru_cache(maxsize=64)
+def _surface(key: _Key, joint: int, spacing: float) -> SurfaceCandidates | None:
+    try:
+        return surface_candidates(_model(key), None, joint, spacing)
+    except ValueError:  # the joint moves no collision geometry
+        return None
+
+
+def resolve_hit(scenario: Scenario) -> Scenario:
+    """``scenario`` with its ``[hit]`` obstacle placed, move time and duration set (module
+    docstring); ``ConfigError`` naming ``hit.*`` if no point of the link can make that hit."""
+    hit = scenario.hit
+    if hit is None:
+        return scenario
+    assert scenario.urdf is not None  # checked by Scenario
+    rob, motion, sim = scenario.robot, scenario.motion, scenario.simulation
+    key: _Key = (scenario.urdf, tuple(sorted(rob.locked_joints.items())), tuple(rob.gravity))
+    model = _model(key)
+    cand = _surface(key, hit.link, SPACING)
+    if cand is None:
+        raise ConfigError(f"hit.link: joint {hit.link} moves no collision geometry")
+    q0, dq = np.array(sim.q0), np.array(motion.q_goal) - np.array(sim.q0)
+    T = motion.move_time
+
+    def state(u: float) -> tuple[np.ndarray, np.ndarray]:
+        s, sd, _ = quintic(u * T, 0.0, T)
+        return q0 + s * dq, sd * dq
+
+    q, qd = state(hit.time)
+    P, N, J = candidate_jacobians(model, q, cand)
+    v_out = -np.einsum("kij,j,ki->k", J, qd, N)  # along the outward normal [m/s]
+    order = [int(i) for i in np.argsort(-v_out, kind="stable") if v_out[i] >= MIN_NORMAL_SPEED]
+    if not order:
+        raise ConfigError(
+            f"hit: no point of link {hit.link} moves along its outward normal at >="
+            f" {MIN_NORMAL_SPEED} m/s at hit.time = {hit.time} of this move (fastest"
+            f" {float(v_out.max()):.3g} m/s)"
+        )
+    sphere = scenario.obstacles[hit.obstacle]
+    assert isinstance(sphere, SphereObstacle)  # checked by Scenario
+    radius = sphere.radius
+    others, own = _swept(model, hit.link, state, hit.time)
+    first = min(int(hit.point * len(order)), len(order) - 1)
+    for idx in order[first:] + order[:first]:  # from the picked point on, in speed order
+        center = P[idx] - N[idx] * (radius + hit.gap)
+        if _clear(others, center, radius) and _first_to_arrive(
+            model, cand, idx, own, center, radius
+        ):
+            break
+    else:
+        raise ConfigError(
+            f"hit: every point of link {hit.link} that moves into an obstacle at hit.time ="
+            f" {hit.time} has a link passing through the obstacle's place"
+        )
+    T_new = T * float(v_out[idx]) / hit.speed if hit.speed > 0 else T
+    if not MOVE_TIME_RANGE[0] <= T_new <= MOVE_TIME_RANGE[1]:
+        raise ConfigError(
+            f"hit.speed = {hit.speed} m/s needs a move time of {T_new:.3g} s for this point"
+            f" ({float(v_out[idx]):.3g} m/s at {T} s), outside {MOVE_TIME_RANGE} s"
+        )
+    obstacles = list(scenario.obstacles)
+    obstacles[hit.obstacle] = dataclasses.replace(
+        sphere, center=(float(center[0]), float(center[1]), float(center[2]))
+    )
+    new_sim = sim
+    if hit.after > 0:
+        Ts = sim.control_period
+        duration = math.ceil((motion.t_start + hit.time * T_new + hit.after) / Ts) * Ts
+        new_sim = dataclasses.replace(sim, duration=round(duration, 9))
+    return dataclasses.replace(
+        scenario,
+        obstacles=tuple(obstacles),
+        motion=dataclasses.replace(motion, move_time=T_new),
+        simulation=new_sim,
+    )
+
+
+Placed = tuple[Any, Any]  # a coal shape and its world placement
+
+
+def _placed(model: PinocchioModel, gdata: Any, i: int) -> Placed:
+    M = gdata.oMg[i]
+    return model.collision_geometry().geometryObjects[i].geometry, coal.Transform3s(
+        M.rotation, M.translation
+    )
+
+
+def _swept(
+    model: PinocchioModel,
+    link: int,
+    state: Callable[[float], tuple[np.ndarray, np.ndarray]],
+    u: float,
+) -> tuple[list[Placed], list[tuple[np.ndarray, list[Placed]]]]:
+    """What the obstacle must stay clear of: the other links' collision shapes from the
+    start of the move to ``u`` and over the 5 % of the move after it; and, per
+    configuration ``q`` before ``u``, the hit link's own shapes (:func:`_first_to_arrive`)."""
+    geom = model.collision_geometry()
+    gdata = pin.GeometryData(geom)
+    before = np.r_[np.linspace(0.0, u, APPROACH_SAMPLES, endpoint=False),
+                   np.linspace(0.9 * u, u, APPROACH_SAMPLES, endpoint=False)]  # fmt: skip
+    after = np.linspace(u, min(u + SWEEP_FRACTION, 1.0), SWEEP_SAMPLES)
+    others: list[Placed] = []
+    own: list[tuple[np.ndarray, list[Placed]]] = []
+    for v in [*before, *after]:
+        q = state(float(v))[0]
+        pin.updateGeometryPlacements(model.model, model.data, geom, gdata, q)
+        mine = []
+        for i, o in enumerate(geom.geometryObjects):
+            if o.parentJoint == link:
+                mine.append(_placed(model, gdata, i))
+            elif o.parentJoint != 0:
+                others.append(_placed(model, gdata, i))
+        if v < u:
+            own.append((q, mine))
+    return others, own
+
+
+def _clear(shapes: list[Placed], center: np.ndarray, radius: float) -> bool:
+    """Whether a sphere of ``radius`` [m] at ``center`` (3,) stays ``SWEEP_MARGIN`` from
+    every shape (coal distances)."""
+    return _distance(shapes, center, radius) > SWEEP_MARGIN
+
+
+def _distance(shapes: list[Placed], center: np.ndarray, radius: float) -> float:
+    ball, at = coal.Sphere(radius), coal.Transform3s(np.eye(3), center)
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    return min((coal.distance(ball, at, g, T, req, res) for g, T in shapes), default=math.inf)
+
+
+def _first_to_arrive(
+    model: PinocchioModel,
+    cand: SurfaceCandidates,
+    idx: int,
+    own: list[tuple[np.ndarray, list[Placed]]],
+    center: np.ndarray,
+    radius: float,
+) -> bool:
+    """Whether, at every configuration before the hit, the hit link's shapes stay at least
+    half as far from the sphere as the chosen point ``idx`` is: the point, not another part
+    of its link, arrives first."""
+    one = SurfaceCandidates(cand.joint, cand.points[idx : idx + 1], cand.normals[idx : idx + 1])
+    for q, shapes in own:
+        point = candidate_jacobians(model, q, one)[0][0]
+        ahead = float(np.linalg.norm(point - center)) - radius
+        if _distance(shapes, center, radius) < 0.5 * ahead:
+            return False
+    return True
