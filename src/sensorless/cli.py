@@ -17,6 +17,7 @@ import os
 import signal
 import sys
 import tempfile
+import time
 import traceback
 import warnings
 from collections.abc import Callable
@@ -357,7 +358,7 @@ def _margin(text: str) -> float | str:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from sensorless.study import execute, load_study, missing
+    from sensorless.study import execute, load_study, missing, report
 
     study = load_study(args.study)
     out = Path(args.out)
@@ -369,8 +370,12 @@ def _study(args: argparse.Namespace) -> int:
     print(f"study {study.name}: {study.size} runs, {todo} to run")
     if args.scheduler is not None and args.workers is not None:
         raise ConfigError("--workers and --scheduler: give one (a cluster has its own workers)")
+    t0 = time.perf_counter()
     path = execute(study, out, args.workers, scheduler=args.scheduler)
-    print(f"wrote {path}")
+    wall = time.perf_counter() - t0
+    print(f"wrote {path} ({todo} runs in {wall:.1f} s, {todo / wall:.2f} runs/s)" if todo
+          else f"wrote {path}")  # fmt: skip
+    print(f"wrote {report(study, out)}")
     return 0
 
 

@@ -16,9 +16,16 @@ A study file (TOML)::
     "obstacles.0.stiffness" = { dist = "loguniform", low = 1e3, high = 1e5 }
     "sensors.seed" = { dist = "integers", low = 0, high = 1000 }
 
+    [analysis]          # optional: how the report groups (sensorless.report.study)
+    roc_by = ["observer.K"]          # one ROC curve per value of these varied keys
+    false_alarm_by = ["plant.payload_mass"]   # false-alarm rate against these
+    speed_bins = [0.0, 0.3, 0.6, 1.0]         # m/s, approach-speed bins
+    delay_window = 0.05                       # s: detected = within this of the onset
+
 Keys are the scenario's, dotted (``table.key``, ``obstacles.<i>.key``); distributions:
 ``uniform``, ``loguniform``, ``normal`` (``mean``, ``std``), ``integers`` (``low``,
-``high`` exclusive), ``choice`` (``values``). Runs are independent tasks; run ``i`` is seeded
+``high`` exclusive), ``choice`` (``values``); ``size = n`` draws a list of ``n`` (a
+per-joint key). Runs are independent tasks; run ``i`` is seeded
 from the study seed and ``i`` alone, so that any subset reproduces. Each finished run is
 written to ``DIR/runs/<i>.json`` (atomically) as it ends; ``DIR/results.parquet`` (pyarrow)
 gathers them, one row per run: the run index, every varied key, every summary key that is a
@@ -38,7 +45,7 @@ import time
 import tomllib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +75,7 @@ class Study:
     runs: int
     grid: dict[str, list[Any]]
     random: dict[str, dict[str, Any]]
+    analysis: dict[str, Any] = field(default_factory=dict)
 
     @property
     def size(self) -> int:
@@ -95,7 +103,10 @@ class Study:
 
 
 def draw(rng: np.random.Generator, spec: dict[str, Any]) -> Any:
-    """One value from a distribution table (module docstring)."""
+    """One value from a distribution table (module docstring); ``size``: a list of them."""
+    if "size" in spec:
+        one = {k: v for k, v in spec.items() if k != "size"}
+        return [draw(rng, one) for _ in range(spec["size"])]
     dist = spec["dist"]
     if dist == "uniform":
         return float(rng.uniform(spec["low"], spec["high"]))
@@ -139,9 +150,9 @@ def load_study(path: str | Path) -> Study:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not TOML: {exc}") from None
-    unknown = sorted(set(data) - {"study", "grid", "random"})
+    unknown = sorted(set(data) - {"study", "grid", "random", "analysis"})
     if unknown:
-        raise ConfigError(f"unknown table [{unknown[0]}] (allowed: study, grid, random)")
+        raise ConfigError(f"unknown table [{unknown[0]}] (allowed: study, grid, random, analysis)")
     st = data.get("study")
     if not isinstance(st, dict):
         raise ConfigError("[study] is missing")
@@ -177,13 +188,20 @@ def load_study(path: str | Path) -> Study:
         if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
             raise ConfigError(f"random.{key}.dist must be one of {DISTRIBUTIONS}")
         need = NEEDS[spec["dist"]]
-        for field in need:
-            if field not in spec:
-                raise ConfigError(f"random.{key}.{field} is missing for dist = {spec['dist']!r}")
+        for needed in need:
+            if needed not in spec:
+                raise ConfigError(f"random.{key}.{needed} is missing for dist = {spec['dist']!r}")
         if spec["dist"] == "loguniform" and not 0 < spec["low"] < spec["high"]:
             raise ConfigError(f"random.{key}: loguniform needs 0 < low < high")
+        size = spec.get("size", 1)
+        if "size" in spec and (isinstance(size, bool) or not isinstance(size, int) or size < 1):
+            raise ConfigError(f"random.{key}.size must be an integer >= 1, got {size!r}")
+    from sensorless.report.study import analysis_config
+
+    analysis_config(data.get("analysis", {}), [*grid, *random])  # errors name analysis.*
     study = Study(name, path, base, base_path.parent, int(st.get("seed", 0)),
-                  int(st.get("runs", 1)) if random else 1, grid, random)  # fmt: skip
+                  int(st.get("runs", 1)) if random else 1, grid, random,
+                  data.get("analysis", {}))  # fmt: skip
     for key in [*grid, *random]:  # every key names something in the base scenario
         set_key(copy.deepcopy(base), key, 0)
     return study
@@ -208,6 +226,7 @@ def run_one(study: Study, index: int) -> dict[str, Any]:
         row["error"] = f"{type(exc).__name__}: {exc}"[:500]
         row["wall_s"] = time.perf_counter() - t0
         return row
+    row["detection_threshold_nm"] = list(sc.detection.thresholds)
     for key, value in summary.items():
         if _scalar(value) or (isinstance(value, list) and all(map(_number, value))):
             row[key] = value  # lists of numbers: per joint, per axis, per threshold scale
@@ -282,6 +301,16 @@ def execute(
     if todo and progress:
         print(file=sys.stderr)
     return gather(out)
+
+
+def report(study: Study, out: Path) -> Path:
+    """``out/report.html`` (with its figures and ``report.json``) from ``out/results.parquet``
+    (:mod:`sensorless.report.study`); its path."""
+    from sensorless.report.study import analysis_config, report_study
+
+    varied = [*study.grid, *study.random]
+    config = analysis_config(study.analysis, varied)
+    return report_study(out / "results.parquet", config, varied, list(study.grid), study.name)
 
 
 def rows(out: Path) -> Iterator[dict[str, Any]]:

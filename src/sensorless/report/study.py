@@ -1,0 +1,613 @@
+"""What a study found: detection, false alarms, isolation, sensitivity and the ROC, from its
+``results.parquet`` alone (one row per run, :mod:`sensorless.study`), as tables, figures
+(PNG and SVG) and one self-contained ``report.html``.
+
+Definitions (every truth is the plant's: MuJoCo's or the RK4 plant's contact):
+
+* a *contact run* touched (``contact_onset_s``); it is *detected* when the collision latched
+  between the onset and ``delay_window`` after it, *late* after that, *missed* never, and
+  *alarmed before contact* when a false alarm latched before the onset;
+* *false alarm*: some ``|r_i|`` over its contact level in armed free motion
+  (``false_alarms > 0``), over every run that had free motion;
+* isolation: eq. (8) (``isolated_link``), location-based (``isolated_link_location``, the
+  best fit of ``r`` over every link's surface, where the contact held quasi-static) and the
+  two combined (``isolated_link_combined``), each against ``true_link``, over detected runs;
+* sensitivity map: per true link and direction of the contact force on the robot (its
+  largest world component, ``±x``, ``±y``, ``±z``), the smallest contact force at which a
+  detection latched and the largest contact force that went undetected;
+* ROC over the threshold ``θ = c θ_ref`` (``θ_ref``: the group's median run threshold, the
+  largest per-joint value), from the stored residual peaks (:mod:`sensorless.report.
+  sensitivity`), no run repeated: false-alarm rate ``P(peak_free θ_run > θ)``, detection
+  rate ``P(first crossing of θ within delay_window of the onset)``, and the median delay;
+  ``exact`` is the share of contact runs whose stored residual is still the unreacted one at
+  that threshold (all of them with ``on_collision = "none"``; above it the arm has already
+  braked, so the detection rate is a lower bound). The knee is the smallest ``θ`` whose
+  false-alarm rate is at most ``false_alarm_target``.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import itertools
+import json
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sensorless.config import ConfigError
+from sensorless.report.sensitivity import ROC_SCALES
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+Row = dict[str, Any]
+Table = list[dict[str, Any]]
+DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
+POINT_KEYS = ("threshold_nm", "false_alarm_rate", "detection_rate", "median_delay_ms")
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """``[analysis]`` of a study file (module docstring): ``roc_by`` — varied keys, one ROC
+    curve per combination of their values (default: the grid keys); ``false_alarm_by`` —
+    varied keys the false-alarm rate is shown against (default: every numeric varied key);
+    ``speed_bins`` — approach-speed bin edges [m/s]; ``delay_window`` [s];
+    ``false_alarm_target`` — the knee's rate; ``mark_threshold`` [N·m] — a threshold whose
+    ROC point the report states (0: none)."""
+
+    roc_by: tuple[str, ...] | None = None
+    false_alarm_by: tuple[str, ...] | None = None
+    speed_bins: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.2)
+    delay_window: float = 0.05
+    false_alarm_target: float = 0.01
+    mark_threshold: float = 0.0
+
+
+def analysis_config(table: dict[str, Any], varied: Sequence[str]) -> AnalysisConfig:
+    """Validate ``[analysis]`` against the study's ``varied`` keys; errors name the key."""
+    allowed = AnalysisConfig.__dataclass_fields__
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ConfigError(f"unknown key analysis.{unknown[0]} (allowed: {', '.join(allowed)})")
+    kw: dict[str, Any] = {}
+    for key in ("roc_by", "false_alarm_by"):
+        if key in table:
+            keys = table[key]
+            if not isinstance(keys, list) or not all(isinstance(k, str) for k in keys):
+                raise ConfigError(f"analysis.{key} must be a list of varied keys")
+            for k in keys:
+                if k not in varied:
+                    raise ConfigError(
+                        f"analysis.{key}: {k!r} is not varied by the study (varied: {list(varied)})"
+                    )
+            kw[key] = tuple(keys)
+    if "speed_bins" in table:
+        edges = table["speed_bins"]
+        ok = (
+            isinstance(edges, list)
+            and len(edges) >= 2
+            and all(isinstance(e, int | float) and not isinstance(e, bool) for e in edges)
+        )
+        if not ok or any(b <= a for a, b in itertools.pairwise(edges)) or edges[0] < 0:
+            raise ConfigError(
+                f"analysis.speed_bins must be >= 2 increasing speeds >= 0 [m/s], got {edges!r}"
+            )
+        kw["speed_bins"] = tuple(float(e) for e in edges)
+    for key, low in (("delay_window", 0.0), ("false_alarm_target", 0.0), ("mark_threshold", None)):
+        if key in table:
+            v = table[key]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"analysis.{key} must be a number, got {v!r}")
+            if (low is not None and not v > low) or v < 0:
+                raise ConfigError(f"analysis.{key} must be > 0, got {v!r}")
+            kw[key] = float(v)
+    if kw.get("false_alarm_target", 0.01) >= 1:
+        raise ConfigError("analysis.false_alarm_target is a rate: give it in (0, 1)")
+    return AnalysisConfig(**kw)
+
+
+# -- the status of a run -----------------------------------------------------------------
+
+
+def contact_runs(rows: Iterable[Row]) -> list[Row]:
+    """Rows without error whose plant touched."""
+    return [r for r in rows if r.get("error") is None and r.get("contact_onset_s") is not None]
+
+
+def status(row: Row, window: float) -> str:
+    """``detected``, ``late``, ``missed`` or ``alarmed before contact`` (module docstring)."""
+    det, onset = row.get("detection_s"), row["contact_onset_s"]
+    if det is None:
+        return "missed"
+    if det < onset:
+        return "alarmed before contact"
+    return "detected" if det - onset <= window + 1e-9 else "late"
+
+
+def _pct(values: Sequence[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+def _delay_stats(rows: list[Row], window: float) -> dict[str, Any]:
+    st = [status(r, window) for r in rows]
+    delays = [1e3 * r["detection_delay_s"] for r, s in zip(rows, st, strict=True)
+              if s in ("detected", "late")]  # fmt: skip
+    n = len(rows)
+    return {
+        "runs": n,
+        "detected_pct": 100.0 * st.count("detected") / n if n else None,
+        "late": st.count("late"),
+        "missed": st.count("missed"),
+        "alarmed_before_contact": st.count("alarmed before contact"),
+        "delay_p50_ms": _pct(delays, 50),
+        "delay_p90_ms": _pct(delays, 90),
+        "delay_p99_ms": _pct(delays, 99),
+        "delay_max_ms": max(delays) if delays else None,
+    }
+
+
+def detection_by_link(rows: list[Row], window: float) -> Table:
+    """Detection rate and delay percentiles per true link."""
+    by: dict[int, list[Row]] = defaultdict(list)
+    for r in contact_runs(rows):
+        by[int(r["true_link"])].append(r)
+    return [{"link": k, **_delay_stats(v, window)} for k, v in sorted(by.items())]
+
+
+def detection_by_speed(rows: list[Row], edges: Sequence[float], window: float) -> Table:
+    """Detection rate and delay percentiles per approach-speed bin."""
+    out = []
+    runs = [r for r in contact_runs(rows) if r.get("approach_speed_mps") is not None]
+    for lo, hi in itertools.pairwise(edges):
+        sel = [r for r in runs if lo <= r["approach_speed_mps"] < hi]
+        if sel:
+            out.append({"speed_mps": f"{lo:g}–{hi:g}", **_delay_stats(sel, window)})
+    return out
+
+
+# -- false alarms -----------------------------------------------------------------------
+
+
+def _scalar(value: Any) -> float | None:
+    """A varied value as a number: lists (per-joint keys) by their largest entry."""
+    if isinstance(value, list):
+        nums = [v for v in value if isinstance(v, int | float)]
+        return float(max(nums)) if nums else None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return float(value)
+
+
+def _bins(values: list[float], k: int = 4) -> list[tuple[float, float]]:
+    u = sorted(set(values))
+    if len(u) <= k:
+        return [(v, v) for v in u]
+    edges = np.quantile(values, np.linspace(0, 1, k + 1))
+    return [(float(a), float(b)) for a, b in itertools.pairwise(edges) if b > a]
+
+
+def false_alarms(rows: list[Row], keys: Sequence[str]) -> Table:
+    """False-alarm rate overall, and in bins (quartiles, or each value) of every key."""
+    ok = [
+        r for r in rows if r.get("error") is None and r.get("residual_free_peak_ratio") is not None
+    ]
+
+    def line(label: str, value: str, sel: list[Row]) -> dict[str, Any]:
+        peaks = [r["residual_free_peak_ratio"] for r in sel]
+        return {
+            "key": label,
+            "values": value,
+            "runs": len(sel),
+            "false_alarm_pct": 100.0 * sum(r["false_alarms"] > 0 for r in sel) / len(sel),
+            "free_peak_p50": _pct(peaks, 50),
+            "free_peak_p99": _pct(peaks, 99),
+        }
+
+    out = [line("all runs", "", ok)] if ok else []
+    for key in keys:
+        col = f"param.{key}"
+        pairs = [(v, r) for r in ok if (v := _scalar(r.get(col))) is not None]
+        if not pairs:
+            continue
+        bins = _bins([v for v, _ in pairs])
+        for i, (lo, hi) in enumerate(bins):
+            last = i == len(bins) - 1
+            sel = [
+                r for v, r in pairs if (v == lo if lo == hi else lo <= v < hi or (last and v == hi))
+            ]
+            if sel:
+                out.append(line(key, f"{lo:.4g}" if lo == hi else f"{lo:.4g}–{hi:.4g}", sel))
+    return out
+
+
+# -- isolation and sensitivity ----------------------------------------------------------
+
+
+def isolation(rows: list[Row], window: float) -> Table:
+    """Isolation accuracy per true link (detected runs): eq. (8), location, combined."""
+    by: dict[int, list[Row]] = defaultdict(list)
+    for r in contact_runs(rows):
+        if status(r, window) in ("detected", "late"):
+            by[int(r["true_link"])].append(r)
+    out = []
+    for link, sel in sorted(by.items()):
+        line: dict[str, Any] = {"link": link, "runs": len(sel)}
+        for key, name in (("isolated_link", "eq8"), ("isolated_link_location", "location"),
+                          ("isolated_link_combined", "combined")):  # fmt: skip
+            have = [r for r in sel if r.get(key) is not None]
+            line[f"{name}_runs"] = len(have)
+            line[f"{name}_correct_pct"] = (
+                100.0 * sum(r[key] == link for r in have) / len(have) if have else None
+            )
+        out.append(line)
+    return out
+
+
+def direction_label(d: Sequence[float]) -> str:
+    """``±x``, ``±y`` or ``±z``: the largest component of a unit vector."""
+    i = int(np.argmax(np.abs(d)))
+    return ("+" if d[i] >= 0 else "-") + "xyz"[i]
+
+
+def sensitivity(rows: list[Row], window: float) -> Table:
+    """Per true link and contact direction: smallest detected and largest undetected force."""
+    by: dict[tuple[int, str], list[Row]] = defaultdict(list)
+    for r in contact_runs(rows):
+        if r.get("contact_direction"):
+            by[(int(r["true_link"]), direction_label(r["contact_direction"]))].append(r)
+    out = []
+    for (link, d), sel in sorted(by.items()):
+        det = [
+            r["force_at_detection_n"]
+            for r in sel
+            if status(r, window) == "detected" and r.get("force_at_detection_n") is not None
+        ]
+        miss = [r.get("peak_contact_force_n") or 0.0 for r in sel
+                if status(r, window) in ("missed", "late")]  # fmt: skip
+        out.append({
+            "link": link, "direction": d, "runs": len(sel), "detected": len(det),
+            "smallest_detected_n": min(det) if det else None,
+            "largest_undetected_n": max(miss) if miss else None,
+        })  # fmt: skip
+    return out
+
+
+# -- ROC --------------------------------------------------------------------------------
+
+
+def _threshold(row: Row) -> float:
+    return float(max(row["detection_threshold_nm"]))
+
+
+def roc(rows: list[Row], window: float) -> dict[str, Any]:
+    """ROC over the absolute threshold for one group of runs (module docstring)."""
+    ok = [r for r in rows if r.get("error") is None]
+    free = [r for r in ok if r.get("residual_free_peak_ratio") is not None]
+    contact = [r for r in contact_runs(ok) if r.get("detection_delay_at_scale_s")]
+    ref = float(np.median([_threshold(r) for r in ok])) if ok else math.nan
+    scales = np.asarray(ROC_SCALES)
+    levels = ref * scales
+    fpr, tpr, delay, exact = [], [], [], []
+    for L in levels:
+        fpr.append(float(np.mean([r["residual_free_peak_ratio"] * _threshold(r) > L for r in free]))
+                   if free else math.nan)  # fmt: skip
+        hits, delays, ex = [], [], []
+        for r in contact:
+            c = L / _threshold(r)
+            i = min(int(np.searchsorted(scales, c - 1e-12)), len(scales) - 1)  # next grid scale up
+            d = r["detection_delay_at_scale_s"][i]
+            hits.append(d is not None and d <= window + 1e-9)
+            if d is not None:
+                delays.append(1e3 * d)
+            up = r.get("roc_exact_up_to_scale")
+            ex.append(up is not None and scales[i] <= up)
+        tpr.append(float(np.mean(hits)) if hits else math.nan)
+        delay.append(float(np.median(delays)) if delays else math.nan)
+        exact.append(float(np.mean(ex)) if ex else math.nan)
+    return {"threshold_nm": levels.tolist(), "false_alarm_rate": fpr, "detection_rate": tpr,
+            "median_delay_ms": delay, "exact": exact, "runs": len(ok),
+            "contact_runs": len(contact)}  # fmt: skip
+
+
+def knee(curve: dict[str, Any], target: float) -> dict[str, Any]:
+    """The smallest threshold whose false-alarm rate is at most ``target``, and its point."""
+    for i, f in enumerate(curve["false_alarm_rate"]):
+        if f <= target:
+            return {k: curve[k][i] for k in POINT_KEYS}
+    return {}
+
+
+def point_at(curve: dict[str, Any], level: float) -> dict[str, Any]:
+    """The ROC point at the first stored threshold >= ``level``."""
+    i = int(np.searchsorted(np.asarray(curve["threshold_nm"]), level * (1 - 1e-9)))
+    i = min(i, len(curve["threshold_nm"]) - 1)
+    return {k: curve[k][i] for k in POINT_KEYS}
+
+
+def groups(rows: list[Row], keys: Sequence[str]) -> dict[str, list[Row]]:
+    """Rows by the values of ``keys`` (label ``key=value, …``; all rows without keys)."""
+    out: dict[str, list[Row]] = defaultdict(list)
+    for r in rows:
+        label = ", ".join(f"{k}={_short(r.get(f'param.{k}'))}" for k in keys) or "all runs"
+        out[label].append(r)
+    return dict(sorted(out.items()))
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, list):
+        return _short(v[0]) if len(set(map(str, v))) == 1 else "[" + ",".join(map(_short, v)) + "]"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def measured(rows: list[Row], keys: Sequence[str], window: float) -> Table:
+    """What the runs did at their own thresholds, per group and threshold: the points the
+    stored-peak ROC must pass through."""
+    out = []
+    for label, sel in groups(rows, keys).items():
+        by: dict[float, list[Row]] = defaultdict(list)
+        for r in sel:
+            if r.get("error") is None:
+                by[_threshold(r)].append(r)
+        for th, rs in sorted(by.items()):
+            con = contact_runs(rs)
+            st = [status(r, window) for r in con]
+            delays = [1e3 * r["detection_delay_s"] for r, s in zip(con, st, strict=True)
+                      if s in ("detected", "late")]  # fmt: skip
+            out.append({
+                "group": label, "threshold_nm": th, "runs": len(rs),
+                "false_alarm_rate": float(np.mean([r["false_alarms"] > 0 for r in rs])),
+                "detection_rate": st.count("detected") / len(con) if con else None,
+                "median_delay_ms": float(np.median(delays)) if delays else None,
+            })  # fmt: skip
+    return out
+
+
+# -- the report -------------------------------------------------------------------------
+
+
+@dataclass
+class Report:
+    """Every table and curve of a study's report (:func:`analyze`)."""
+
+    name: str
+    runs: int
+    failed: int
+    wall_s: float
+    config: AnalysisConfig
+    tables: dict[str, Table]
+    curves: dict[str, dict[str, Any]]
+
+
+def analyze(rows: list[Row], config: AnalysisConfig, varied: Sequence[str],
+            grid: Sequence[str], name: str) -> Report:  # fmt: skip
+    """The report of a study's rows."""
+    w = config.delay_window
+    numeric = [k for k in varied if any(_scalar(r.get(f"param.{k}")) is not None for r in rows)]
+    fa_keys = config.false_alarm_by if config.false_alarm_by is not None else numeric
+    roc_keys = config.roc_by if config.roc_by is not None else tuple(grid)
+    curves = {label: roc(sel, w) for label, sel in groups(rows, roc_keys).items()}
+    knees = []
+    for label, c in curves.items():
+        line: dict[str, Any] = {
+            "group": label,
+            "runs": c["runs"],
+            "contact_runs": c["contact_runs"],
+        }
+        line.update({f"knee_{k}": v for k, v in knee(c, config.false_alarm_target).items()})
+        if config.mark_threshold > 0:
+            line.update({f"at_mark_{k}": v for k, v in point_at(c, config.mark_threshold).items()})
+        knees.append(line)
+    tables = {
+        "detection_by_link": detection_by_link(rows, w),
+        "detection_by_speed": detection_by_speed(rows, config.speed_bins, w),
+        "false_alarms": false_alarms(rows, fa_keys),
+        "isolation": isolation(rows, w),
+        "sensitivity": sensitivity(rows, w),
+        "roc_knee": knees,
+        "measured_at_run_threshold": measured(rows, roc_keys, w),
+    }
+    return Report(
+        name=name,
+        runs=len(rows),
+        failed=sum(r.get("error") is not None for r in rows),
+        wall_s=float(sum(r.get("wall_s") or 0.0 for r in rows)),
+        config=config,
+        tables=tables,
+        curves=curves,
+    )
+
+
+def figures(rep: Report) -> dict[str, Figure]:
+    """The report's figures, by file stem."""
+    from matplotlib.figure import Figure
+
+    figs: dict[str, Figure] = {}
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    a1, a2 = fig.subplots(1, 2)
+    for label, c in rep.curves.items():
+        (line,) = a1.plot(c["false_alarm_rate"], c["detection_rate"], marker=".", label=label)
+        a2.semilogx(c["threshold_nm"], c["median_delay_ms"], color=line.get_color())
+        a2.semilogx(c["threshold_nm"], np.asarray(c["false_alarm_rate"]) * 100, ":",
+                    color=line.get_color())  # fmt: skip
+        k = knee(c, rep.config.false_alarm_target)
+        if k:
+            a1.plot(k["false_alarm_rate"], k["detection_rate"], "o", mfc="none", ms=10,
+                    color=line.get_color())  # fmt: skip
+    for m in rep.tables["measured_at_run_threshold"]:
+        if m["detection_rate"] is not None:
+            a1.plot(m["false_alarm_rate"], m["detection_rate"], "kx", ms=6)
+    if rep.config.mark_threshold > 0:
+        a2.axvline(rep.config.mark_threshold, color="k", lw=0.8, ls="-.")
+    a1.set(
+        xlabel="false-alarm rate",
+        ylabel=f"detected within {rep.config.delay_window * 1e3:g} ms",
+        title="ROC over the threshold (○ knee, × runs at their own threshold)",
+    )
+    a1.legend(fontsize=7)
+    a2.set(xlabel="threshold θ [N·m]", ylabel="median delay [ms] (—), false alarms [%] (⋯)",
+           title="delay and false alarms against θ")  # fmt: skip
+    figs["roc"] = fig
+
+    links = rep.tables["detection_by_link"]
+    if links:
+        fig = Figure(figsize=(10, 3.6), layout="constrained")
+        a1, a2 = fig.subplots(1, 2)
+        x = [str(r["link"]) for r in links]
+        a1.bar(x, [r["detected_pct"] or 0 for r in links])
+        a1.set(xlabel="true link", ylabel="detected [%]", ylim=(0, 105),
+               title=f"detection within {rep.config.delay_window * 1e3:g} ms")  # fmt: skip
+        for key, mk in (("delay_p50_ms", "o"), ("delay_p90_ms", "s"), ("delay_p99_ms", "^")):
+            a2.plot(x, [r[key] if r[key] is not None else np.nan for r in links], mk + "-",
+                    label=key.split("_")[1])  # fmt: skip
+        a2.set(xlabel="true link", ylabel="delay [ms]", title="detection delay percentiles")
+        a2.legend(fontsize=7)
+        figs["detection_by_link"] = fig
+
+    sens = rep.tables["sensitivity"]
+    if sens:
+        ls = sorted({r["link"] for r in sens})
+        grid = np.full((len(ls), len(DIRECTIONS)), np.nan)
+        for r in sens:
+            if r["smallest_detected_n"] is not None:
+                grid[ls.index(r["link"]), DIRECTIONS.index(r["direction"])] = r[
+                    "smallest_detected_n"
+                ]
+        fig = Figure(figsize=(6, 0.5 * len(ls) + 1.8), layout="constrained")
+        ax = fig.subplots()
+        im = ax.imshow(grid, cmap="viridis", aspect="auto")
+        ax.set(xticks=range(len(DIRECTIONS)), xticklabels=DIRECTIONS, yticks=range(len(ls)),
+               yticklabels=[f"link {k}" for k in ls], xlabel="contact force on the robot",
+               title="smallest detected contact force [N] (blank: none)")  # fmt: skip
+        for i in range(len(ls)):
+            for j in range(len(DIRECTIONS)):
+                if np.isfinite(grid[i, j]):
+                    ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=7,
+                            color="w")  # fmt: skip
+        fig.colorbar(im, ax=ax)
+        figs["sensitivity"] = fig
+
+    fa = [r for r in rep.tables["false_alarms"] if r["key"] != "all runs"]
+    if fa:
+        keys = list(dict.fromkeys(r["key"] for r in fa))
+        fig = Figure(figsize=(3.2 * len(keys) + 0.5, 3.4), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(1, len(keys)))
+        for ax, key in zip(axes, keys, strict=True):
+            sel = [r for r in fa if r["key"] == key]
+            ax.bar([r["values"] for r in sel], [r["false_alarm_pct"] for r in sel])
+            ax.set(title=key, ylabel="false alarms [%]", ylim=(0, 105))
+            ax.tick_params(axis="x", labelrotation=30, labelsize=7)
+        figs["false_alarms"] = fig
+    return figs
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return "–" if math.isnan(v) else f"{v:.4g}"
+    return html.escape(str(v))
+
+
+def table_html(table: Table) -> str:
+    """An HTML table of rows (one column per key of the first row)."""
+    if not table:
+        return "<p>(no rows)</p>"
+    cols = list(dict.fromkeys(k for r in table for k in r))
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{_cell(r.get(c))}</td>" for c in cols) + "</tr>" for r in table
+    )
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+FIGURE_OF = {  # the figure shown under each table
+    "roc_knee": "roc",
+    "detection_by_link": "detection_by_link",
+    "sensitivity": "sensitivity",
+    "false_alarms": "false_alarms",
+}
+TITLES = {
+    "detection_by_link": "Detection per true link",
+    "detection_by_speed": "Detection per approach speed",
+    "false_alarms": "False alarms in free motion (model error, sensing)",
+    "isolation": "Isolation accuracy: eq. (8), contact location, combined",
+    "sensitivity": "Sensitivity map: contact force per link and direction",
+    "roc_knee": "ROC knee (smallest θ with false alarms ≤ target) and the marked θ",
+    "measured_at_run_threshold": "What the runs did at their own thresholds",
+}
+
+
+def write_report(rep: Report, out: Path, figs: dict[str, Figure] | None = None) -> Path:
+    """Figures (``out/figures/*.png`` and ``.svg``), ``out/report.json`` and the
+    self-contained ``out/report.html`` (figures inlined as PNG data); its path. Each file is
+    written under a temporary name and renamed whole."""
+    from sensorless.report.files import write_file_atomic
+
+    figs = figures(rep) if figs is None else figs
+    fdir = out / "figures"
+    fdir.mkdir(parents=True, exist_ok=True)
+    inline = {}
+    for stem, fig in figs.items():
+        for ext in ("png", "svg"):
+            tmp = fdir / f"{stem}.partial.{ext}"
+            fig.savefig(tmp, dpi=110)
+            tmp.replace(fdir / f"{stem}.{ext}")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        inline[stem] = base64.b64encode(buf.getvalue()).decode("ascii")
+    data = {"name": rep.name, "runs": rep.runs, "failed": rep.failed,
+            "run_time_s": rep.wall_s, "analysis": rep.config.__dict__,
+            "tables": rep.tables, "roc": rep.curves}  # fmt: skip
+    write_file_atomic(out / "report.json", json.dumps(data, indent=1, default=_json) + "\n")
+    parts = [
+        f"<h1>Study {html.escape(rep.name)}</h1>",
+        f"<p>{rep.runs} runs, {rep.failed} failed; {rep.wall_s:.1f} s of run time in all"
+        f" (summed over workers). Detected = latched within"
+        f" {rep.config.delay_window * 1e3:g} ms of the plant's contact onset.</p>",
+    ]
+    for key, title in TITLES.items():
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        parts.append(table_html(rep.tables[key]))
+        shown = FIGURE_OF.get(key)
+        if shown is not None and shown in inline:
+            parts.append(f'<img alt="{shown}" src="data:image/png;base64,{inline[shown]}">')
+    page = (
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        f"<title>Study {html.escape(rep.name)}</title><style>{CSS}</style></head><body>"
+        + "\n".join(parts)
+        + "</body></html>\n"
+    )
+    write_file_atomic(out / "report.html", page)
+    return out / "report.html"
+
+
+def _json(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, tuple):
+        return list(v)
+    return float(v)
+
+
+CSS = (
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+    "table{border-collapse:collapse;font-size:12px;margin:0.5em 0 1em}"
+    "th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}"
+    "th{background:#eee}img{max-width:100%;display:block;margin:0.5em 0 1.5em}"
+)
+
+
+def report_study(results: Path, config: AnalysisConfig, varied: Sequence[str],
+                 grid: Sequence[str], name: str) -> Path:  # fmt: skip
+    """Read ``results`` (``results.parquet``), write the report beside it; the HTML path."""
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(results).to_pylist()
+    return write_report(analyze(rows, config, varied, grid, name), results.parent)
