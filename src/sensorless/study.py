@@ -324,7 +324,10 @@ def gather(out: Path) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pylist(list(rows(out)))
+    every = list(rows(out))
+    keys = list(dict.fromkeys(k for row in every for k in row))  # every row's keys, in order
+    # by column, over every row: from_pylist would take the columns of the first row only
+    table = pa.Table.from_pydict({k: [row.get(k) for row in every] for k in keys})
     final = out / "results.parquet"
     tmp = final.with_name(final.name + ".partial")
     pq.write_table(table, tmp)

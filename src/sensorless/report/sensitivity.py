@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-ROC_SCALES = tuple(float(c) for c in np.round(np.geomspace(0.05, 50.0, 61), 6))  # 20 a decade
+# 20 a decade from 0.05 to 50, with 1 (the run's own threshold), 10, 0.1 exactly on the grid
+ROC_SCALES = tuple(float(10.0 ** (k / 20)) for k in range(-26, 35))
 DIRECTION_WINDOW = 0.01  # s of contact the direction is averaged over
 
 

@@ -100,16 +100,20 @@ def analysis_config(table: dict[str, Any], varied: Sequence[str]) -> AnalysisCon
                 f"analysis.speed_bins must be >= 2 increasing speeds >= 0 [m/s], got {edges!r}"
             )
         kw["speed_bins"] = tuple(float(e) for e in edges)
-    for key, low in (("delay_window", 0.0), ("false_alarm_target", 0.0), ("mark_threshold", None)):
+    rules = {  # key: (lowest, highest, whether the lowest is allowed)
+        "delay_window": (0.0, math.inf, False),
+        "false_alarm_target": (0.0, 1.0, True),
+        "mark_threshold": (0.0, math.inf, True),
+    }
+    for key, (lo, hi, closed) in rules.items():
         if key in table:
             v = table[key]
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise ConfigError(f"analysis.{key} must be a number, got {v!r}")
-            if (low is not None and not v > low) or v < 0:
-                raise ConfigError(f"analysis.{key} must be > 0, got {v!r}")
+            if not (lo <= v if closed else lo < v) or not v < hi:
+                span = f"{'[' if closed else '('}{lo:g}, {hi:g})"
+                raise ConfigError(f"analysis.{key} must be in {span}, got {v!r}")
             kw[key] = float(v)
-    if kw.get("false_alarm_target", 0.01) >= 1:
-        raise ConfigError("analysis.false_alarm_target is a rate: give it in (0, 1)")
     return AnalysisConfig(**kw)
 
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 ROBOTS_DIR = Path(__file__).resolve().parent
 PLANAR_2R_URDF = ROBOTS_DIR / "planar_2r.urdf"
 
 
+@functools.lru_cache(maxsize=64)
 def example_robot_data_urdf(relative: str) -> Path:
     """Path of a URDF shipped by the ``example-robot-data`` package, e.g.
     ``"panda_description/urdf/panda.urdf"``; ``FileNotFoundError`` naming it if absent."""

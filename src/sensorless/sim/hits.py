@@ -11,8 +11,9 @@ the move does not depend on the move time ``T``, and every point's velocity scal
 1. at ``u = hit.time``: ``q = q0 + s(u) Δq`` and, for the scenario's ``T``,
    ``q̇ = ṡ(u) Δq``;
 2. the link's collision surface (:func:`~sensorless.core.pinocchio_model.surface_candidates`,
-   every 5 mm) gives each point's outward-normal speed ``v = −n · J q̇``; the points with
-   ``v >= 0.1 m/s`` are ranked by ``v``, fastest first; ``hit.point`` picks one
+   every 5 mm) gives each point's outward-normal speed ``v = −n · J q̇``; the points whose
+   velocity is within 60° of the outward normal (``v >= ‖J q̇‖ / 2``: a hit, not a graze) are
+   ranked by ``v``, fastest first; ``hit.point`` picks one
    (``floor(point × count)``), or the next in that order whose sphere stays 5 mm clear
    (coal distances to the URDF's collision shapes) of the other links before the hit and
    over the next 5 % of the move, and which the point reaches first: before the hit, its
@@ -50,13 +51,14 @@ from sensorless.core.trajectory import quintic
 from sensorless.sim.obstacles import SphereObstacle
 from sensorless.sim.scenario import Scenario
 
-MIN_NORMAL_SPEED = 0.1  # m/s at the scenario's move time: a collision, not a touch
+HEAD_ON = 0.5  # cos 60°: a point's velocity within 60° of its outward normal (a hit, not a graze)
+MIN_NORMAL_SPEED = 1e-3  # m/s at the scenario's move time: the point moves at all
 SPACING = 0.005  # m, candidate points on the hit link
 SWEEP_MARGIN = 0.005  # m
 SWEEP_FRACTION = 0.05  # of the move after the hit, checked for the other links
 SWEEP_SAMPLES = 6
 APPROACH_SAMPLES = 16  # configurations from the start of the move to the hit
-MOVE_TIME_RANGE = (0.2, 20.0)  # s: a move time outside is refused
+MOVE_TIME_RANGE = (0.5, 20.0)  # s: a move time outside is refused
 
 
 _Key = tuple[Path, tuple[tuple[str, float], ...], tuple[float, ...]]  # urdf, locked, gravity
@@ -99,13 +101,14 @@ def resolve_hit(scenario: Scenario) -> Scenario:
 
     q, qd = state(hit.time)
     P, N, J = candidate_jacobians(model, q, cand)
-    v_out = -np.einsum("kij,j,ki->k", J, qd, N)  # along the outward normal [m/s]
-    order = [int(i) for i in np.argsort(-v_out, kind="stable") if v_out[i] >= MIN_NORMAL_SPEED]
+    v = np.einsum("kij,j->ki", J, qd)  # point velocities [m/s]
+    v_out = -np.einsum("ki,ki->k", v, N)  # along the outward normal [m/s]
+    head_on = (v_out >= HEAD_ON * np.linalg.norm(v, axis=1)) & (v_out > MIN_NORMAL_SPEED)
+    order = [int(i) for i in np.argsort(-v_out, kind="stable") if head_on[i]]
     if not order:
         raise ConfigError(
-            f"hit: no point of link {hit.link} moves along its outward normal at >="
-            f" {MIN_NORMAL_SPEED} m/s at hit.time = {hit.time} of this move (fastest"
-            f" {float(v_out.max()):.3g} m/s)"
+            f"hit: no point of link {hit.link} moves into its outward normal within"
+            f" {math.degrees(math.acos(HEAD_ON)):.0f}° at hit.time = {hit.time} of this move"
         )
     sphere = scenario.obstacles[hit.obstacle]
     assert isinstance(sphere, SphereObstacle)  # checked by Scenario
@@ -114,7 +117,7 @@ def resolve_hit(scenario: Scenario) -> Scenario:
     first = min(int(hit.point * len(order)), len(order) - 1)
     for idx in order[first:] + order[:first]:  # from the picked point on, in speed order
         center = P[idx] - N[idx] * (radius + hit.gap)
-        if _clear(others, center, radius) and _first_to_arrive(
+        if not others.within(center, radius, SWEEP_MARGIN) and _first_to_arrive(
             model, cand, idx, own, center, radius
         ):
             break
@@ -146,14 +149,40 @@ def resolve_hit(scenario: Scenario) -> Scenario:
     )
 
 
-Placed = tuple[Any, Any]  # a coal shape and its world placement
+class Shapes:
+    """Collision shapes placed in the world (coal), with their bounding spheres: a distance
+    query calls coal only for the shapes whose bounding sphere is near."""
 
+    def __init__(self) -> None:
+        self.items: list[tuple[Any, Any]] = []
+        self._c: list[np.ndarray] = []
+        self._r: list[float] = []
+        self._cr: tuple[np.ndarray, ...] = ()
 
-def _placed(model: PinocchioModel, gdata: Any, i: int) -> Placed:
-    M = gdata.oMg[i]
-    return model.collision_geometry().geometryObjects[i].geometry, coal.Transform3s(
-        M.rotation, M.translation
-    )
+    def add(self, geometry: Any, M: Any) -> None:
+        """``geometry`` (a coal shape) at placement ``M`` (a ``pin.SE3``)."""
+        geometry.computeLocalAABB()
+        self.items.append((geometry, coal.Transform3s(M.rotation, M.translation)))
+        self._c.append(M.rotation @ np.asarray(geometry.aabb_center) + M.translation)
+        self._r.append(float(geometry.aabb_radius))
+
+    def within(self, center: np.ndarray, radius: float, limit: float) -> bool:
+        """Whether a sphere of ``radius`` [m] at ``center`` (3,) comes closer than ``limit``
+        [m] to some shape."""
+        if not self.items:
+            return False
+        if len(self._cr) != len(self.items):  # the bounding spheres as arrays, once
+            self._cr = (np.asarray(self._c), np.asarray(self._r))
+        c, r = self._cr
+        bound = np.linalg.norm(c - center, axis=1) - r
+        near = np.flatnonzero(bound - radius < limit)
+        ball, at = coal.Sphere(radius), coal.Transform3s(np.eye(3), center)
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        for i in near.tolist():
+            g, T = self.items[i]
+            if coal.distance(ball, at, g, T, req, res) < limit:
+                return True
+        return False
 
 
 def _swept(
@@ -161,7 +190,7 @@ def _swept(
     link: int,
     state: Callable[[float], tuple[np.ndarray, np.ndarray]],
     u: float,
-) -> tuple[list[Placed], list[tuple[np.ndarray, list[Placed]]]]:
+) -> tuple[Shapes, list[tuple[np.ndarray, Shapes]]]:
     """What the obstacle must stay clear of: the other links' collision shapes from the
     start of the move to ``u`` and over the 5 % of the move after it; and, per
     configuration ``q`` before ``u``, the hit link's own shapes (:func:`_first_to_arrive`)."""
@@ -170,39 +199,27 @@ def _swept(
     before = np.r_[np.linspace(0.0, u, APPROACH_SAMPLES, endpoint=False),
                    np.linspace(0.9 * u, u, APPROACH_SAMPLES, endpoint=False)]  # fmt: skip
     after = np.linspace(u, min(u + SWEEP_FRACTION, 1.0), SWEEP_SAMPLES)
-    others: list[Placed] = []
-    own: list[tuple[np.ndarray, list[Placed]]] = []
+    others = Shapes()
+    own: list[tuple[np.ndarray, Shapes]] = []
     for v in [*before, *after]:
         q = state(float(v))[0]
         pin.updateGeometryPlacements(model.model, model.data, geom, gdata, q)
-        mine = []
+        mine = Shapes()
         for i, o in enumerate(geom.geometryObjects):
             if o.parentJoint == link:
-                mine.append(_placed(model, gdata, i))
+                mine.add(o.geometry, gdata.oMg[i])
             elif o.parentJoint != 0:
-                others.append(_placed(model, gdata, i))
+                others.add(o.geometry, gdata.oMg[i])
         if v < u:
             own.append((q, mine))
     return others, own
-
-
-def _clear(shapes: list[Placed], center: np.ndarray, radius: float) -> bool:
-    """Whether a sphere of ``radius`` [m] at ``center`` (3,) stays ``SWEEP_MARGIN`` from
-    every shape (coal distances)."""
-    return _distance(shapes, center, radius) > SWEEP_MARGIN
-
-
-def _distance(shapes: list[Placed], center: np.ndarray, radius: float) -> float:
-    ball, at = coal.Sphere(radius), coal.Transform3s(np.eye(3), center)
-    req, res = coal.DistanceRequest(), coal.DistanceResult()
-    return min((coal.distance(ball, at, g, T, req, res) for g, T in shapes), default=math.inf)
 
 
 def _first_to_arrive(
     model: PinocchioModel,
     cand: SurfaceCandidates,
     idx: int,
-    own: list[tuple[np.ndarray, list[Placed]]],
+    own: list[tuple[np.ndarray, Shapes]],
     center: np.ndarray,
     radius: float,
 ) -> bool:
@@ -213,6 +230,6 @@ def _first_to_arrive(
     for q, shapes in own:
         point = candidate_jacobians(model, q, one)[0][0]
         ahead = float(np.linalg.norm(point - center)) - radius
-        if _distance(shapes, center, radius) < 0.5 * ahead:
+        if shapes.within(center, radius, 0.5 * ahead):
             return False
     return True
