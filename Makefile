@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 NATIVE := CMakeLists.txt $(wildcard native/src/*.cpp native/python/*.cpp native/include/sensorless/*.hpp native/cmake/*)
 BUILD_REQUIRES = $(PY) -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))"
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean browser study-demo
 
 # Build requirements go into the venv first and the build uses them (no isolation): the
 # extension is then compiled against the very Pinocchio the venv runs.
@@ -22,11 +22,18 @@ $(STAMP): pyproject.toml $(NATIVE)
 demo: $(STAMP)
 	$(VENV)/bin/sensorless run scenarios/paper_2r.toml --out out/paper_2r
 
-test: $(STAMP)
+# Debian's Chromium: the study report is opened headless by a test (tests/report/test_study_report.py)
+browser:
+	@command -v chromium > /dev/null || command -v chromium-browser > /dev/null || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium > /dev/null; }
+
+test: $(STAMP) browser
 	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
-	$(PY) -m pytest
+	SENSORLESS_REQUIRE_BROWSER=1 $(PY) -m pytest
 
 # out/bench.json: the native core's figures with their baselines (bench_native.py); then what
 # bounds the closed loops and the live monitor, part by part
@@ -35,6 +42,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_paper_2r.py
 	$(PY) benchmarks/bench_mujoco_panda.py
 	$(PY) benchmarks/bench_monitor_ur10e.py
+
+# 1,000 randomized Panda hits (studies/panda/robustness.toml) with their report, then the paper
+# 2R ROC study (studies/paper_2r/roc.toml): out/study_panda/report.html, out/study_paper_2r/
+study-demo: $(STAMP)
+	$(VENV)/bin/sensorless study studies/panda/robustness.toml --out out/study_panda
+	$(VENV)/bin/sensorless study studies/paper_2r/roc.toml --out out/study_paper_2r
 
 clean:
 	rm -rf $(VENV) out

@@ -108,6 +108,18 @@ def test_a_killed_study_resumes_with_no_duplicate_or_lost_row(tmp_path) -> None:
             r"loguniform needs 0 < low < high",
         ),
         ("[other]\n", r"unknown table \[other\]"),
+        (
+            '[random]\n"observer.K" = { dist = "uniform", low = 1, high = 2, size = 0 }\n',
+            r"random.observer.K.size must be an integer >= 1",
+        ),
+        (GRID + '[analysis]\nroc_by = ["observer.K"]\n', r"analysis.roc_by: 'observer.K' is not"),
+        (GRID + "[analysis]\ndelay_window = 0\n", r"analysis.delay_window must be in \(0, inf\)"),
+        (
+            GRID + "[analysis]\nfalse_alarm_target = 1.5\n",
+            r"false_alarm_target must be in \[0, 1\)",
+        ),
+        (GRID + "[analysis]\nspeed_bins = [0.5, 0.2]\n", r"analysis.speed_bins must be >= 2"),
+        (GRID + "[analysis]\nbins = 3\n", r"unknown key analysis.bins"),
     ],
 )
 def test_bad_study_files_are_refused_by_key(tmp_path, body: str, message: str | None) -> None:
@@ -177,3 +189,22 @@ def test_a_local_dask_cluster_gives_the_rows_of_the_local_run(tmp_path) -> None:
     both = cli(str(study_file), "--out", str(tmp_path / "x"), "--scheduler", address,
                "--workers", "2")  # fmt: skip
     assert both.returncode == 2 and "give one" in both.stderr
+
+
+def test_per_joint_draws_and_columns_of_later_rows_are_kept(tmp_path) -> None:
+    """size = n draws a list; a key only later rows carry (here: the location isolation of
+    the runs that touched) is still a column (pyarrow's from_pylist keeps the first row's)."""
+    body = (
+        '[grid]\n"obstacles.0.center" = [[5.0, 5.0, 5.0], [0.244219, 0.397703, 0.564167]]\n'
+        '[random]\n"observer.K" = { dist = "uniform", low = 400, high = 600, size = 7 }\n'
+    )
+    study = load_study(write(tmp_path, body, runs=1))
+    assert len(study.parameters(0)["observer.K"]) == 7
+    out = tmp_path / "out"
+    execute(study, out, workers=1, progress=False)
+    rows = table(out)
+    assert rows[0]["contact_onset_s"] is None and rows[1]["contact_onset_s"] is not None
+    assert rows[0]["isolated_link_location"] is None  # a column: the second run had it
+    assert rows[1]["isolated_link_location"] == rows[1]["true_link"] == 7
+    assert rows[1]["approach_speed_mps"] > 0.3
+    assert rows[1]["param.observer.K"] == study.parameters(1)["observer.K"]
