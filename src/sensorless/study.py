@@ -25,12 +25,13 @@ A study file (TOML)::
 Keys are the scenario's, dotted (``table.key``, ``obstacles.<i>.key``); distributions:
 ``uniform``, ``loguniform``, ``normal`` (``mean``, ``std``), ``integers`` (``low``,
 ``high`` exclusive), ``choice`` (``values``); ``size = n`` draws a list of ``n`` (a
-per-joint key). Runs are independent tasks; run ``i`` is seeded
-from the study seed and ``i`` alone, so that any subset reproduces. Each finished run is
-written to ``DIR/runs/<i>.json`` (atomically) as it ends; ``DIR/results.parquet`` (pyarrow)
-gathers them, one row per run: the run index, every varied key, every summary key that is a
-scalar or a list of numbers, and ``error`` (a failed or diverged run is a row with its error,
-never a lost study). After a kill, the same command runs only what is missing.
+per-joint key). Runs are independent tasks; run ``i`` is seeded from the study seed and ``i``
+alone, so that any subset reproduces. Each finished run is written to ``DIR/runs/<i>.json``
+(atomically) as it ends; ``DIR/results.parquet`` (pyarrow; rewritten whole every 30 s while
+the study runs, and at its end) gathers them, one row per run: the run index, every varied
+key, every summary key that is a scalar or a list of numbers, and ``error`` (a failed or
+diverged run is a row with its error, never a lost study). After a kill, the same command
+runs only what is missing.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ NEEDS = {
     "choice": ("values",),
 }  # what each distribution table must give
 DISTRIBUTIONS = tuple(NEEDS)
+GATHER_EVERY = 30.0  # s: results.parquet is rewritten (whole) this often while a study runs
 
 
 @dataclass(frozen=True)
@@ -273,12 +275,16 @@ def execute(
     (out / "runs").mkdir(parents=True, exist_ok=True)
     todo = missing(study, out)
     t0, done, failed = time.perf_counter(), 0, 0
+    gathered = t0
 
     def finished(row: dict[str, Any]) -> None:
-        nonlocal done, failed
+        nonlocal done, failed, gathered
         _write_row(out, row)
         done += 1
         failed += row["error"] is not None
+        if time.perf_counter() - gathered > GATHER_EVERY:  # the table so far, for a reader
+            gather(out)
+            gathered = time.perf_counter()
         if progress:
             eta = (len(todo) - done) / (done / (time.perf_counter() - t0))
             print(f"\r{done}/{len(todo)} runs, {failed} failed, ETA {eta:6.1f} s",
