@@ -228,7 +228,10 @@ def run_one(study: Study, index: int) -> dict[str, Any]:
         row["error"] = f"{type(exc).__name__}: {exc}"[:500]
         row["wall_s"] = time.perf_counter() - t0
         return row
-    row["detection_threshold_nm"] = list(sc.detection.thresholds)
+    # the latch levels [N·m]: the contact thresholds times the collision factor
+    row["detection_threshold_nm"] = [
+        sc.detection.collision_factor * v for v in sc.detection.thresholds
+    ]
     for key, value in summary.items():
         if _scalar(value) or (isinstance(value, list) and all(map(_number, value))):
             row[key] = value  # lists of numbers: per joint, per axis, per threshold scale

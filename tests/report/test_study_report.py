@@ -4,7 +4,6 @@ self-contained, and renders in headless Chromium."""
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import shutil
@@ -14,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.report.sensitivity import ROC_SCALES
+from sensorless.report.sensitivity import first_crossing, staircase
 from sensorless.report.study import (
     AnalysisConfig,
     analyze,
@@ -26,7 +25,6 @@ from sensorless.report.study import (
 from sensorless.study import execute, load_study
 
 ROOT = Path(__file__).resolve().parents[2]
-ONE = ROC_SCALES.index(1.0)
 
 
 def row(run: int, **kw) -> dict:
@@ -36,9 +34,9 @@ def row(run: int, **kw) -> dict:
         "contact_onset_s": 1.0, "detection_s": 1.002, "detection_delay_s": 0.002,
         "true_link": 5, "false_alarms": 0, "isolated_link": 5, "isolated_link_location": None,
         "isolated_link_combined": None, "residual_free_peak_ratio": 0.5,
-        "residual_contact_peak_ratio": 3.0,
-        "detection_delay_at_scale_s": [0.002] * (ONE + 1) + [None] * (len(ROC_SCALES) - ONE - 1),
-        "roc_exact_up_to_scale": 50.0, "force_at_detection_n": 10.0,
+        "residual_contact_peak_ratio": 1.0,
+        "crossing_ratio": [0.2, 1.0], "crossing_delay_s": [0.0, 0.002],
+        "roc_exact_below_scale": None, "force_at_detection_n": 10.0,
         "peak_contact_force_n": 20.0, "contact_direction": [0.0, -1.0, 0.0],
         "approach_speed_mps": 0.3, "wall_s": 0.5,
     }  # fmt: skip
@@ -100,35 +98,47 @@ def test_false_alarms_isolation_and_sensitivity_by_hand() -> None:
     assert sens["+z"]["detected"] == 1 and sens["+z"]["largest_undetected_n"] is None
 
 
+def test_staircase_and_first_crossing() -> None:
+    t = np.arange(8) * 1e-3
+    m = np.array([0.0, 0.5, 0.4, 0.5004, 1.2, 1.1, 3.0, 2.0])
+    ratio, delay = staircase(t, m, step=1e-3)
+    assert ratio == [0.0, 0.5, 1.2, 3.0]  # 0.5004 is within 0.1 % of 0.5: not kept
+    assert delay == pytest.approx([0.0, 1e-3, 4e-3, 6e-3])
+    assert first_crossing(ratio, delay, 0.3) == pytest.approx(1e-3)
+    assert first_crossing(ratio, delay, 1.2) == pytest.approx(6e-3)  # strictly above
+    assert first_crossing(ratio, delay, 3.0) is None
+
+
 def test_roc_from_stored_peaks_by_hand() -> None:
     """Runs A, B at θ = 1 N·m and C at 2 N·m; the reference θ is their median, 1 N·m."""
-    n = len(ROC_SCALES)
     a = row(
-        0,
-        residual_free_peak_ratio=0.5,
-        detection_delay_at_scale_s=[0.01] * (ONE + 1) + [None] * (n - ONE - 1),
+        0, residual_free_peak_ratio=0.5, crossing_ratio=[0.3, 1.2], crossing_delay_s=[0.0, 0.01]
     )
-    b = row(
-        1,
-        residual_free_peak_ratio=1.5,
-        detection_delay_at_scale_s=[0.1] * (ONE + 1) + [None] * (n - ONE - 1),
-    )
-    c = row(2, detection_threshold_nm=[2.0, 2.0], residual_free_peak_ratio=0.5,
-            contact_onset_s=None, detection_s=None)  # fmt: skip
+    b = row(1, residual_free_peak_ratio=0.8, crossing_ratio=[0.1, 1.5], crossing_delay_s=[0.0, 0.1])
+    c = row(2, detection_threshold_nm=[2.0, 2.0], residual_free_peak_ratio=0.6,
+            crossing_ratio=[0.25, 0.75], crossing_delay_s=[0.0, 0.03],
+            roc_exact_below_scale=0.6)  # fmt: skip
     curve = roc([a, b, c], window=0.05)
     L = np.asarray(curve["threshold_nm"])
     i1 = int(np.argmin(np.abs(L - 1.0)))
     assert L[i1] == pytest.approx(1.0, rel=1e-12)
-    # at 1 N·m: A's 0.5 N·m and C's 1.0 N·m stay under, B's 1.5 N·m over
+    # at 1 N·m: free peaks 0.5, 0.8 and 1.2 N·m (C's 0.6 × 2): C alarms before its contact
     assert curve["false_alarm_rate"][i1] == pytest.approx(1 / 3)
-    assert curve["false_alarm_rate"][i1 - 1] == pytest.approx(2 / 3)  # 0.891 N·m: C too
-    assert curve["detection_rate"][i1] == pytest.approx(0.5)  # A in 10 ms; B in 100 > 50 ms
+    # A crosses 1 N·m (its 1.2) at 10 ms, B (1.5) at 100 ms > 50 ms, C not counted
+    assert curve["detection_rate"][i1] == pytest.approx(1 / 3)
     assert curve["median_delay_ms"][i1] == pytest.approx(55.0)
-    assert curve["detection_rate"][i1 + 1] == 0.0 and math.isnan(curve["median_delay_ms"][i1 + 1])
+    # C's crossing of 1 N·m is scale 0.5 of its own 2 N·m: before its reaction at 0.6
+    assert curve["exact"][i1] == 1.0
+    i2 = int(np.argmin(np.abs(L - 1.4125375)))  # 10^(3/20): C's scale 0.71 is after it
+    assert curve["exact"][i2] == pytest.approx(2 / 3)
+    # no alarm at 1.41 N·m; A (1.2) never crosses it, B at 100 ms, C (0.75 > 0.71) at 30 ms
+    assert curve["false_alarm_rate"][i2] == 0.0
+    assert curve["detection_rate"][i2] == pytest.approx(1 / 3)
+    assert curve["median_delay_ms"][i2] == pytest.approx(65.0)
     rep = analyze([a, b, c], AnalysisConfig(false_alarm_target=0.0, mark_threshold=1.0),
                   ["payload"], [], "t")  # fmt: skip
     (k,) = rep.tables["roc_knee"]
-    assert k["knee_threshold_nm"] == pytest.approx(10 ** (4 / 20))  # first above B's 1.5 N·m
+    assert k["knee_threshold_nm"] == pytest.approx(10 ** (2 / 20))  # first above C's 1.2 N·m
     assert k["at_mark_false_alarm_rate"] == pytest.approx(1 / 3)
 
 
@@ -183,11 +193,11 @@ def test_report_renders_in_headless_chromium(tmp_path) -> None:
 
 
 def test_roc_from_peaks_is_the_run_at_the_other_threshold(tmp_path) -> None:
-    """The paper's 2R at θ_a = 0.02 N·m and at θ_b = θ_a / 10^(6/20), same encoder seeds: what
-    the θ_b run's stored residual says of θ_a (a grid scale 10^(6/20) above its own) is what
-    the θ_a run did (false alarm or not, and the delay), because nothing reacts to the latch."""
-    th_a = 0.02
-    th_b = th_a / 10 ** (6 / 20)
+    """The paper's 2R at θ_a = 0.02 N·m and θ_b = 0.01 N·m, the same encoder seeds: what the
+    θ_b run's stored residual says of θ_a is what the θ_a run did (false alarm or not, and
+    the delay), because nothing reacts before the hybrid switch (after 1.1 s); and the ROC of
+    the θ_b runs alone passes through the θ_a runs' point."""
+    th_a, th_b = 0.02, 0.01
     study = tmp_path / "s.toml"
     study.write_text(
         f'[study]\nname = "two"\nbase = "{ROOT / "scenarios" / "paper_2r.toml"}"\n'
@@ -202,13 +212,20 @@ def test_roc_from_peaks_is_the_run_at_the_other_threshold(tmp_path) -> None:
     import pyarrow.parquet as pq
 
     rows = pq.read_table(tmp_path / "out" / "results.parquet").to_pylist()
-    k = ONE + 6
+    assert all(r["error"] is None and r["roc_exact_below_scale"] is None for r in rows)
     for seed in (3, 7):
         mine = [r for r in rows if r["param.sensors.seed"] == seed]
         a, b = (next(r for r in mine if r["param.detection.thresholds"][0] == th)
                 for th in (th_a, th_b))  # fmt: skip
-        assert a["error"] is None and b["error"] is None
-        assert (a["false_alarms"] > 0) == (b["residual_free_peak_ratio"] * th_b > th_a)
         assert a["false_alarms"] == 0  # the paper's threshold: no false alarm (the knee)
-        assert a["detection_delay_s"] == pytest.approx(b["detection_delay_at_scale_s"][k])
-        assert b["detection_delay_at_scale_s"][ONE] <= b["detection_delay_at_scale_s"][k]
+        assert b["residual_free_peak_ratio"] * th_b <= th_a
+        assert a["detection_delay_s"] == pytest.approx(
+            first_crossing(b["crossing_ratio"], b["crossing_delay_s"], th_a / th_b), abs=1e-12
+        )
+    low = [r for r in rows if r["param.detection.thresholds"][0] == th_b]
+    high = [r for r in rows if r["param.detection.thresholds"][0] == th_a]
+    curve = roc(low, window=0.1, levels=[th_a])
+    assert curve["false_alarm_rate"] == [0.0]
+    assert curve["detection_rate"] == [1.0]
+    delays = [1e3 * r["detection_delay_s"] for r in high]
+    assert curve["median_delay_ms"][0] == pytest.approx(float(np.median(delays)), abs=1e-9)

@@ -24,7 +24,7 @@ CASES = {
 # The frozen runs used the Python observer. The native one (sensorless._native) takes
 # exp(−K Δt) from the C library, numpy's vectorized exp differs from it by 1 ulp for ~5 % of
 # arguments: the 2R run is then equal to 1e-9 (as MuJoCo's below). The Python one was bit for
-# bit on the CPU that froze it, and is held to the same 1e-9 (another CPU: FLIP_COUNTS).
+# bit on the CPU that froze it (another CPU: FLIP_COUNTS).
 # (Panda: held to 1e-9 either way, MuJoCo's last bits; one run suffices.)
 RUNS = [("paper_2r_seed0", "native"), ("paper_2r_seed0", "python"), ("panda_link7", "native")]
 # f = ‖r‖: the 2R path used math.hypot, the arm path and now both np.linalg.norm (last bit)
@@ -45,17 +45,24 @@ RENAMED = {
 # arithmetic agrees to the last bits through free motion, detection and the switch; the
 # hybrid loop then amplifies them (1e-17 rad at the switch, 1e-5 rad four seconds later,
 # measured on an AMD EPYC) until a quantized position lands on the other side of an encoder
-# count edge: from there on it is another, equally valid, quantized run. Where a count flips,
-# it must come after the switch; the logs are held as before up to the switch and within
-# FLIP_COUNTS counts after it, the hybrid statistics to FLIP_REL.
+# count edge: from there on it is another, equally valid, quantized run. So, where a count
+# flips — and, on the Python path, only if some signal already differs in its last bits
+# before the switch (on the CPU that froze the files it is bit for bit, flip or not) — the
+# flip must come after the switch, every signal is held to 1e-9 up to the switch, q within
+# FLIP_COUNTS counts after it, and the statistics of the hybrid window to FLIP_REL.
 FLIP_COUNTS = 4
 FLIP_REL = 0.03
 HYBRID_STATS = {
-    "f_mean", "f_peak_to_peak", "s_rms_error", "normal_force_mean", "normal_force_peak_to_peak",
+    "f_mean",
+    "f_peak_to_peak",
+    "s_rms_error",
+    "normal_force_mean",
+    "normal_force_peak_to_peak",
     "normal_force_peak_to_peak_rel",
-    "contact_angle_excursion_deg", "max_abs_tau", "identified_contact_distance_m",
-    "identified_normal_force_n", "true_contact_distance_m", "true_normal_force_n",
-}  # fmt: skip
+    "contact_angle_excursion_deg",
+    "max_abs_tau",
+}  # fmt: skip  (the identification keys are of the window before the switch: held as before)
+SKIP = {"tau_c_prev_1", "tau_c_prev_2"}
 
 
 def count_flip(name: str, cols: dict[str, np.ndarray]) -> int | None:
@@ -73,6 +80,21 @@ def count_flip(name: str, cols: dict[str, np.ndarray]) -> int | None:
     )  # fmt: skip
     flipped = np.flatnonzero(np.any(diff > 0.5, axis=1))
     return int(flipped[0]) if flipped.size else None
+
+
+def another_cpu(label: str, cols: dict[str, np.ndarray]) -> bool:
+    """Whether the run is another CPU's (module comment above FLIP_COUNTS)."""
+    name = label.removesuffix(" (native)")
+    if count_flip(name, cols) is None:
+        return False
+    if label.endswith("(native)"):
+        return True  # the native exp differs in its last bits on every CPU
+    frozen = np.load(GOLDEN / f"{name}_log.npz")
+    summary = json.loads((GOLDEN / f"{name}_summary.json").read_text())
+    k = int(np.searchsorted(frozen["t"], summary["switch_s"]))
+    every = CASES[name][1]
+    keys = set(frozen.files) - SKIP - MEAN_OVER_STEP - LAST_BIT
+    return any(not np.array_equal(cols[key][::every][:k], frozen[key][:k]) for key in keys)
 
 
 @pytest.fixture(scope="module", params=RUNS, ids=["-".join(run) for run in RUNS])
@@ -97,15 +119,19 @@ def test_log_reproduced(case) -> None:
     every = CASES[name][1]
     frozen = np.load(GOLDEN / f"{name}_log.npz")
     flip = count_flip(name, cols)
-    if flip is not None:  # another CPU's last bits (see FLIP_COUNTS): after the switch only
+    relaxed = another_cpu(label, cols)
+    if relaxed:  # another CPU's last bits (see FLIP_COUNTS): held to the switch, then q
+        assert flip is not None
         summary = json.loads((GOLDEN / f"{name}_summary.json").read_text())
         assert frozen["t"][flip] > summary["switch_s"], frozen["t"][flip]
-        flip = int(np.searchsorted(frozen["t"], summary["switch_s"]))  # held from there on
+        flip = int(np.searchsorted(frozen["t"], summary["switch_s"]))
         path, _ = CASES[name]
         res = 2 * np.pi / np.array(load_scenario(path).sensors.counts_per_turn)
         for i, count in enumerate(res):
             q = cols[f"q_{i + 1}"][::every][flip:]
             assert np.abs(q - frozen[f"q_{i + 1}"][flip:]).max() <= FLIP_COUNTS * count
+    else:
+        flip = None
     upto = slice(None, flip)
     golden = {k: frozen[k][upto] for k in frozen.files}
     for key in golden:
@@ -123,26 +149,28 @@ def test_log_reproduced(case) -> None:
             assert 0 < moved < 0.05 * np.abs(old).max(), key  # it did change, and little
         elif key in LAST_BIT:
             np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
-        else:
+        elif name == "panda_link7" or label.endswith("(native)") or relaxed:
             # MuJoCo's own arithmetic changes in its last bits between releases (4.0.1 froze
             # this file; 4.1.0 differs by 1 ulp after the contact), and numpy's and the C
             # library's between CPUs (FLIP_COUNTS): equal to 1e-9, not bit for bit
             np.testing.assert_allclose(new, golden[key], rtol=1e-9, atol=1e-12, err_msg=key)
+        else:  # the RK4 plant is numpy alone: bit for bit on the CPU that froze it
+            np.testing.assert_array_equal(new, golden[key], err_msg=key)
 
 
 def test_summary_reproduced(case) -> None:
     label, summary, cols = case
     name = label.removesuffix(" (native)")
     golden = json.loads((GOLDEN / f"{name}_summary.json").read_text())
-    flipped = count_flip(name, cols) is not None
+    relaxed = another_cpu(label, cols)
     for key, old in golden.items():
         new = summary.get(RENAMED.get(key, key))
-        if flipped and key in HYBRID_STATS:  # another CPU's quantized hybrid run
+        if relaxed and key in HYBRID_STATS:  # another CPU's quantized hybrid run
             if key == "f_peak_to_peak":
                 new = summary["f_peak_to_peak_rel"] * 0.1
             elif key == "normal_force_peak_to_peak":
                 new = summary["normal_force_peak_to_peak_rel"] * summary["normal_force_mean"]
-            assert np.max(new) == pytest.approx(np.max(old), rel=FLIP_REL), key
+            np.testing.assert_allclose(new, old, rtol=FLIP_REL, err_msg=key)
             continue
         if key == "false_alarm":  # a bool became a count of episodes
             assert new == int(old), key

@@ -24,7 +24,7 @@ def _doc(**hit) -> dict:
     return doc
 
 
-@pytest.mark.parametrize(("link", "point", "speed"), [(7, 0.0, 0.5), (5, 0.5, 0.3), (3, 0.9, 0.2)])
+@pytest.mark.parametrize(("link", "point", "speed"), [(7, 0.0, 0.5), (5, 0.5, 0.3), (3, 0.3, 0.2)])
 def test_the_link_asked_is_hit_at_the_speed_asked(link, point, speed) -> None:
     sc = scenario_from_dict(_doc(link=link, point=point, speed=speed), BASE.parent)
     hit = sc.hit
@@ -50,11 +50,24 @@ def test_point_orders_the_points_by_normal_speed() -> None:
 
 
 def test_the_obstacle_is_clear_of_the_arm_until_the_hit() -> None:
-    """Every placement for link 4 over a sweep of points starts clear (no contact at t = 0)."""
-    for point in np.linspace(0.0, 0.95, 6):
-        sc = scenario_from_dict(_doc(link=4, point=float(point), speed=0.4), BASE.parent)
-        short = dataclasses.replace(sc, simulation=dataclasses.replace(sc.simulation, duration=0.2))
-        assert not np.any(run(short).log.contact_link), point
+    """Placements for link 4 over times, points and speeds: no contact before the planned
+    hit (within the 1 mm gap and the tracking error), and link 4 touches first."""
+    placed = set()
+    cases = [(0.3, 0.0, 0.4), (0.35, 0.3, 0.3), (0.4, 0.6, 0.5), (0.45, 0.9, 0.25),
+             (0.5, 0.45, 0.35), (0.55, 0.15, 0.45)]  # fmt: skip
+    for time, point, speed in cases:
+        sc = scenario_from_dict(_doc(link=4, time=time, point=point, speed=speed), BASE.parent)
+        placed.add(sc.obstacles[0].center)
+        t_hit = sc.motion.t_start + time * sc.motion.move_time
+        short = dataclasses.replace(
+            sc, simulation=dataclasses.replace(sc.simulation, duration=round(t_hit + 0.02, 3))
+        )
+        L = run(short).log
+        touching = np.flatnonzero(L.contact_link)
+        assert touching.size, (time, point)
+        assert L.t[touching[0]] > t_hit - 0.015, (time, point)
+        assert L.contact_link[touching[0]] == 4, (time, point)
+    assert len(placed) == 6
 
 
 @pytest.mark.parametrize(

@@ -67,18 +67,24 @@ def test_viscous_friction_decelerates_as_minus_b_qd(panda) -> None:
 def test_coulomb_friction_holds_below_and_slips_above(panda) -> None:
     sc, _ = panda
     c = np.full(7, 2.0)  # N·m
-    held = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-4,
-                       locked_joints=sc.robot.locked_joints, frictionloss=c)  # fmt: skip
-    push = np.zeros(7)
-    push[6] = 1.0  # N·m on joint 7, half its friction
-    for _ in range(500):  # 50 ms, gravity cancelled
-        held.step(held.bias() + push, 1e-4)
-    free = _plant(sc)
-    free.data.qvel[:7] = 0.0
-    for _ in range(500):
-        free.step(free.bias() + push, 1e-4)
-    # MuJoCo's friction loss is a soft constraint: it creeps (2.5 % here), it does not slip
-    assert abs(held.qd[6]) < 0.05 * abs(free.qd[6])
+
+    def push(torque: float, friction: np.ndarray | None) -> float:
+        """Joint 7's speed after 50 ms of ``torque`` [N·m] on it, gravity cancelled."""
+        kw = {"frictionloss": friction} if friction is not None else {}
+        plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-4,
+                            locked_joints=sc.robot.locked_joints, **kw)  # fmt: skip
+        extra = np.zeros(7)
+        extra[6] = torque
+        for _ in range(500):
+            plant.step(plant.bias() + extra, 1e-4)
+        return float(plant.qd[6])
+
+    # below the friction level: held (MuJoCo's friction loss is a soft constraint: it
+    # creeps, 2.5 % here, it does not slip)
+    assert abs(push(1.0, c)) < 0.05 * abs(push(1.0, None))
+    # above it: it slips, driven by the torque beyond the friction, τ − c
+    slip, free = push(5.0, c), push(3.0, None)
+    assert slip == pytest.approx(free, rel=0.1)
 
 
 def test_residual_sees_the_unmodelled_payload_in_free_motion(panda) -> None:

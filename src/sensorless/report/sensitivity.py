@@ -2,22 +2,24 @@
 
 A study asks how the detector would have done at other thresholds (an ROC over the
 threshold scale), how small a contact it notices, how fast the hit was and from where. The
-residual of a run does not depend on the threshold until the first latch — the controller
-only reacts after it — so the first crossing of ``c θ`` (scale ``c``, contact levels ``θ``
-of the run, per joint) is read off the stored residual exactly for every ``c`` whose
-crossing comes no later than the run's own latch; with ``free_motion.on_collision =
-"none"`` (nothing reacts) for every ``c``. Keys (plant truth, never the observer, for
-every force and direction):
+residual of a run does not depend on the threshold until the arm reacts — at the first
+latch, or, for ``on_collision = "none"`` (and its alias ``"continue"``), at the switch to
+the hybrid law, if any — so the first crossing of ``c θ`` (scale ``c`` of the run's latch
+levels ``θ``: the contact thresholds times ``detection.collision_factor``) is read off the
+stored residual exactly for every ``c`` whose crossing comes before the reaction. Keys
+(plant truth, never the observer, for every force and direction):
 
 * ``residual_free_peak_ratio`` — ``max_k max_i |r_i| / θ_i`` over the armed free-motion
   samples (before the contact onset; the whole run without contact): a false alarm at
   scale ``c`` iff it exceeds ``c``;
-* ``residual_contact_peak_ratio`` — the same from the onset to the end of the run: the
-  contact is noticed at scale ``c`` iff it exceeds ``c``;
-* ``detection_delay_at_scale_s`` — for each scale of :data:`ROC_SCALES`, the delay [s]
-  from the onset to the first armed sample with some ``|r_i| > c θ_i`` (null: never);
-* ``roc_exact_up_to_scale`` — the largest scale whose crossing precedes the run's latch
-  (every scale without a reaction): above it, the stored residual is the reacted run's;
+* ``residual_contact_peak_ratio`` — the same from the onset to the end of the run;
+* ``crossing_ratio``, ``crossing_delay_s`` — the staircase of the running maximum of
+  ``max_i |r_i| / θ_i`` over the armed samples from the onset on: each entry a new maximum
+  (kept when it exceeds the last kept one by more than :data:`RECORD_STEP`, relative) and
+  its delay [s] after the onset; the first crossing of scale ``c`` is the delay of the first
+  entry above ``c`` (:func:`first_crossing`), exact to that step in level;
+* ``roc_exact_below_scale`` — the largest ratio reached before the reaction: every scale
+  below it is exact (0: the reaction came first; null: nothing reacted, every scale exact);
 * ``force_at_detection_n`` — ``‖F‖`` at the latch [N]; ``contact_force_before_detection_n``
   — its largest value from the onset to the latch (what went unnoticed before it);
 * ``contact_direction`` — unit mean contact force on the robot over the first 10 ms of
@@ -25,23 +27,48 @@ every force and direction):
 * ``approach_speed_mps`` — speed of the first touching point of the robot into the
   contact (along ``−contact_direction``) over the sample before the onset [m/s] (null
   without the model's kinematics).
+
+Runs whose latch uses libfranka's collision behaviour (``detection.upper_thresholds``) get
+null ROC keys: their latch level changes with the motion phase, not one scale of ``θ``.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-# 20 a decade from 0.05 to 50, with 1 (the run's own threshold), 10, 0.1 exactly on the grid
-ROC_SCALES = tuple(float(10.0 ** (k / 20)) for k in range(-26, 35))
+RECORD_STEP = 1e-3  # relative step between kept staircase entries (0.1 % of the level)
 DIRECTION_WINDOW = 0.01  # s of contact the direction is averaged over
+ROC_KEYS = ("residual_free_peak_ratio", "residual_contact_peak_ratio", "crossing_ratio",
+            "crossing_delay_s", "roc_exact_below_scale")  # fmt: skip
+SENSITIVITY_KEYS = ("force_at_detection_n", "contact_force_before_detection_n",
+                    "contact_direction", "approach_speed_mps")  # fmt: skip
 
 
-def _ratio(r: np.ndarray, level: np.ndarray) -> np.ndarray:
-    """``max_i |r_i| / θ_i`` per sample (N,)."""
-    return np.max(np.abs(r) / level, axis=1)
+def first_crossing(ratio: Sequence[float], delay: Sequence[float], c: float) -> float | None:
+    """Delay [s] after the onset of the first crossing of scale ``c`` (None: never), from a
+    run's ``crossing_ratio`` and ``crossing_delay_s``."""
+    i = int(np.searchsorted(np.asarray(ratio, dtype=float), c, side="right"))
+    return float(delay[i]) if i < len(delay) else None
+
+
+def staircase(t: np.ndarray, m: np.ndarray, step: float = RECORD_STEP) -> tuple[list, list]:
+    """The kept new maxima of ``m`` (N,) and their times ``t`` (N,) (module docstring)."""
+    ratio: list[float] = []
+    delay: list[float] = []
+    best = -math.inf
+    run_max = np.maximum.accumulate(m)
+    new = np.flatnonzero(np.r_[True, run_max[1:] > run_max[:-1]])
+    for k in new.tolist():
+        v = float(run_max[k])
+        if v > best * (1 + step) or not ratio:
+            ratio.append(v)
+            delay.append(float(t[k]))
+            best = v
+    return ratio, delay
 
 
 def detection_keys(
@@ -52,8 +79,9 @@ def detection_keys(
     collision: np.ndarray,
     contact: np.ndarray,
     force: np.ndarray,
-    reaction: str,
+    reacted: np.ndarray,
     point_path: np.ndarray | None = None,
+    latch_factor: float | None = 1.0,
 ) -> dict[str, Any]:
     """The module's keys from a run's signals.
 
@@ -62,43 +90,31 @@ def detection_keys(
     t : (N,) [s];  r, level : (N, n) residual and contact level [N·m]
     armed : (N,) bool — detection armed;  collision : (N,) — latched (nonzero)
     contact : (N,) bool — the plant in contact;  force : (N, 3) contact force on the
-        robot, world [N];  reaction : the run's strategy (``"none"``: nothing reacts)
+        robot, world [N];  reacted : (N,) bool — the arm's command no longer the free
+        motion's (after the latch, or the hybrid switch; module docstring)
     point_path : (N, 3) world path of the first touching point of the robot [m], or None
+    latch_factor : the latch level over the contact level (``collision_factor``); None:
+        no single factor (collision behaviour), no ROC keys
     """
-    m = _ratio(r, level)
     on = np.flatnonzero(contact)
     k0 = int(on[0]) if on.size else len(t)
-    free = armed.copy()
-    free[k0:] = False
-    out: dict[str, Any] = {
-        "residual_free_peak_ratio": float(m[free].max()) if np.any(free) else None,
-        "residual_contact_peak_ratio": None,
-        "detection_delay_at_scale_s": None,
-        "roc_exact_up_to_scale": None,
-        "force_at_detection_n": None,
-        "contact_force_before_detection_n": None,
-        "contact_direction": None,
-        "approach_speed_mps": None,
-    }
+    out: dict[str, Any] = dict.fromkeys(ROC_KEYS)
+    for key in SENSITIVITY_KEYS:
+        out[key] = None
+    if latch_factor is not None:
+        m = np.where(armed, np.max(np.abs(r) / (latch_factor * level), axis=1), 0.0)
+        free = armed.copy()
+        free[k0:] = False
+        out["residual_free_peak_ratio"] = float(m[free].max()) if np.any(free) else None
+        react = np.flatnonzero(reacted)
+        out["roc_exact_below_scale"] = float(m[: react[0]].max(initial=0.0)) if react.size else None
+        if on.size and np.any(armed[k0:]):
+            out["residual_contact_peak_ratio"] = float(m[k0:][armed[k0:]].max())
+            ratio, delay = staircase(t[k0:] - t[k0], m[k0:])
+            out["crossing_ratio"], out["crossing_delay_s"] = ratio, delay
     if not on.size:
         return out
-    after = np.arange(k0, len(t))
-    live = after[armed[k0:]]
-    out["residual_contact_peak_ratio"] = float(m[live].max()) if live.size else None
-    # the first crossing of c θ after the onset, for every scale at once: the running max
-    # of m is monotone, so the first sample where it exceeds c is a sorted search
-    run_max = np.maximum.accumulate(np.where(armed[k0:], m[k0:], -np.inf))
-    first = np.searchsorted(run_max, np.asarray(ROC_SCALES), side="right")
-    out["detection_delay_at_scale_s"] = [
-        float(t[k0 + i] - t[k0]) if i < len(run_max) else None for i in first.tolist()
-    ]
     latched = np.flatnonzero(collision)
-    if reaction == "none" or not latched.size:
-        out["roc_exact_up_to_scale"] = max(ROC_SCALES)
-    else:  # scales whose crossing (before the onset too) comes by the latch
-        upto = np.max(np.where(armed[: latched[0] + 1], m[: latched[0] + 1], 0.0))
-        exact = [c for c in ROC_SCALES if c < upto]
-        out["roc_exact_up_to_scale"] = max(exact) if exact else None
     fn = np.linalg.norm(force, axis=1)
     if latched.size and latched[0] >= k0:
         k1 = int(latched[0])

@@ -11,18 +11,22 @@ Definitions (every truth is the plant's: MuJoCo's or the RK4 plant's contact):
   (``false_alarms > 0``), over every run that had free motion;
 * isolation: eq. (8) (``isolated_link``), location-based (``isolated_link_location``, the
   best fit of ``r`` over every link's surface, where the contact held quasi-static) and the
-  two combined (``isolated_link_combined``), each against ``true_link``, over detected runs;
+  two combined (``isolated_link_combined``), each against ``true_link``, over the detected
+  and late runs;
 * sensitivity map: per true link and direction of the contact force on the robot (its
   largest world component, ``±x``, ``±y``, ``±z``), the smallest contact force at which a
-  detection latched and the largest contact force that went undetected;
-* ROC over the threshold ``θ = c θ_ref`` (``θ_ref``: the group's median run threshold, the
-  largest per-joint value), from the stored residual peaks (:mod:`sensorless.report.
-  sensitivity`), no run repeated: false-alarm rate ``P(peak_free θ_run > θ)``, detection
-  rate ``P(first crossing of θ within delay_window of the onset)``, and the median delay;
-  ``exact`` is the share of contact runs whose stored residual is still the unreacted one at
-  that threshold (all of them with ``on_collision = "none"``; above it the arm has already
-  braked, so the detection rate is a lower bound). The knee is the smallest ``θ`` whose
-  false-alarm rate is at most ``false_alarm_target``.
+  detection latched and the largest contact force that went undetected (a missed run's
+  peak, a late run's largest force before its latch);
+* ROC over the latch threshold ``θ`` (each run's latch level ``θ_run``, its largest
+  per-joint value, scaled by ``θ / θ_run``; the grid: 20 a decade about the group's median
+  ``θ_run``), from the stored residual peaks and crossing staircases
+  (:mod:`sensorless.report.sensitivity`), no run repeated: false-alarm rate
+  ``P(peak_free θ_run > θ)``; detection rate ``P(no false alarm at θ and the first crossing
+  of θ within delay_window of the onset)``; the median delay of the crossings; ``exact`` —
+  the share of contact runs whose stored residual was still the unreacted one when it
+  crossed ``θ`` (above, the arm had already braked: the detection rate is then a lower
+  bound). The knee is the smallest ``θ`` whose false-alarm rate is at most
+  ``false_alarm_target``.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sensorless.config import ConfigError
-from sensorless.report.sensitivity import ROC_SCALES
+from sensorless.report.sensitivity import first_crossing
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -50,6 +54,9 @@ if TYPE_CHECKING:
 Row = dict[str, Any]
 Table = list[dict[str, Any]]
 DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
+# the ROC's thresholds, as scales of the group's reference: 20 a decade from 0.05 to 50, with
+# 1 (the reference itself), 0.1 and 10 exactly on the grid
+LEVEL_SCALES = tuple(float(10.0 ** (k / 20)) for k in range(-26, 35))
 POINT_KEYS = ("threshold_nm", "false_alarm_rate", "detection_rate", "median_delay_ms")
 
 
@@ -173,6 +180,11 @@ def detection_by_speed(rows: list[Row], edges: Sequence[float], window: float) -
         sel = [r for r in runs if lo <= r["approach_speed_mps"] < hi]
         if sel:
             out.append({"speed_mps": f"{lo:g}–{hi:g}", **_delay_stats(sel, window)})
+    below = [r for r in runs if r["approach_speed_mps"] < edges[0]]
+    above = [r for r in runs if r["approach_speed_mps"] >= edges[-1]]
+    for label, sel in ((f"< {edges[0]:g}", below), (f">= {edges[-1]:g}", above)):
+        if sel:  # outside the bins: shown, not dropped
+            out.append({"speed_mps": label, **_delay_stats(sel, window)})
     return out
 
 
@@ -235,7 +247,8 @@ def false_alarms(rows: list[Row], keys: Sequence[str]) -> Table:
 
 
 def isolation(rows: list[Row], window: float) -> Table:
-    """Isolation accuracy per true link (detected runs): eq. (8), location, combined."""
+    """Isolation accuracy per true link (detected and late runs): eq. (8), location,
+    combined."""
     by: dict[int, list[Row]] = defaultdict(list)
     for r in contact_runs(rows):
         if status(r, window) in ("detected", "late"):
@@ -273,8 +286,12 @@ def sensitivity(rows: list[Row], window: float) -> Table:
             for r in sel
             if status(r, window) == "detected" and r.get("force_at_detection_n") is not None
         ]
-        miss = [r.get("peak_contact_force_n") or 0.0 for r in sel
-                if status(r, window) in ("missed", "late")]  # fmt: skip
+        unnoticed = [  # a missed run's peak, a late one's largest force before its latch
+            r.get("peak_contact_force_n") if status(r, window) == "missed"
+            else r.get("contact_force_before_detection_n")
+            for r in sel if status(r, window) in ("missed", "late")
+        ]  # fmt: skip
+        miss = [float(f) for f in unnoticed if f is not None]
         out.append({
             "link": link, "direction": d, "runs": len(sel), "detected": len(det),
             "smallest_detected_n": min(det) if det else None,
@@ -287,37 +304,47 @@ def sensitivity(rows: list[Row], window: float) -> Table:
 
 
 def _threshold(row: Row) -> float:
+    """The run's latch level [N·m] (its largest per-joint value)."""
     return float(max(row["detection_threshold_nm"]))
 
 
-def roc(rows: list[Row], window: float) -> dict[str, Any]:
-    """ROC over the absolute threshold for one group of runs (module docstring)."""
+def roc(rows: list[Row], window: float, levels: Sequence[float] | None = None) -> dict[str, Any]:
+    """ROC over the absolute threshold for one group of runs (module docstring), at
+    ``levels`` [N·m] (default: the grid about the group's median latch level)."""
     ok = [r for r in rows if r.get("error") is None]
     free = [r for r in ok if r.get("residual_free_peak_ratio") is not None]
-    contact = [r for r in contact_runs(ok) if r.get("detection_delay_at_scale_s")]
-    ref = float(np.median([_threshold(r) for r in ok])) if ok else math.nan
-    scales = np.asarray(ROC_SCALES)
-    levels = ref * scales
+    contact = [r for r in contact_runs(ok) if r.get("crossing_ratio") is not None]
+    if levels is None:
+        ref = float(np.median([_threshold(r) for r in ok])) if ok else math.nan
+        levels = (ref * np.asarray(LEVEL_SCALES)).tolist()
     fpr, tpr, delay, exact = [], [], [], []
     for L in levels:
-        fpr.append(float(np.mean([r["residual_free_peak_ratio"] * _threshold(r) > L for r in free]))
-                   if free else math.nan)  # fmt: skip
+        fpr.append(float(np.mean([_alarmed(r, L) for r in free])) if free else math.nan)
         hits, delays, ex = [], [], []
         for r in contact:
             c = L / _threshold(r)
-            i = min(int(np.searchsorted(scales, c - 1e-12)), len(scales) - 1)  # next grid scale up
-            d = r["detection_delay_at_scale_s"][i]
+            d = (
+                None
+                if _alarmed(r, L)
+                else first_crossing(r["crossing_ratio"], r["crossing_delay_s"], c)
+            )  # an alarm before the contact is not its detection
             hits.append(d is not None and d <= window + 1e-9)
             if d is not None:
                 delays.append(1e3 * d)
-            up = r.get("roc_exact_up_to_scale")
-            ex.append(up is not None and scales[i] <= up)
+            up = r.get("roc_exact_below_scale")
+            ex.append(up is None or c < up)
         tpr.append(float(np.mean(hits)) if hits else math.nan)
         delay.append(float(np.median(delays)) if delays else math.nan)
         exact.append(float(np.mean(ex)) if ex else math.nan)
-    return {"threshold_nm": levels.tolist(), "false_alarm_rate": fpr, "detection_rate": tpr,
+    return {"threshold_nm": list(levels), "false_alarm_rate": fpr, "detection_rate": tpr,
             "median_delay_ms": delay, "exact": exact, "runs": len(ok),
             "contact_runs": len(contact)}  # fmt: skip
+
+
+def _alarmed(row: Row, level: float) -> bool:
+    """Whether the run's free motion crosses ``level`` [N·m]: a false alarm there."""
+    peak = row.get("residual_free_peak_ratio")
+    return peak is not None and peak * _threshold(row) > level
 
 
 def knee(curve: dict[str, Any], target: float) -> dict[str, Any]:

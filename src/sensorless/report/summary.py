@@ -29,9 +29,10 @@ Definitions (times [s] from the start of the run):
 * ``max_abs_tau_nm`` — largest commanded torque;
 * what a study scores detection on without re-running (ROC over the threshold scale,
   sensitivity): ``residual_free_peak_ratio``, ``residual_contact_peak_ratio``,
-  ``detection_delay_at_scale_s``, ``roc_exact_up_to_scale``, ``force_at_detection_n``,
-  ``contact_force_before_detection_n``, ``contact_direction``, ``approach_speed_mps``
-  (:mod:`sensorless.report.sensitivity`);
+  ``crossing_ratio``, ``crossing_delay_s``, ``roc_exact_below_scale``,
+  ``force_at_detection_n``, ``contact_force_before_detection_n``, ``contact_direction``,
+  ``approach_speed_mps`` (:mod:`sensorless.report.sensitivity`); with ``[hit]``,
+  ``hit_point_resolved`` (the rank fraction of the point it settled on);
 * ``warnings`` — ``[{"code", "message"}]`` a reader must not miss
   (:func:`sensorless.sim.checks.run_warnings`: plant step too coarse for an obstacle, never
   touched, started in contact, missed contact, false alarm, contact lost, torque saturated,
@@ -48,6 +49,7 @@ import numpy as np
 from sensorless.core.model import RobotModel
 from sensorless.core.monitor import ALIASES
 from sensorless.core.planar2r import Planar2R
+from sensorless.core.supervisor import Phase
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
 from sensorless.report.outcomes import first_touch_path, run_outcomes
 from sensorless.report.sensitivity import detection_keys
@@ -252,11 +254,17 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     for key, value in run_outcomes(L, model, scenario.free_motion.on_collision).items():
         out.setdefault(key, rounded(value) if isinstance(value, float) else value)
     # what a study scores detection on without re-running (ROC, sensitivity)
+    reaction = ALIASES.get(scenario.free_motion.on_collision, scenario.free_motion.on_collision)
+    reacted = (  # the arm's command leaves the free motion's: at the latch, or the switch
+        L.phase == Phase.HYBRID if reaction == "none" else np.maximum.accumulate(L.collision > 0)
+    )
+    dc = scenario.detection
     keys = detection_keys(
-        L.t, L.r, L.level, armed, L.collision, L.contact_link > 0, L.contact_force,
-        ALIASES.get(scenario.free_motion.on_collision, scenario.free_motion.on_collision),
-        first_touch_path(L, model),
+        L.t, L.r, L.level, armed, L.collision, L.contact_link > 0, L.contact_force, reacted,
+        first_touch_path(L, model), None if dc.upper_thresholds else dc.collision_factor,
     )  # fmt: skip
+    if scenario.hit is not None:  # the surface point [hit] settled on, as a rank fraction
+        keys["hit_point_resolved"] = scenario.hit.point
     for key, value in keys.items():
         out[key] = _json_number(value)
     out["warnings"] = run_warnings(scenario, out, model)

@@ -14,7 +14,8 @@ the move does not depend on the move time ``T``, and every point's velocity scal
    every 5 mm) gives each point's outward-normal speed ``v = −n · J q̇``; the points whose
    velocity is within 60° of the outward normal (``v >= ‖J q̇‖ / 2``: a hit, not a graze) are
    ranked by ``v``, fastest first; ``hit.point`` picks one
-   (``floor(point × count)``), or the next in that order whose sphere stays 5 mm clear
+   (``floor(point × count)``), or, if it is not admissible, the next in that order (wrapping
+   round to the fastest) whose sphere stays 5 mm clear
    (coal distances to the URDF's collision shapes) of the other links before the hit and
    over the next 5 % of the move, and which the point reaches first: before the hit, its
    own link stays at least half as far from the sphere as the point (32 configurations, 16
@@ -23,8 +24,10 @@ the move does not depend on the move time ``T``, and every point's velocity scal
 4. the sphere's centre goes ``radius + gap`` behind the point along its inward normal;
    ``hit.after > 0``: the duration becomes ``t_start + u T + after`` (whole control periods).
 
-The plant then decides what really touches: tracking error, the sphere's size and other
-links make MuJoCo's contact (the summary's ``true_link``) the truth a study is scored on.
+The resolved scenario's ``hit.point`` is the rank fraction of the point settled on (the
+summary's ``hit_point_resolved``). The plant then decides what really touches: tracking
+error, the sphere's size and other links make MuJoCo's contact (the summary's
+``true_link``) the truth a study is scored on.
 """
 
 from __future__ import annotations
@@ -115,7 +118,8 @@ def resolve_hit(scenario: Scenario) -> Scenario:
     radius = sphere.radius
     others, own = _swept(model, hit.link, state, hit.time)
     first = min(int(hit.point * len(order)), len(order) - 1)
-    for idx in order[first:] + order[:first]:  # from the picked point on, in speed order
+    for rank in [*range(first, len(order)), *range(first)]:  # from the picked point on
+        idx = order[rank]
         center = P[idx] - N[idx] * (radius + hit.gap)
         if not others.within(center, radius, SWEEP_MARGIN) and _first_to_arrive(
             model, cand, idx, own, center, radius
@@ -143,6 +147,7 @@ def resolve_hit(scenario: Scenario) -> Scenario:
         new_sim = dataclasses.replace(sim, duration=round(duration, 9))
     return dataclasses.replace(
         scenario,
+        hit=dataclasses.replace(hit, point=rank / len(order)),  # the point settled on
         obstacles=tuple(obstacles),
         motion=dataclasses.replace(motion, move_time=T_new),
         simulation=new_sim,
@@ -171,7 +176,7 @@ class Shapes:
         [m] to some shape."""
         if not self.items:
             return False
-        if len(self._cr) != len(self.items):  # the bounding spheres as arrays, once
+        if not self._cr or len(self._cr[1]) != len(self.items):  # as arrays, once
             self._cr = (np.asarray(self._c), np.asarray(self._r))
         c, r = self._cr
         bound = np.linalg.norm(c - center, axis=1) - r

@@ -102,8 +102,9 @@ class PlantConfig:
 class HitConfig:
     """``[hit]``: place obstacle ``obstacle`` (0-based) so that link ``link`` (1-based joint
     that moves it) runs into it on the planned path, at ``time`` (fraction of the move, in
-    (0, 1)); ``point`` in [0, 1) picks the surface point among those that move along their
-    outward normal at >= 0.1 m/s, in order of that speed (0: the fastest); the move time is
+    (0, 1)); ``point`` in [0, 1) picks the surface point among those whose velocity is
+    within 60° of their outward normal, in order of their normal speed (0: the fastest; the
+    next admissible one if that one is not clear of the other links); the move time is
     rescaled so that the point's normal speed is ``speed`` [m/s] (0: keep ``move_time``);
     ``after`` [s] > 0 sets the duration to the hit time plus it (0: keep the duration);
     the obstacle's surface sits ``gap`` [m] ahead of the point
