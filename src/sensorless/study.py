@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ConfigError
+from sensorless.report.study import AnalysisConfig, analysis_config
 
 NEEDS = {
     "uniform": ("low", "high"),
@@ -77,7 +78,7 @@ class Study:
     runs: int
     grid: dict[str, list[Any]]
     random: dict[str, dict[str, Any]]
-    analysis: dict[str, Any] = field(default_factory=dict)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
 
     @property
     def size(self) -> int:
@@ -196,14 +197,11 @@ def load_study(path: str | Path) -> Study:
         if spec["dist"] == "loguniform" and not 0 < spec["low"] < spec["high"]:
             raise ConfigError(f"random.{key}: loguniform needs 0 < low < high")
         size = spec.get("size", 1)
-        if "size" in spec and (isinstance(size, bool) or not isinstance(size, int) or size < 1):
+        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
             raise ConfigError(f"random.{key}.size must be an integer >= 1, got {size!r}")
-    from sensorless.report.study import analysis_config
-
-    analysis_config(data.get("analysis", {}), [*grid, *random])  # errors name analysis.*
+    analysis = analysis_config(data.get("analysis", {}), [*grid, *random])  # names analysis.*
     study = Study(name, path, base, base_path.parent, int(st.get("seed", 0)),
-                  int(st.get("runs", 1)) if random else 1, grid, random,
-                  data.get("analysis", {}))  # fmt: skip
+                  int(st.get("runs", 1)) if random else 1, grid, random, analysis)  # fmt: skip
     for key in [*grid, *random]:  # every key names something in the base scenario
         set_key(copy.deepcopy(base), key, 0)
     return study
@@ -315,11 +313,12 @@ def execute(
 def report(study: Study, out: Path) -> Path:
     """``out/report.html`` (with its figures and ``report.json``) from ``out/results.parquet``
     (:mod:`sensorless.report.study`); its path."""
-    from sensorless.report.study import analysis_config, report_study
+    from sensorless.report.study import report_study
 
     varied = [*study.grid, *study.random]
-    config = analysis_config(study.analysis, varied)
-    return report_study(out / "results.parquet", config, varied, list(study.grid), study.name)
+    return report_study(
+        out / "results.parquet", study.analysis, varied, list(study.grid), study.name
+    )
 
 
 def rows(out: Path) -> Iterator[dict[str, Any]]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -82,10 +83,11 @@ def count_flip(name: str, cols: dict[str, np.ndarray]) -> int | None:
     return int(flipped[0]) if flipped.size else None
 
 
-def another_cpu(label: str, cols: dict[str, np.ndarray]) -> bool:
-    """Whether the run is another CPU's (module comment above FLIP_COUNTS)."""
+def another_cpu(label: str, cols: dict[str, np.ndarray], flip: int | None) -> bool:
+    """Whether the run is another CPU's (module comment above FLIP_COUNTS); ``flip``: its
+    :func:`count_flip`."""
     name = label.removesuffix(" (native)")
-    if count_flip(name, cols) is None:
+    if flip is None:
         return False
     if label.endswith("(native)"):
         return True  # the native exp differs in its last bits on every CPU
@@ -97,8 +99,18 @@ def another_cpu(label: str, cols: dict[str, np.ndarray]) -> bool:
     return any(not np.array_equal(cols[key][::every][:k], frozen[key][:k]) for key in keys)
 
 
+class Case(NamedTuple):
+    """One reproduced run: label, summary, log columns, its count flip, another CPU's."""
+
+    label: str
+    summary: dict
+    cols: dict[str, np.ndarray]
+    flip: int | None
+    relaxed: bool
+
+
 @pytest.fixture(scope="module", params=RUNS, ids=["-".join(run) for run in RUNS])
-def case(request) -> tuple[str, dict, dict[str, np.ndarray]]:
+def case(request) -> Case:
     name, mode = request.param
     path, _ = CASES[name]
     sc = load_scenario(path)
@@ -110,29 +122,28 @@ def case(request) -> tuple[str, dict, dict[str, np.ndarray]]:
         res = run(sc)
         summary = summarize(sc, res, build_model(sc))
     exact = mode == "python" or not native.module()
-    return name if exact else f"{name} (native)", summary, res.log.columns()
+    label, cols = (name if exact else f"{name} (native)"), res.log.columns()
+    flip = count_flip(name, cols)
+    return Case(label, summary, cols, flip, another_cpu(label, cols, flip))
 
 
-def test_log_reproduced(case) -> None:
-    label, _, cols = case
+def test_log_reproduced(case: Case) -> None:
+    label, cols, relaxed = case.label, case.cols, case.relaxed
     name = label.removesuffix(" (native)")
     every = CASES[name][1]
     frozen = np.load(GOLDEN / f"{name}_log.npz")
-    flip = count_flip(name, cols)
-    relaxed = another_cpu(label, cols)
+    upto = slice(None)
     if relaxed:  # another CPU's last bits (see FLIP_COUNTS): held to the switch, then q
-        assert flip is not None
+        assert case.flip is not None
         summary = json.loads((GOLDEN / f"{name}_summary.json").read_text())
-        assert frozen["t"][flip] > summary["switch_s"], frozen["t"][flip]
-        flip = int(np.searchsorted(frozen["t"], summary["switch_s"]))
+        assert frozen["t"][case.flip] > summary["switch_s"], frozen["t"][case.flip]
+        k_sw = int(np.searchsorted(frozen["t"], summary["switch_s"]))
         path, _ = CASES[name]
         res = 2 * np.pi / np.array(load_scenario(path).sensors.counts_per_turn)
         for i, count in enumerate(res):
-            q = cols[f"q_{i + 1}"][::every][flip:]
-            assert np.abs(q - frozen[f"q_{i + 1}"][flip:]).max() <= FLIP_COUNTS * count
-    else:
-        flip = None
-    upto = slice(None, flip)
+            q = cols[f"q_{i + 1}"][::every][k_sw:]
+            assert np.abs(q - frozen[f"q_{i + 1}"][k_sw:]).max() <= FLIP_COUNTS * count
+        upto = slice(None, k_sw)
     golden = {k: frozen[k][upto] for k in frozen.files}
     for key in golden:
         if key.startswith("tau_c_prev_"):
@@ -158,11 +169,10 @@ def test_log_reproduced(case) -> None:
             np.testing.assert_array_equal(new, golden[key], err_msg=key)
 
 
-def test_summary_reproduced(case) -> None:
-    label, summary, cols = case
+def test_summary_reproduced(case: Case) -> None:
+    label, summary, relaxed = case.label, case.summary, case.relaxed
     name = label.removesuffix(" (native)")
     golden = json.loads((GOLDEN / f"{name}_summary.json").read_text())
-    relaxed = another_cpu(label, cols)
     for key, old in golden.items():
         new = summary.get(RENAMED.get(key, key))
         if relaxed and key in HYBRID_STATS:  # another CPU's quantized hybrid run

@@ -98,9 +98,7 @@ def detection_keys(
     """
     on = np.flatnonzero(contact)
     k0 = int(on[0]) if on.size else len(t)
-    out: dict[str, Any] = dict.fromkeys(ROC_KEYS)
-    for key in SENSITIVITY_KEYS:
-        out[key] = None
+    out: dict[str, Any] = dict.fromkeys((*ROC_KEYS, *SENSITIVITY_KEYS))
     if latch_factor is not None:
         m = np.where(armed, np.max(np.abs(r) / (latch_factor * level), axis=1), 0.0)
         free = armed.copy()

@@ -146,10 +146,16 @@ def _pct(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if len(values) else None
 
 
-def _delay_stats(rows: list[Row], window: float) -> dict[str, Any]:
+def _latched(rows: list[Row], window: float) -> tuple[list[str], list[float]]:
+    """Each contact run's status, and the delays [ms] of those that latched after the onset."""
     st = [status(r, window) for r in rows]
     delays = [1e3 * r["detection_delay_s"] for r, s in zip(rows, st, strict=True)
               if s in ("detected", "late")]  # fmt: skip
+    return st, delays
+
+
+def _delay_stats(rows: list[Row], window: float) -> dict[str, Any]:
+    st, delays = _latched(rows, window)
     n = len(rows)
     return {
         "runs": n,
@@ -191,7 +197,7 @@ def detection_by_speed(rows: list[Row], edges: Sequence[float], window: float) -
 # -- false alarms -----------------------------------------------------------------------
 
 
-def _scalar(value: Any) -> float | None:
+def _as_number(value: Any) -> float | None:
     """A varied value as a number: lists (per-joint keys) by their largest entry."""
     if isinstance(value, list):
         nums = [v for v in value if isinstance(v, int | float)]
@@ -229,7 +235,7 @@ def false_alarms(rows: list[Row], keys: Sequence[str]) -> Table:
     out = [line("all runs", "", ok)] if ok else []
     for key in keys:
         col = f"param.{key}"
-        pairs = [(v, r) for r in ok if (v := _scalar(r.get(col))) is not None]
+        pairs = [(v, r) for r in ok if (v := _as_number(r.get(col))) is not None]
         if not pairs:
             continue
         bins = _bins([v for v, _ in pairs])
@@ -280,18 +286,14 @@ def sensitivity(rows: list[Row], window: float) -> Table:
         if r.get("contact_direction"):
             by[(int(r["true_link"]), direction_label(r["contact_direction"]))].append(r)
     out = []
+    # what went unnoticed: a missed run's peak, a late one's largest force before its latch
+    unnoticed = {"missed": "peak_contact_force_n", "late": "contact_force_before_detection_n"}
     for (link, d), sel in sorted(by.items()):
-        det = [
-            r["force_at_detection_n"]
-            for r in sel
-            if status(r, window) == "detected" and r.get("force_at_detection_n") is not None
-        ]
-        unnoticed = [  # a missed run's peak, a late one's largest force before its latch
-            r.get("peak_contact_force_n") if status(r, window) == "missed"
-            else r.get("contact_force_before_detection_n")
-            for r in sel if status(r, window) in ("missed", "late")
-        ]  # fmt: skip
-        miss = [float(f) for f in unnoticed if f is not None]
+        st = [status(r, window) for r in sel]
+        det = [r["force_at_detection_n"] for r, s in zip(sel, st, strict=True)
+               if s == "detected" and r.get("force_at_detection_n") is not None]  # fmt: skip
+        miss = [float(r[unnoticed[s]]) for r, s in zip(sel, st, strict=True)
+                if s in unnoticed and r.get(unnoticed[s]) is not None]  # fmt: skip
         out.append({
             "link": link, "direction": d, "runs": len(sel), "detected": len(det),
             "smallest_detected_n": min(det) if det else None,
@@ -388,9 +390,7 @@ def measured(rows: list[Row], keys: Sequence[str], window: float) -> Table:
                 by[_threshold(r)].append(r)
         for th, rs in sorted(by.items()):
             con = contact_runs(rs)
-            st = [status(r, window) for r in con]
-            delays = [1e3 * r["detection_delay_s"] for r, s in zip(con, st, strict=True)
-                      if s in ("detected", "late")]  # fmt: skip
+            st, delays = _latched(con, window)
             out.append({
                 "group": label, "threshold_nm": th, "runs": len(rs),
                 "false_alarm_rate": float(np.mean([r["false_alarms"] > 0 for r in rs])),
@@ -420,7 +420,7 @@ def analyze(rows: list[Row], config: AnalysisConfig, varied: Sequence[str],
             grid: Sequence[str], name: str) -> Report:  # fmt: skip
     """The report of a study's rows."""
     w = config.delay_window
-    numeric = [k for k in varied if any(_scalar(r.get(f"param.{k}")) is not None for r in rows)]
+    numeric = [k for k in varied if any(_as_number(r.get(f"param.{k}")) is not None for r in rows)]
     fa_keys = config.false_alarm_by if config.false_alarm_by is not None else numeric
     roc_keys = config.roc_by if config.roc_by is not None else tuple(grid)
     curves = {label: roc(sel, w) for label, sel in groups(rows, roc_keys).items()}

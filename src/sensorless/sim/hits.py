@@ -50,7 +50,7 @@ from sensorless.core.pinocchio_model import (
     candidate_jacobians,
     surface_candidates,
 )
-from sensorless.core.trajectory import quintic
+from sensorless.core.trajectory import StraightPath
 from sensorless.sim.obstacles import SphereObstacle
 from sensorless.sim.scenario import Scenario
 
@@ -95,12 +95,13 @@ def resolve_hit(scenario: Scenario) -> Scenario:
     cand = _surface(key, hit.link, SPACING)
     if cand is None:
         raise ConfigError(f"hit.link: joint {hit.link} moves no collision geometry")
-    q0, dq = np.array(sim.q0), np.array(motion.q_goal) - np.array(sim.q0)
     T = motion.move_time
+    path = StraightPath(np.array(sim.q0), np.array(motion.q_goal), 0.0, T)
 
     def state(u: float) -> tuple[np.ndarray, np.ndarray]:
-        s, sd, _ = quintic(u * T, 0.0, T)
-        return q0 + s * dq, sd * dq
+        """``q`` [rad] and ``q̇`` [rad/s] at fraction ``u`` of the move."""
+        q, qd, _ = path.sample(u * T)
+        return q, qd
 
     q, qd = state(hit.time)
     P, N, J = candidate_jacobians(model, q, cand)
@@ -122,7 +123,7 @@ def resolve_hit(scenario: Scenario) -> Scenario:
         idx = order[rank]
         center = P[idx] - N[idx] * (radius + hit.gap)
         if not others.within(center, radius, SWEEP_MARGIN) and _first_to_arrive(
-            model, cand, idx, own, center, radius
+            cand.points[idx], own, center, radius
         ):
             break
     else:
@@ -160,25 +161,27 @@ class Shapes:
 
     def __init__(self) -> None:
         self.items: list[tuple[Any, Any]] = []
-        self._c: list[np.ndarray] = []
-        self._r: list[float] = []
-        self._cr: tuple[np.ndarray, ...] = ()
+        self._spheres: list[tuple[float, float, float, float]] = []  # centre (3,), radius [m]
 
     def add(self, geometry: Any, M: Any) -> None:
         """``geometry`` (a coal shape) at placement ``M`` (a ``pin.SE3``)."""
         geometry.computeLocalAABB()
         self.items.append((geometry, coal.Transform3s(M.rotation, M.translation)))
-        self._c.append(M.rotation @ np.asarray(geometry.aabb_center) + M.translation)
-        self._r.append(float(geometry.aabb_radius))
+        c = M.rotation @ np.asarray(geometry.aabb_center) + M.translation
+        self._spheres.append((*c.tolist(), float(geometry.aabb_radius)))
+        self.__dict__.pop("_bounds", None)  # the arrays below are of the shapes added so far
+
+    @functools.cached_property
+    def _bounds(self) -> np.ndarray:
+        """Bounding spheres ``(k, 4)``: centre [m], radius [m]."""
+        return np.asarray(self._spheres, dtype=float).reshape(-1, 4)
 
     def within(self, center: np.ndarray, radius: float, limit: float) -> bool:
         """Whether a sphere of ``radius`` [m] at ``center`` (3,) comes closer than ``limit``
         [m] to some shape."""
         if not self.items:
             return False
-        if not self._cr or len(self._cr[1]) != len(self.items):  # as arrays, once
-            self._cr = (np.asarray(self._c), np.asarray(self._r))
-        c, r = self._cr
+        c, r = self._bounds[:, :3], self._bounds[:, 3]
         bound = np.linalg.norm(c - center, axis=1) - r
         near = np.flatnonzero(bound - radius < limit)
         ball, at = coal.Sphere(radius), coal.Transform3s(np.eye(3), center)
@@ -195,17 +198,18 @@ def _swept(
     link: int,
     state: Callable[[float], tuple[np.ndarray, np.ndarray]],
     u: float,
-) -> tuple[Shapes, list[tuple[np.ndarray, Shapes]]]:
+) -> tuple[Shapes, list[tuple[pin.SE3, Shapes]]]:
     """What the obstacle must stay clear of: the other links' collision shapes from the
     start of the move to ``u`` and over the 5 % of the move after it; and, per
-    configuration ``q`` before ``u``, the hit link's own shapes (:func:`_first_to_arrive`)."""
+    configuration before ``u``, the hit link's joint placement ``oMi`` and its own shapes
+    (:func:`_first_to_arrive`)."""
     geom = model.collision_geometry()
     gdata = pin.GeometryData(geom)
     before = np.r_[np.linspace(0.0, u, APPROACH_SAMPLES, endpoint=False),
                    np.linspace(0.9 * u, u, APPROACH_SAMPLES, endpoint=False)]  # fmt: skip
     after = np.linspace(u, min(u + SWEEP_FRACTION, 1.0), SWEEP_SAMPLES)
     others = Shapes()
-    own: list[tuple[np.ndarray, Shapes]] = []
+    own: list[tuple[pin.SE3, Shapes]] = []
     for v in [*before, *after]:
         q = state(float(v))[0]
         pin.updateGeometryPlacements(model.model, model.data, geom, gdata, q)
@@ -215,26 +219,22 @@ def _swept(
                 mine.add(o.geometry, gdata.oMg[i])
             elif o.parentJoint != 0:
                 others.add(o.geometry, gdata.oMg[i])
-        if v < u:
-            own.append((q, mine))
+        if v < u:  # the link's joint placement, computed with the shapes' placements
+            own.append((pin.SE3(model.data.oMi[link]), mine))
     return others, own
 
 
 def _first_to_arrive(
-    model: PinocchioModel,
-    cand: SurfaceCandidates,
-    idx: int,
-    own: list[tuple[np.ndarray, Shapes]],
+    point: np.ndarray,
+    own: list[tuple[pin.SE3, Shapes]],
     center: np.ndarray,
     radius: float,
 ) -> bool:
     """Whether, at every configuration before the hit, the hit link's shapes stay at least
-    half as far from the sphere as the chosen point ``idx`` is: the point, not another part
-    of its link, arrives first."""
-    one = SurfaceCandidates(cand.joint, cand.points[idx : idx + 1], cand.normals[idx : idx + 1])
-    for q, shapes in own:
-        point = candidate_jacobians(model, q, one)[0][0]
-        ahead = float(np.linalg.norm(point - center)) - radius
+    half as far from the sphere as the chosen ``point`` (3,) [m, in the link's joint frame]
+    is: the point, not another part of its link, arrives first."""
+    for oMi, shapes in own:
+        ahead = float(np.linalg.norm(oMi.act(point) - center)) - radius
         if shapes.within(center, radius, 0.5 * ahead):
             return False
     return True

@@ -111,6 +111,16 @@ def _lock_joint(spec: mujoco.MjSpec, joint: mujoco.MjsJoint, value: float) -> No
     spec.delete(joint)
 
 
+def _friction(name: str, values: Sequence[float], n: int) -> FloatArray:
+    """Per-joint friction coefficients ``(n,)``, >= 0 (empty: none)."""
+    if not len(values):
+        return np.zeros(n)
+    vec = check_vector(name, values, n)
+    if np.any(vec < 0):
+        raise ValueError(f"{name} must be >= 0 in every entry, got {vec.tolist()}")
+    return vec
+
+
 class MujocoPlant:
     """A URDF arm simulated by MuJoCo, driven by joint torques (``qfrc_applied``).
 
@@ -164,24 +174,17 @@ class MujocoPlant:
                 spec.delete(eq)
         for name, value in locked.items():
             _lock_joint(spec, by_name[name], float(value))
-        for joint in spec.joints:  # model matching with the rigid-body observer model
-            joint.damping = np.zeros_like(joint.damping)
+        n = len(spec.joints)
+        b, c = _friction("damping", damping, n), _friction("frictionloss", frictionloss, n)
+        # the rigid-body observer model's joints, plus the friction the plant is given
+        for joint, b_i, c_i in zip(spec.joints, b, c, strict=True):
+            # linear damping only: MuJoCo 4's further entries are higher powers of q̇
+            joint.damping = np.r_[b_i, np.zeros(len(joint.damping) - 1)]
             joint.armature = 0.0
-            joint.frictionloss = 0.0
+            joint.frictionloss = float(c_i)
             if not joint_limits:
                 joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.joint_names = tuple(j.name for j in spec.joints)
-        n = len(self.joint_names)
-        for name, values in (("damping", damping), ("frictionloss", frictionloss)):
-            if len(values):
-                vec = check_vector(name, values, n)
-                if np.any(vec < 0):
-                    raise ValueError(f"{name} must be >= 0 in every entry, got {vec.tolist()}")
-                for joint, v in zip(spec.joints, vec, strict=True):
-                    if name == "damping":  # linear: MuJoCo 4's further entries are
-                        joint.damping = np.r_[v, np.zeros(len(joint.damping) - 1)]  # higher powers
-                    else:
-                        joint.frictionloss = float(v)
         if payload_mass > 0:
             check_scalar("payload_mass", payload_mass, "kg")
             body = spec.joint(self.joint_names[-1]).parent.add_body()
