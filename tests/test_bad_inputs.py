@@ -118,6 +118,7 @@ SCENARIO_CASES = [
     scenario("f_d negative", "f_d = 0.1", "f_d = -0.1", r"hybrid\.f_d"),
     scenario("K_Pf negative", "K_Pf = 0.01", "K_Pf = -0.01", r"hybrid\.K_Pf"),
     scenario("s_component", "s_frequency = 0.1", "s_frequency = 0.1\ns_component = 3", r"s_comp"),
+    scenario("s_clock", 's_clock = "run"', 's_clock = "wall"', r"hybrid\.s_clock.*'run', 'switch'"),
     scenario("obstacle type", 'type = "circle"', 'type = "cloud"', r"obstacles\[0\]\.type"),
     scenario("radius negative", "radius = 0.2", "radius = -0.2", r"radius"),
     scenario("radius zero", "radius = 0.2", "radius = 0.0", r"radius"),

@@ -20,6 +20,7 @@ residual below ``r_min`` (no direction has ever been trusted).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -216,13 +217,23 @@ class HybridForceMotionController:
         return HybridCommand(tau=tau, f=f, s=s, r_hat=r_hat.copy(), direction_held=held)
 
 
+S_CLOCKS = ("run", "switch")  # what the t of s_d(t) is: see HybridTask
+
+
 @dataclass(frozen=True)
 class HybridTask:
     """References of the hybrid task (eq. 17): ``f_d`` [N·m]; ``s_d`` has
-    ``s_amplitude sin(2π s_frequency (t − t_sw))`` [rad/s] in tangent component
-    ``s_component`` and 0 in the others, timed from the switch ``t_sw``; ``force_filter``
-    [s]: a first-order low-pass on the residual the law reads (0 = none). With the exact
-    contact force the force loop of eq. (17) has no damping of its own
+    ``s_amplitude sin(2π s_frequency t)`` [rad/s] in tangent component ``s_component`` and
+    0 in the others.
+
+    ``s_clock`` says what ``t`` is. ``"run"`` (the paper's ``s_d(t) = 0.2 sin 0.2πt``, "the
+    hybrid task starts only after t_sw"): the time stamps given to the monitor, the run's
+    clock, so ``s_d`` enters the loop at whatever phase it has at the switch. ``"switch"``:
+    ``t − t_sw``, so that ``s_d`` starts from 0 and the first stroke always runs along
+    ``+T`` — a bumpless start, but one that no longer follows the paper's timeline.
+
+    ``force_filter`` [s]: a first-order low-pass on the residual the law reads (0 = none).
+    With the exact contact force the force loop of eq. (17) has no damping of its own
     (``m s³ + K_Pf k s + K_If k``); the lag of eq. (7) supplies ``(1 − K_Pf) k / K``, enough
     in the paper's soft contact but not with a stiff one and a fast observer, hence this
     filter."""
@@ -233,6 +244,7 @@ class HybridTask:
     s_frequency: float = 0.0
     s_component: int = 0
     force_filter: float = 0.0
+    s_clock: str = "run"
 
     def __post_init__(self) -> None:
         check_scalar("HybridTask.f_d", self.f_d, "N·m")
@@ -241,3 +253,19 @@ class HybridTask:
         check_scalar("HybridTask.force_filter", self.force_filter, "s", allow_zero=True)
         if self.s_component < 0:
             raise ValueError(f"HybridTask.s_component must be >= 0, got {self.s_component}")
+        if self.s_clock not in S_CLOCKS:
+            raise ValueError(
+                f"HybridTask.s_clock must be one of {', '.join(map(repr, S_CLOCKS))},"
+                f" got {self.s_clock!r}"
+            )
+
+    def s_reference(self, t: float, t_switch: float, n_s: int) -> tuple[FloatArray, FloatArray]:
+        """``(s_d, ṡ_d)``, each ``(n_s,)`` [rad/s, rad/s²], at time ``t`` [s] of a task
+        switched on at ``t_switch`` [s]."""
+        w = 2.0 * math.pi * self.s_frequency
+        t_s = t if self.s_clock == "run" else t - t_switch
+        s_d = np.zeros(n_s)
+        sd_dot = np.zeros(n_s)
+        s_d[self.s_component] = self.s_amplitude * math.sin(w * t_s)
+        sd_dot[self.s_component] = self.s_amplitude * w * math.cos(w * t_s)
+        return s_d, sd_dot

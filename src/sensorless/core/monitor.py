@@ -164,12 +164,7 @@ class TaskController:
                 if abs(dt - self.period) <= 1e-9 * self.period:
                     dt = self.period
             self._t_prev = t
-            w = 2.0 * math.pi * task.s_frequency
-            t_rel = t - self._t_switch
-            s_d = np.zeros(self.model.n - 1)
-            sd_dot = np.zeros(self.model.n - 1)
-            s_d[task.s_component] = task.s_amplitude * math.sin(w * t_rel)
-            sd_dot[task.s_component] = task.s_amplitude * w * math.cos(w * t_rel)
+            s_d, sd_dot = task.s_reference(t, self._t_switch, self.model.n - 1)
             cmd = self.hybrid.update(dt, q, qd, r_ctrl, s_d, sd_dot, task.f_d)
             tau = self.reaction.clip(cmd.tau)  # within the effort limits, as every reaction
             return ControlOutput(tau, self._nan.copy(), cmd.f, cmd.s, s_d)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ALLOW_INF, ConfigError
-from sensorless.core.control import HybridGains, HybridTask
+from sensorless.core.control import S_CLOCKS, HybridGains, HybridTask
 from sensorless.core.detection import CollisionBehavior
 from sensorless.core.monitor import ON_COLLISION
 from sensorless.core.planar2r import Planar2RParams
@@ -333,7 +333,8 @@ class FreeMotionConfig:
 class HybridConfig:
     """``[hybrid]``: see :class:`~sensorless.core.control.HybridTask` (``f_d`` [N·m], eq. 17
     gains, direction floor ``r_min`` [N·m], ``s_d`` amplitude [rad/s] and frequency [Hz] in
-    tangent component ``s_component``, ``force_filter`` [s])."""
+    tangent component ``s_component``, ``force_filter`` [s], ``s_clock``: ``"run"`` (the
+    paper's ``s_d(t)`` on the run's clock) or ``"switch"`` (timed from the switch))."""
 
     f_d: float
     K_Ps: float
@@ -345,19 +346,26 @@ class HybridConfig:
     s_frequency: float = 0.0
     s_component: int = 0
     force_filter: float = 0.0
+    s_clock: str = "run"
 
     def task(self) -> HybridTask:
         """The core controller's task."""
         gains = HybridGains(self.K_Ps, self.K_Is, self.K_Pf, self.K_If, self.r_min)
         return HybridTask(
-            gains, self.f_d, self.s_amplitude, self.s_frequency, self.s_component, self.force_filter
-        )
+            gains, self.f_d, self.s_amplitude, self.s_frequency, self.s_component,
+            self.force_filter, self.s_clock,
+        )  # fmt: skip
 
     def __post_init__(self) -> None:
         for name in ("f_d", "K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
             _pos(f"hybrid.{name}", getattr(self, name))
         for name in ("s_amplitude", "s_frequency", "force_filter"):
             _nonneg(f"hybrid.{name}", getattr(self, name))
+        if self.s_clock not in S_CLOCKS:
+            raise ConfigError(
+                f"hybrid.s_clock must be one of {', '.join(map(repr, S_CLOCKS))},"
+                f" got {self.s_clock!r}"
+            )
         try:
             self.task()
         except ValueError as exc:
