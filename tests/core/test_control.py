@@ -29,6 +29,9 @@ def test_tangent_basis_is_orthonormal_and_continuous() -> None:
         T2 = tangent_basis(r2, T)
         np.testing.assert_allclose(r2 @ T2, 0.0, atol=1e-13)
         assert np.linalg.norm(T2 - T) < 1e-2  # follows the previous basis, no sign flips
+        # the stated sign rule: (r̂, T) right-handed, for r̂ on either side of e_n
+        assert np.linalg.det(np.column_stack([r, T])) == pytest.approx(1.0, abs=1e-12)
+        assert np.linalg.det(np.column_stack([-r, tangent_basis(-r)])) == pytest.approx(1.0)
     np.testing.assert_allclose(tangent_basis(np.array([0.6, 0.8])), [[-0.8], [0.6]])
 
 

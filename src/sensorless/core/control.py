@@ -79,8 +79,10 @@ class ComputedTorqueController:
 def tangent_basis(r_hat: FloatArray, T_prev: FloatArray | None = None) -> FloatArray:
     """Orthonormal basis ``T`` ``(n, n−1)`` of the null space of ``r̂ᵀ`` (eq. 12).
 
-    Without ``T_prev`` the basis is the deterministic one of the Householder reflection
-    taking ``e_n`` to ``±r̂`` (for ``n = 2``: ``T = (−r̂2, r̂1)``, ``r̂`` turned by +90°).
+    The paper leaves the sign of ``T`` (and so of ``s``) open. Without ``T_prev`` the rule
+    is: ``(r̂, T)`` is a right-handed basis of joint space, ``det[r̂ T] = +1`` — for ``n = 2``
+    ``T = (−r̂2, r̂1)``, ``r̂`` turned by +90°; for ``n > 2`` the other columns of the
+    Householder reflection taking ``e_n`` to ``±r̂``, the first one negated when needed.
     With ``T_prev`` it is the orthonormal basis closest to ``T_prev`` (polar factor of its
     projection), so ``T`` — and hence the sign and meaning of ``s`` — varies continuously
     as ``r̂`` turns.
@@ -93,7 +95,10 @@ def tangent_basis(r_hat: FloatArray, T_prev: FloatArray | None = None) -> FloatA
         v = sign * r_hat.copy()
         v[-1] += 1.0
         H = np.eye(n) - 2.0 * np.outer(v, v) / (v @ v)
-        return H[:, : n - 1]
+        T = H[:, : n - 1].copy()
+        if np.linalg.det(np.column_stack([r_hat, T])) < 0.0:
+            T[:, 0] = -T[:, 0]
+        return T
     P = T_prev - np.outer(r_hat, r_hat @ T_prev)
     U, _, Vt = np.linalg.svd(P, full_matrices=False)
     return U @ Vt
@@ -269,3 +274,15 @@ class HybridTask:
         s_d[self.s_component] = self.s_amplitude * math.sin(w * t_s)
         sd_dot[self.s_component] = self.s_amplitude * w * math.cos(w * t_s)
         return s_d, sd_dot
+
+    def s_stroke(self, t_switch: float) -> tuple[float, float]:
+        """Range ``(lo, hi)`` [rad] of ``∫_{t_sw}^t s_d dt`` over ``t ≥ t_sw``: how far along
+        ``T`` the tangent reference takes the arm from the switch configuration. With
+        ``s_d = A sin(ω t_s)`` it is ``(A/ω)(cos φ₀ − 1, cos φ₀ + 1)``, ``φ₀`` the phase at the
+        switch (``ω t_sw`` on the run's clock, 0 with ``s_clock = "switch"``)."""
+        w = 2.0 * math.pi * self.s_frequency
+        if w == 0.0:
+            return 0.0, 0.0
+        c0 = math.cos(w * t_switch) if self.s_clock == "run" else 1.0
+        a = self.s_amplitude / w
+        return a * (c0 - 1.0), a * (c0 + 1.0)

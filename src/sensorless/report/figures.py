@@ -196,7 +196,83 @@ def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
         p = L.contact_point
         ax.plot(L.t, np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0])))
         figs["contact_angle.png"] = fig
+        if result.switch_time is not None and scenario.hybrid is not None:
+            figs["timeline.png"] = timeline_figure(scenario, result)
     return figs
+
+
+def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
+    """The run's timeline beside the paper's (Sect. V, Figs. 5, 7, 8): detection and switch
+    instants (this run solid, the paper's dashed), ``f = ‖r‖`` against ``f_d``, the contact
+    angle's excursion against the paper's 19° and the geometric limit, and the normal force
+    against the paper's 40 % peak-to-peak bound, over the hybrid window."""
+    from sensorless.report.paper import PAPER, excursion_bounds
+
+    L = result.log
+    hyb = scenario.hybrid
+    t_sw = result.switch_time
+    if hyb is None or t_sw is None:
+        raise ValueError("the timeline needs a run that switched to the hybrid law")
+    circle = next(o for o in scenario.obstacles if isinstance(o, CircleObstacle))
+    w = L.t >= t_sw + scenario.report.settle_after_switch
+    fig = Figure(figsize=(8, 7.5), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    here = ((result.detection_time, "detection"), (t_sw, "switch"))
+    paper = ((PAPER["detection_s"], "paper t_c"), (PAPER["switch_s"], "paper t_sw"))
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        for items, style, color, y in ((here, "-", "k", 0.98), (paper, "--", "tab:red", 0.8)):
+            for t, name in items:
+                if t is None:
+                    continue
+                ax.axvline(t, color=color, linestyle=style, linewidth=0.9)
+                if ax is axes[0]:
+                    ax.annotate(f"{name} {t:.3f} s", (t, y), xycoords=("data", "axes fraction"),
+                                xytext=(3, 0), textcoords="offset points", fontsize=7,
+                                color=color, va="top")  # fmt: skip
+    ax = axes[0]
+    ax.plot(L.t, L.f, linewidth=0.8, label="f = ‖r‖")
+    ax.axhline(hyb.f_d, color="tab:red", linestyle=":", label=f"f_d = {hyb.f_d:g} N·m")
+    ax.set_ylabel("f [N·m]")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"{scenario.name}: this run (solid) and the paper's timeline (dashed)")
+
+    ax = axes[1]
+    p = L.contact_point
+    ang = np.degrees(np.arctan2(p[:, 2] - circle.center[1], p[:, 0] - circle.center[0]))
+    ax.plot(L.t, ang, linewidth=0.9, label="contact angle")
+    k_sw = int(np.searchsorted(L.t, t_sw))
+    if np.any(w) and np.any(np.isfinite(ang[w])):
+        lo, hi = float(np.nanmin(ang[w])), float(np.nanmax(ang[w]))
+        mid = 0.5 * (lo + hi)
+        ax.axhspan(lo, hi, color="tab:blue", alpha=0.12, label=f"this run {hi - lo:.1f}°")
+        ex = PAPER["contact_angle_excursion_deg"]
+        ax.axhline(mid - ex / 2, color="tab:red", linestyle="--", linewidth=0.8)
+        ax.axhline(mid + ex / 2, color="tab:red", linestyle="--", linewidth=0.8,
+                   label=f"paper {ex:g}° (centred on this run)")  # fmt: skip
+        if int(L.contact_link[k_sw]) == 2:  # the limit is that of link-2 tangency
+            model = Planar2R(scenario.robot.planar2r)
+            b = excursion_bounds(model, circle, hyb.task(), L.q[k_sw], t_sw)
+            if b.limit is not None:
+                ax.axhline(mid - b.limit / 2, color="tab:green", linestyle=":", linewidth=1)
+                ax.axhline(mid + b.limit / 2, color="tab:green", linestyle=":", linewidth=1,
+                           label=f"geometric limit {b.limit:.1f}°")  # fmt: skip
+    ax.set_ylabel("angle [deg]")
+    ax.legend(fontsize=7, loc="lower right")
+
+    ax = axes[2]
+    fn = np.linalg.norm(L.contact_force, axis=1)
+    ax.plot(L.t, fn, linewidth=0.8, label="normal force (plant truth)")
+    if np.any(w):
+        mean = float(np.mean(fn[w]))
+        ax.axhline(mean, color="k", linewidth=0.6)
+        ax.axhspan(mean * 0.8, mean * 1.2, color="tab:red", alpha=0.1,
+                   label="paper: peak-to-peak < 40 % of the mean")  # fmt: skip
+        ax.axvspan(float(L.t[w][0]), float(L.t[-1]), color="0.5", alpha=0.07)
+    ax.set_ylabel("F [N]")
+    ax.set_xlabel("t [s]  (grey: hybrid window of the statistics)")
+    ax.legend(fontsize=7, loc="upper right")
+    return fig
 
 
 def write_figures(scenario: Scenario, result: RunResult, out: Path) -> list[Path]:

@@ -19,8 +19,11 @@ Definitions (times [s] from the start of the run):
   ``f_mean`` [N·m], ``f_error_rel``, ``f_peak_to_peak_rel`` (÷ f_d), ``s_rms_error`` [rad/s],
   ``normal_force_mean`` [N] and ``normal_force_peak_to_peak_rel`` (÷ mean) of the plant's
   contact force, ``contact_angle_excursion_deg`` (planar arm: polar angle of the contact
-  point about the obstacle's centre); ``contact_lost`` — contact broken after the switch (or
-  after the detection, without one);
+  point about the obstacle's centre) beside what the geometry allows it,
+  ``contact_angle_excursion_limit_deg`` (any stroke of ``s_d`` along the contact curve) and
+  ``contact_angle_excursion_expected_deg`` (the stroke from the switch configuration at the
+  phase of ``s_d`` there; :mod:`sensorless.report.paper`); ``contact_lost`` — contact
+  broken after the switch (or after the detection, without one);
 * identification over ``identification_window_s``: the quasi-static window before the
   switch ``[switch − dwell, switch)``, or without a switch the last ``identify_window`` of
   the run, if the plant stayed in contact over it (``quasi_static_contact``); model-specific
@@ -52,6 +55,7 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
 from sensorless.report.outcomes import first_touch_path, run_outcomes
+from sensorless.report.paper import excursion_bounds
 from sensorless.report.sensitivity import detection_keys
 from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
@@ -68,6 +72,8 @@ HYBRID_KEYS = (  # null unless the hybrid phase ran long enough to settle
     "normal_force_mean",
     "normal_force_peak_to_peak_rel",
     "contact_angle_excursion_deg",
+    "contact_angle_excursion_limit_deg",
+    "contact_angle_excursion_expected_deg",
 )
 
 
@@ -130,7 +136,7 @@ def isolation_note(scenario: Scenario, L: RunLog, true_link: int, iso: int, k: i
     )
 
 
-def _hybrid(scenario: Scenario, L: RunLog, t_sw: float) -> dict[str, Any]:
+def _hybrid(scenario: Scenario, model: RobotModel, L: RunLog, t_sw: float) -> dict[str, Any]:
     hyb = scenario.hybrid
     out: dict[str, Any] = {}
     if hyb is None:
@@ -159,6 +165,11 @@ def _hybrid(scenario: Scenario, L: RunLog, t_sw: float) -> dict[str, Any]:
         ang = np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0]))
         if np.any(np.isfinite(ang)):
             out["contact_angle_excursion_deg"] = rounded(float(np.nanmax(ang) - np.nanmin(ang)))
+        k_sw = int(np.searchsorted(L.t, t_sw))
+        if isinstance(model, Planar2R) and L.contact_link[k_sw] == 2:  # link-2 tangency
+            b = excursion_bounds(model, circles[0], hyb.task(), L.q[k_sw], t_sw)
+            out["contact_angle_excursion_limit_deg"] = rounded(b.limit)
+            out["contact_angle_excursion_expected_deg"] = rounded(b.expected)
     return out
 
 
@@ -223,7 +234,7 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     out["switch_s"] = rounded(t_sw)
     out.update(dict.fromkeys(HYBRID_KEYS))
     if t_sw is not None:
-        out.update(_hybrid(scenario, L, t_sw))
+        out.update(_hybrid(scenario, model, L, t_sw))
         out["contact_lost"] = bool(np.any(L.contact_link[L.t >= t_sw] == 0))
     else:
         out["contact_lost"] = bool(np.any(L.contact_link[latch.start :] == 0)) if latch else None
