@@ -17,11 +17,12 @@ REQUIRED = [
     "f_peak_to_peak_rel", "s_rms_error", "normal_force_mean", "normal_force_peak_to_peak_rel",
     "contact_angle_excursion_deg", "contact_lost", "max_abs_tau_nm",
     "identified_contact_distance_m", "true_contact_distance_m", "identified_normal_force_n",
-    "true_normal_force_n", "hybrid_window_s",
+    "true_normal_force_n", "hybrid_window_s", "contact_angle_excursion_limit_deg",
+    "contact_angle_excursion_expected_deg",
 ]  # fmt: skip
 FIGURES = [
     "stroboscopic.png", "residuals.png", "joint_velocities.png", "force_norm.png", "s.png",
-    "contact_force.png", "contact_angle.png", "torques.png",
+    "contact_force.png", "contact_angle.png", "torques.png", "timeline.png",
 ]  # fmt: skip
 
 

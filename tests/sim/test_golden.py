@@ -4,6 +4,7 @@ unchanged, and names every quantity whose meaning was unified on purpose."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import NamedTuple
@@ -21,6 +22,15 @@ GOLDEN = ROOT / "tests" / "golden"
 CASES = {
     "paper_2r_seed0": (ROOT / "scenarios" / "paper_2r.toml", 10),
     "panda_link7": (ROOT / "scenarios" / "panda" / "panda_link7.toml", 5),
+}
+# The paper scenario's own choices changed on purpose after the freeze (issue 15: gains by a
+# stated criterion, s_d on the run's clock); the frozen run is the runner's safety net, so it
+# is held with the choices it was frozen with, set here.
+FROZEN_CHOICES = {
+    "paper_2r_seed0": {
+        "free_motion": {"Kp": (9.0, 64.0), "Kd": (6.0, 5.0)},
+        "hybrid": {"s_clock": "switch"},
+    },
 }
 # The frozen runs used the Python observer. The native one (sensorless._native) takes
 # exp(−K Δt) from the C library, numpy's vectorized exp differs from it by 1 ulp for ~5 % of
@@ -114,6 +124,8 @@ def case(request) -> Case:
     name, mode = request.param
     path, _ = CASES[name]
     sc = load_scenario(path)
+    for table, values in FROZEN_CHOICES.get(name, {}).items():
+        sc = dataclasses.replace(sc, **{table: dataclasses.replace(getattr(sc, table), **values)})
     with pytest.MonkeyPatch.context() as mp:
         if mode == "python":
             mp.setenv("SENSORLESS_NATIVE", "0")

@@ -50,6 +50,7 @@ PAPER = {
 }
 
 GRID = 20001  # samples of q1 over one turn (0.018° apart)
+NEAR = 0.1  # rad: how far from the curve (in q2, at its q1) a reference configuration may lie
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,7 @@ def contact_curve(
     """The branch of link-2 tangency to ``circle`` through (the side of) ``q_ref`` (2,) [rad].
 
     ``f_d`` [N·m] sets the penetration ``δ = F_n / K_c`` the link rests at (module notes).
-    Raises ``ValueError`` when ``q_ref`` is not near a link-2 tangency.
+    Raises ``ValueError`` when ``q_ref`` is not within ``NEAR`` of a link-2 tangency.
     """
     l1, l2 = model.link_lengths
     c = np.asarray(circle.center, dtype=float)
@@ -115,7 +116,7 @@ def contact_curve(
     D = np.hypot(w[:, 0], w[:, 1])
     beta = np.arctan2(w[:, 1], w[:, 0])
     rho = np.full_like(q1, circle.radius)
-    for _ in range(3):  # fixed point on the penetration (δ/ρ ≈ 5 %: converged to 1e-6)
+    for _ in range(8):  # fixed point on the penetration (δ/ρ ≈ 2 %: 1e-9 after 8 passes)
         with np.errstate(invalid="ignore"):
             phi = beta + np.arccos(rho / D)
             d = np.sqrt(D**2 - rho**2)
@@ -127,7 +128,7 @@ def contact_curve(
     link1 = np.hypot(*(c - u[:, None] * E).T)
     ok = np.isfinite(d) & (d > 0.0) & (d <= l2) & (link1 > circle.radius)
     i_ref = int(np.argmin(np.abs(np.angle(np.exp(1j * (q1 - q_ref[0]))))))
-    if not ok[i_ref]:
+    if not ok[i_ref] or abs(np.angle(np.exp(1j * (q2[i_ref] - q_ref[1])))) > NEAR:
         raise ValueError(
             f"q_ref = {np.round(q_ref, 4).tolist()} rad is not beside a link-2 tangency to the"
             f" circle at {c.tolist()} m"
