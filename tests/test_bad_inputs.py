@@ -100,8 +100,8 @@ SCENARIO_CASES = [
         "thresholds negative", "thresholds = [0.02, 0.02]", "thresholds = [-1, 0.02]", r"thres"
     ),
     scenario("arming negative", "arming_delay = 0.15", "arming_delay = -0.1", r"arming_delay"),
-    scenario("Kp negative", "Kp = [9.0, 64.0]", "Kp = [-9.0, 64.0]", r"free_motion\.Kp"),
-    scenario("Kd short", "Kd = [6.0, 5.0]", "Kd = [6.0]", r"free_motion\.Kd"),
+    scenario("Kp negative", "Kp = [8.5193, 36.0]", "Kp = [-8.5193, 36.0]", r"free_motion\.Kp"),
+    scenario("Kd short", "Kd = [5.8376, 4.2]", "Kd = [5.8376]", r"free_motion\.Kd"),
     scenario(
         "on_collision", 'on_collision = "continue"', 'on_collision = "panic"', r"on_collision"
     ),
@@ -183,7 +183,7 @@ SCENARIO_CASES = [
     ),
     scenario(
         "2R gains that diverge",
-        "Kp = [9.0, 64.0]",
+        "Kp = [8.5193, 36.0]",
         "Kp = [1e12, 1e12]",
         r"(plant state not finite by t|the sensors read a fault).* look at the gains"
         r" \(free_motion\.Kp",
