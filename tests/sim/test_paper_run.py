@@ -83,9 +83,9 @@ def test_twenty_encoder_offset_seeds_hold_the_paper_timeline() -> None:
         assert ex == pytest.approx(r["contact_angle_excursion_expected_deg"], abs=2.0), why
     # The quasi-static test passes when the arm's creep falls under one encoder count per
     # dwell: when, depends on where the counts' edges lie (the seed). Over seeds 0–19 the
-    # switch spreads over 0.63 s (3.746–4.380 s), wider than the ±0.3 s band, for the best
+    # switch spreads over 0.63 s (3.745–4.381 s), wider than the ±0.3 s band, for the best
     # gains of the grid (scenarios/paper_2r_gains.py): its median is held to the paper's and
-    # all seeds but one (seed 18, 3.746 s) to the band.
+    # all seeds but one (seed 18, 3.745 s) to the band.
     t_sw = [r["switch_s"] for r in results]
     assert abs(float(np.median(t_sw)) - PAPER["switch_s"]) <= 0.05, t_sw
     assert sum(abs(t - PAPER["switch_s"]) > 0.3 for t in t_sw) <= 1, t_sw
