@@ -1,6 +1,6 @@
 """How the computed-torque gains of scenarios/paper_2r.toml were chosen (the paper states none).
 
-    .venv/bin/python scenarios/paper_2r_gains.py      # about 11 min on 2 cores
+    .venv/bin/python scenarios/paper_2r_gains.py      # about 12 min on 2 cores
 
 Per joint ``Kp = ω²``, ``Kd = 2ζω`` (decoupled second-order error dynamics). The paper gives two
 instants of the run; each fixes the gains of the joint it depends on:
@@ -23,7 +23,6 @@ import dataclasses
 import itertools
 import math
 import statistics
-import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -32,7 +31,8 @@ from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import Scenario, load_scenario
 
 SCENARIO = Path(__file__).with_name("paper_2r.toml")
-DETECTION_DELAY = 0.022  # s, measured (README, "The paper's 2R" ROC)
+DETECTION_DELAY = 0.022  # s, measured (README, "The paper's 2R" ROC: 22 ms with the gains before
+# this criterion, 22.5 ms re-measured with its result, which moves ω1 by 0.1 %)
 OMEGA_2 = (5.0, 6.0, 7.0, 8.0, 9.0)  # rad/s
 ZETA_2 = (0.25, 0.3, 0.35, 0.4, 0.45)
 SEEDS = tuple(range(8))
@@ -88,7 +88,6 @@ def main() -> None:
     print(f"chosen: omega_2 = {w2} rad/s, zeta_2 = {z2} -> Kp2 = {w2 * w2:.4f},"
           f" Kd2 = {2 * z2 * w2:.4f} (worst |t_sw - {PAPER['switch_s']}| = {worst:.3f} s"
           f" over {len(ALL_SEEDS)} seeds)")  # fmt: skip
-    sys.stdout.flush()
 
 
 if __name__ == "__main__":

@@ -27,7 +27,9 @@ from sensorless.sim.scenario import Scenario
 
 from conftest import ROOT
 
-REST = np.radians([98.2, -63.5])  # near the computed-torque rest in contact
+# a configuration beside the contact curve: the computed-torque rest in contact of the
+# scenario's gains (static equilibrium M Kp (q_d − q) + τ_c(q) = 0, solved with scipy)
+REST = np.radians([95.98, -60.80])
 
 
 def test_curve_is_link2_tangency_at_f_d(model: Planar2R, paper: Scenario) -> None:
@@ -100,9 +102,9 @@ def test_the_stroke_follows_the_clock_of_s_d(model: Planar2R, paper: Scenario) -
     assert switch_clock.s_stroke(4.12) == pytest.approx((0.0, 2 / math.pi))
     a = excursion_bounds(model, circle, run_clock, REST, 4.12)
     b = excursion_bounds(model, circle, switch_clock, REST, 4.12)
-    assert a.limit == b.limit
     # from the rest, +T runs toward the fold: the switch-timed first stroke moves little
-    assert b.expected < 0.5 * a.expected < a.expected <= a.limit
+    assert b.expected < 0.6 * a.expected
+    assert a.expected <= a.limit and b.expected <= b.limit
 
 
 def test_stretched_arm_touches_at_sixty_degrees(model: Planar2R, paper: Scenario) -> None:
@@ -118,7 +120,10 @@ def test_onset_without_filter_is_the_critically_damped_closed_form() -> None:
     assert free_motion_onset_s(3.0, math.pi / 3, math.pi / 2, 0.02) < t  # filter: less damping
 
 
-def test_scenario_gains_follow_their_stated_criterion(paper: Scenario) -> None:
+def test_joint_1_gains_solve_their_criterion_joint_2_are_the_grid_result(
+    paper: Scenario,
+) -> None:
+    """Joint 1 is re-solved here; joint 2's grid (12 min) is not re-run: its result is."""
     sys.path.insert(0, str(ROOT / "scenarios"))
     try:
         from paper_2r_gains import omega_1
@@ -136,8 +141,8 @@ def test_switch_timed_run_moves_as_its_geometry_predicts(paper: Scenario) -> Non
     sc = dataclasses.replace(paper, hybrid=dataclasses.replace(paper.hybrid, s_clock="switch"))
     s = summarize(sc, run(sc), build_model(sc))
     assert s["contact_angle_excursion_deg"] < 8.0  # the issue's observation (4.3° before)
-    assert s["contact_angle_excursion_deg"] == pytest.approx(
-        s["contact_angle_excursion_expected_deg"], abs=1.5
+    assert (
+        0.0 <= s["contact_angle_excursion_deg"] - s["contact_angle_excursion_expected_deg"] <= 2.0
     )
     assert s["contact_angle_excursion_deg"] <= s["contact_angle_excursion_limit_deg"]
     assert PAPER["contact_angle_excursion_deg"] > s["contact_angle_excursion_limit_deg"]

@@ -61,17 +61,24 @@ def _seed_summary(seed: int) -> dict:
     return summarize(sc, run(sc, seed=seed), build_model(sc))
 
 
-def test_twenty_encoder_offset_seeds_hold_the_paper_timeline() -> None:
-    """Issue 15's bands over encoder seeds 0–19: the paper's instants (detection 0.795 s,
-    switch 4.133 s), an excursion of at least 10° within the geometric limit, and every
-    band of the reproduction."""
+HELD_OUT = range(20, 40)  # encoder seeds not used to choose the gains (0–19 were)
+
+
+@pytest.fixture(scope="module")
+def held_out() -> list[dict]:
     with ProcessPoolExecutor(max_workers=2) as pool:
-        results = list(pool.map(_seed_summary, range(20)))
-    for seed, r in enumerate(results):
+        return list(pool.map(_seed_summary, HELD_OUT))
+
+
+def test_twenty_encoder_offset_seeds_hold_the_paper_timeline(held_out: list[dict]) -> None:
+    """Issue 15's bands over 20 encoder seeds held out from the gain criterion: the paper's
+    instants (detection 0.795 s, switch 4.133 s), an excursion of at least 10° within the
+    geometric limit, and every band of the reproduction."""
+    for seed, r in zip(HELD_OUT, held_out, strict=True):
         why = f"seed {seed}: {r}"
         assert abs(r["detection_s"] - PAPER["detection_s"]) <= 0.010, why
-        # the switch: ±0.3 s of the paper's in all seeds but one (below), ±0.4 s in all
-        assert abs(r["switch_s"] - PAPER["switch_s"]) <= 0.4, why
+        # the switch: see test_switch_spread_is_the_encoders
+        assert abs(r["switch_s"] - PAPER["switch_s"]) <= 0.35, why
         assert r["false_alarms"] == 0 and r["isolated_link"] == 2, why
         assert r["contact_lost"] is False, why
         assert r["f_mean"] == pytest.approx(0.1, rel=0.05), why
@@ -79,18 +86,40 @@ def test_twenty_encoder_offset_seeds_hold_the_paper_timeline() -> None:
         assert r["normal_force_peak_to_peak_rel"] <= PAPER["normal_force_peak_to_peak_rel"], why
         ex = r["contact_angle_excursion_deg"]
         assert 10.0 <= ex <= r["contact_angle_excursion_limit_deg"], why
-        # the stroke the phase of s_d at the switch picks (exact tracking): within 2°
-        assert ex == pytest.approx(r["contact_angle_excursion_expected_deg"], abs=2.0), why
-    # The quasi-static test passes when the arm's creep falls under one encoder count per
-    # dwell: when, depends on where the counts' edges lie (the seed). Over seeds 0–19 the
-    # switch spreads over 0.63 s (3.745–4.381 s), wider than the ±0.3 s band, for the best
-    # gains of the grid (scenarios/paper_2r_gains.py): its median is held to the paper's and
-    # all seeds but one (seed 18, 3.745 s) to the band.
-    t_sw = [r["switch_s"] for r in results]
+        # the stroke the phase of s_d at the switch picks (exact tracking), plus what the
+        # tracking error and the force oscillation add (sensorless.report.paper)
+        assert 0.0 <= ex - r["contact_angle_excursion_expected_deg"] <= 2.0, why
+    t_sw = [r["switch_s"] for r in held_out]
     assert abs(float(np.median(t_sw)) - PAPER["switch_s"]) <= 0.05, t_sw
-    assert sum(abs(t - PAPER["switch_s"]) > 0.3 for t in t_sw) <= 1, t_sw
     # the paper's 19° is beyond what this arm and obstacle allow any stroke of its s_d
-    assert all(r["contact_angle_excursion_limit_deg"] < 19.0 for r in results)
+    assert held_out[0]["contact_angle_excursion_limit_deg"] < PAPER["contact_angle_excursion_deg"]
+
+
+def _switch_s(args: tuple[int, tuple[int, int]]) -> float | None:
+    seed, counts = args
+    sc = load_scenario(PAPER_SCENARIO)
+    sc = dataclasses.replace(
+        sc,
+        sensors=dataclasses.replace(sc.sensors, counts_per_turn=counts),
+        simulation=dataclasses.replace(sc.simulation, duration=6.0),
+    )
+    return run(sc, seed=seed).switch_time
+
+
+def test_switch_spread_is_the_encoders(held_out: list[dict], paper: Scenario) -> None:
+    """Why ±0.3 s of the paper's switch cannot hold in every seed: the quasi-static test
+    passes when the creep falls under one encoder count per dwell, so where the counts'
+    edges lie (the seed) spreads the switch over 0.62 s, wider than the band (17 of these 20
+    seeds are within it, the others at most 0.32 s off). With encoders twice as fine the
+    spread falls to about a third (measured 0.22 s; 0.14 s at four times)."""
+    t_sw = [r["switch_s"] for r in held_out]
+    spread = max(t_sw) - min(t_sw)
+    finer = tuple(2 * c for c in paper.sensors.counts_per_turn)
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        t_fine = list(pool.map(_switch_s, [(s, finer) for s in HELD_OUT]))
+    assert all(t is not None for t in t_fine)
+    assert spread > 0.6  # wider than the ±0.3 s band: the band cannot hold in every seed
+    assert max(t_fine) - min(t_fine) < 0.5 * spread, (t_sw, t_fine)
 
 
 def test_same_seed_same_trajectory_bit_for_bit(paper: Scenario) -> None:

@@ -79,8 +79,9 @@ class ComputedTorqueController:
 def tangent_basis(r_hat: FloatArray, T_prev: FloatArray | None = None) -> FloatArray:
     """Orthonormal basis ``T`` ``(n, n−1)`` of the null space of ``r̂ᵀ`` (eq. 12).
 
-    The paper leaves the sign of ``T`` (and so of ``s``) open. Without ``T_prev`` the rule
-    is: ``(r̂, T)`` is a right-handed basis of joint space, ``det[r̂ T] = +1`` — for ``n = 2``
+    The paper leaves ``T`` open up to an orthogonal change of basis (for ``n = 2``, its sign,
+    and so the sign of ``s``). Without ``T_prev`` the rule fixes its orientation:
+    ``(r̂, T)`` is a right-handed basis of joint space, ``det[r̂ T] = +1`` — for ``n = 2``
     ``T = (−r̂2, r̂1)``, ``r̂`` turned by +90°; for ``n > 2`` the other columns of the
     Householder reflection taking ``e_n`` to ``±r̂``, the first one negated when needed.
     With ``T_prev`` it is the orthonormal basis closest to ``T_prev`` (polar factor of its
@@ -231,11 +232,13 @@ class HybridTask:
     ``s_amplitude sin(2π s_frequency t)`` [rad/s] in tangent component ``s_component`` and
     0 in the others.
 
-    ``s_clock`` says what ``t`` is. ``"run"`` (the paper's ``s_d(t) = 0.2 sin 0.2πt``, "the
-    hybrid task starts only after t_sw"): the time stamps given to the monitor, the run's
-    clock, so ``s_d`` enters the loop at whatever phase it has at the switch. ``"switch"``:
-    ``t − t_sw``, so that ``s_d`` starts from 0 and the first stroke always runs along
-    ``+T`` — a bumpless start, but one that no longer follows the paper's timeline.
+    ``s_clock`` says what ``t`` is. ``"run"`` (the default; our reading of the paper, which
+    writes ``s_d(t) = 0.2 sin 0.2πt`` in the run's ``t`` and switches at ``t_sw = 4.133 s``):
+    the time stamps given to the monitor, so ``s_d`` enters the loop at whatever phase it has
+    at the switch — time stamps must then count from the start of the task (not from an
+    epoch, where the phase would be arbitrary). ``"switch"``: ``t − t_sw``, so that ``s_d``
+    starts from 0 and the first stroke always runs along ``+T`` — a bumpless start for a
+    task without a timeline.
 
     ``force_filter`` [s]: a first-order low-pass on the residual the law reads (0 = none).
     With the exact contact force the force loop of eq. (17) has no damping of its own

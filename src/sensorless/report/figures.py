@@ -206,7 +206,7 @@ def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
     instants (this run solid, the paper's dashed), ``f = ‖r‖`` against ``f_d``, the contact
     angle's excursion against the paper's 19° and the geometric limit, and the normal force
     against the paper's 40 % peak-to-peak bound, over the hybrid window."""
-    from sensorless.report.paper import PAPER, excursion_bounds
+    from sensorless.report.paper import PAPER, run_excursion_bounds
 
     L = result.log
     hyb = scenario.hybrid
@@ -241,7 +241,6 @@ def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
     p = L.contact_point
     ang = np.degrees(np.arctan2(p[:, 2] - circle.center[1], p[:, 0] - circle.center[0]))
     ax.plot(L.t, ang, linewidth=0.9, label="contact angle")
-    k_sw = int(np.searchsorted(L.t, t_sw))
     if np.any(w) and np.any(np.isfinite(ang[w])):
         lo, hi = float(np.nanmin(ang[w])), float(np.nanmax(ang[w]))
         mid = 0.5 * (lo + hi)
@@ -250,13 +249,11 @@ def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
         ax.axhline(mid - ex / 2, color="tab:red", linestyle="--", linewidth=0.8)
         ax.axhline(mid + ex / 2, color="tab:red", linestyle="--", linewidth=0.8,
                    label=f"paper {ex:g}° (centred on this run)")  # fmt: skip
-        if int(L.contact_link[k_sw]) == 2:  # the limit is that of link-2 tangency
-            model = Planar2R(scenario.robot.planar2r)
-            b = excursion_bounds(model, circle, hyb.task(), L.q[k_sw], t_sw)
-            if b.limit is not None:
-                ax.axhline(mid - b.limit / 2, color="tab:green", linestyle=":", linewidth=1)
-                ax.axhline(mid + b.limit / 2, color="tab:green", linestyle=":", linewidth=1,
-                           label=f"geometric limit {b.limit:.1f}°")  # fmt: skip
+        b = run_excursion_bounds(scenario, Planar2R(scenario.robot.planar2r), L, t_sw)
+        if b is not None and b.limit is not None:
+            ax.axhline(mid - b.limit / 2, color="tab:green", linestyle=":", linewidth=1)
+            ax.axhline(mid + b.limit / 2, color="tab:green", linestyle=":", linewidth=1,
+                       label=f"geometric limit {b.limit:.1f}° (centred on this run)")  # fmt: skip
     ax.set_ylabel("angle [deg]")
     ax.legend(fontsize=7, loc="lower right")
 
@@ -267,7 +264,7 @@ def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
         mean = float(np.mean(fn[w]))
         ax.axhline(mean, color="k", linewidth=0.6)
         ax.axhspan(mean * 0.8, mean * 1.2, color="tab:red", alpha=0.1,
-                   label="paper: peak-to-peak < 40 % of the mean")  # fmt: skip
+                   label="mean ± 20 % (paper: peak-to-peak < 40 % of the mean)")  # fmt: skip
         ax.axvspan(float(L.t[w][0]), float(L.t[-1]), color="0.5", alpha=0.07)
     ax.set_ylabel("F [N]")
     ax.set_xlabel("t [s]  (grey: hybrid window of the statistics)")

@@ -15,13 +15,14 @@ rests at when ``‖τ_c‖ = f_d``: the normal force is ``F_n = f_d / ‖(d + l1
 Differentiating the tangency, ``(d + l1 cos q2) dφ = l1 cos q2 dq2``, so along the curve
 ``dq2 = −(1 + ϱ) dq1`` and ``dθ = −ϱ dq1`` with ``ϱ = l1 cos q2 / d``. The curve's tangent is
 orthogonal to ``τ_c`` (a motion along the surface does no work), so it is ``T`` of eq. (12)
-and ``s = Tᵀq̇`` is the rate of the joint-space arc length ``S``:
+and ``s = Tᵀq̇`` is the rate of the joint-space arc length ``S`` (on the curve):
 ``|dθ/dS| = |ϱ| / √(1 + (1 + ϱ)²)``, zero at the fold ``q2 = ±π/2``.
 
 With the integral action of eq. (17) on ``s``, ``∫(s_d − s) dt → 0``: after the switch the arm
 moves along the curve by ``S − S_sw = ∫_{t_sw}^t s_d``, whose range over a period is
 :meth:`~sensorless.core.control.HybridTask.s_stroke` (``2A/ω`` long). The excursion of ``θ``
-is therefore at most the largest range of ``θ`` over any stretch of the curve of that length
+is therefore, for exact tracking on the curve, at most the largest range of ``θ`` over any
+stretch of the curve of that length
 (:meth:`ContactCurve.limit_deg`; ``through=`` restricts it to stretches through a point), and
 expected to be the range over the stretch the phase of ``s_d`` at the switch picks
 (:meth:`ContactCurve.range_deg`). Units: m, rad, N·m; angles
@@ -36,16 +37,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from sensorless.core.control import HybridTask, tangent_basis
-from sensorless.core.model import FloatArray
+from sensorless.core.model import FloatArray, RobotModel
 from sensorless.core.planar2r import Planar2R
 from sensorless.sim.obstacles import CircleObstacle
+from sensorless.sim.runner import RunLog
+from sensorless.sim.scenario import Scenario
 
 # What Sect. V states (the figures' captions and text), in SI units.
 PAPER = {
     "detection_s": 0.795,  # t_c, "collision is detected"
     "switch_s": 4.133,  # t_sw, switch to the hybrid law
     "contact_angle_excursion_deg": 19.0,  # "about 2πρ·(19/360) m on the contour"
-    "f_d": 0.1,  # N·m, f = ‖τ_c‖ regulated to it
     "normal_force_peak_to_peak_rel": 0.4,  # "less than 40 % of the average value"
 }
 
@@ -96,8 +98,11 @@ class ContactCurve:
             lo, hi = max(lo, through - length), min(hi, through)
         if hi < lo:
             return None
-        starts = np.linspace(lo, hi, 400)
-        return max(self.range_deg(a, a + length) or 0.0 for a in starts)
+        starts = np.linspace(lo, hi, 401)
+        best = int(np.argmax([self.range_deg(a, a + length) or 0.0 for a in starts]))
+        step = (hi - lo) / 400  # refine around the best start: the result is within 1e-4°
+        fine = np.linspace(max(lo, starts[best] - step), min(hi, starts[best] + step), 201)
+        return max(self.range_deg(a, a + length) or 0.0 for a in fine)
 
 
 def contact_curve(
@@ -118,7 +123,7 @@ def contact_curve(
     rho = np.full_like(q1, circle.radius)
     for _ in range(8):  # fixed point on the penetration (δ/ρ ≈ 2 %: 1e-9 after 8 passes)
         with np.errstate(invalid="ignore"):
-            phi = beta + np.arccos(rho / D)
+            phi = np.unwrap(beta) + np.arccos(rho / D)  # continuous in q1 (β may wrap)
             d = np.sqrt(D**2 - rho**2)
         q2 = phi - q1
         F_n = f_d / np.hypot(d + l1 * np.cos(q2), d)
@@ -160,9 +165,11 @@ class ExcursionBounds:
     the largest range over any stretch of the branch one stroke long; ``expected``, the
     range over the stretch the phase of ``s_d`` at the switch picks from the switch
     configuration (None where a stretch leaves the branch). Both hold for exact tracking of
-    ``s_d`` along the curve; the tracking error and the drift of the measured ``T`` (from
-    ``r̂``, which lags and carries inertial torques) move the real stroke by a fraction of a
-    degree to about one degree (tests)."""
+    ``s_d`` along a curve of constant ``‖τ_c‖ = f_d``. In the paper's run the measured
+    excursion exceeds ``expected`` by about 1° (seeds 0–19: 12.5–12.9° against 11.1–11.7°,
+    tests allow 0–2°) and stays under ``limit``: the
+    tracking error of ``s`` and the oscillation of the force (the normal force varies by
+    36–39 % of its mean, which moves the link across the curve) are not in the bound."""
 
     limit: float | None
     expected: float | None
@@ -186,8 +193,9 @@ def excursion_bounds(
 
 def straight_arm_contact_q1(model: Planar2R, circle: CircleObstacle) -> float:
     """``q1`` [rad] at which the stretched arm (``q2 = 0``), turning counter-clockwise from
-    ``q1 = 0``, first touches ``circle`` (tangency of the ray from joint 1). Raises
-    ``ValueError`` when the stretched arm never reaches it."""
+    ``q1 = 0``, first touches ``circle`` along its length (tangency of the ray from joint 1).
+    Raises ``ValueError`` when the tangent point lies beyond the tip (a first contact with
+    the tip itself is not this case) or the circle contains joint 1."""
     l1, l2 = model.link_lengths
     c = np.asarray(circle.center, dtype=float)
     dist = float(np.hypot(*c))
@@ -231,3 +239,25 @@ def timeline_omega_1(target_s: float, q_contact: float, q_goal: float, tau_f: fl
         return free_motion_onset_s(w, q_contact, q_goal, tau_f) - target_s
 
     return float(brentq(miss, 0.5, 50.0, xtol=1e-10))
+
+
+def run_excursion_bounds(
+    scenario: Scenario, model: RobotModel, L: RunLog, t_sw: float
+) -> ExcursionBounds | None:
+    """:func:`excursion_bounds` of a run switched at ``t_sw`` [s] when they apply: a planar 2R
+    with a hybrid task, one circle, and the switch configuration beside a link-2 tangency
+    to it (not the tip, not link 1, not another obstacle); None otherwise."""
+    circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
+    k_sw = int(np.searchsorted(L.t, t_sw))
+    if (
+        scenario.hybrid is None
+        or not isinstance(model, Planar2R)
+        or len(scenario.obstacles) != 1
+        or len(circles) != 1
+        or int(L.contact_link[k_sw]) != 2
+    ):
+        return None
+    try:
+        return excursion_bounds(model, circles[0], scenario.hybrid.task(), L.q[k_sw], t_sw)
+    except ValueError:  # e.g. the tip on the circle: another contact curve
+        return None

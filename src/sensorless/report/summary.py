@@ -55,7 +55,7 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
 from sensorless.report.outcomes import first_touch_path, run_outcomes
-from sensorless.report.paper import excursion_bounds
+from sensorless.report.paper import run_excursion_bounds
 from sensorless.report.sensitivity import detection_keys
 from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
@@ -165,9 +165,8 @@ def _hybrid(scenario: Scenario, model: RobotModel, L: RunLog, t_sw: float) -> di
         ang = np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0]))
         if np.any(np.isfinite(ang)):
             out["contact_angle_excursion_deg"] = rounded(float(np.nanmax(ang) - np.nanmin(ang)))
-        k_sw = int(np.searchsorted(L.t, t_sw))
-        if isinstance(model, Planar2R) and L.contact_link[k_sw] == 2:  # link-2 tangency
-            b = excursion_bounds(model, circles[0], hyb.task(), L.q[k_sw], t_sw)
+        b = run_excursion_bounds(scenario, model, L, t_sw)
+        if b is not None:
             out["contact_angle_excursion_limit_deg"] = rounded(b.limit)
             out["contact_angle_excursion_expected_deg"] = rounded(b.expected)
     return out
