@@ -17,6 +17,7 @@ from matplotlib.patches import Circle
 from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
 from sensorless.report.files import save_figures
+from sensorless.report.paper import PAPER, contact_angle_deg, run_excursion_bounds
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunResult
 from sensorless.sim.scenario import Scenario
@@ -191,10 +192,8 @@ def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
     circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
     if scenario.robot.model == "planar2r" and circles:
         figs["stroboscopic.png"] = stroboscopic(scenario, result)
-        c = circles[0].center
         fig, ax = _timeplot(result, "angle [deg]", "Contact point angle on the obstacle — Fig. 8")
-        p = L.contact_point
-        ax.plot(L.t, np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0])))
+        ax.plot(L.t, contact_angle_deg(L.contact_point, circles[0].center))
         figs["contact_angle.png"] = fig
         if result.switch_time is not None and scenario.hybrid is not None:
             figs["timeline.png"] = timeline_figure(scenario, result)
@@ -203,10 +202,9 @@ def figures(scenario: Scenario, result: RunResult) -> dict[str, Figure]:
 
 def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
     """The run's timeline beside the paper's (Sect. V, Figs. 5, 7, 8): detection and switch
-    instants (this run solid, the paper's dashed), ``f = ‖r‖`` against ``f_d``, the contact
+    instants (this run dash-dotted, the paper's dashed), ``f = ‖r‖`` against ``f_d``, the contact
     angle's excursion against the paper's 19° and the geometric limit, and the normal force
     against the paper's 40 % peak-to-peak bound, over the hybrid window."""
-    from sensorless.report.paper import PAPER, run_excursion_bounds
 
     L = result.log
     hyb = scenario.hybrid
@@ -217,29 +215,24 @@ def timeline_figure(scenario: Scenario, result: RunResult) -> Figure:
     w = L.t >= t_sw + scenario.report.settle_after_switch
     fig = Figure(figsize=(8, 7.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
-    here = ((result.detection_time, "detection"), (t_sw, "switch"))
-    paper = ((PAPER["detection_s"], "paper t_c"), (PAPER["switch_s"], "paper t_sw"))
     for ax in axes:
         ax.grid(alpha=0.3)
-        for items, style, color, y in ((here, "-", "k", 0.98), (paper, "--", "tab:red", 0.8)):
-            for t, name in items:
-                if t is None:
-                    continue
-                ax.axvline(t, color=color, linestyle=style, linewidth=0.9)
-                if ax is axes[0]:
-                    ax.annotate(f"{name} {t:.3f} s", (t, y), xycoords=("data", "axes fraction"),
-                                xytext=(3, 0), textcoords="offset points", fontsize=7,
-                                color=color, va="top")  # fmt: skip
+        _events(ax, result, label=ax is axes[0])  # this run's detection and switch
+        for t, name in ((PAPER["detection_s"], "paper t_c"), (PAPER["switch_s"], "paper t_sw")):
+            ax.axvline(t, color="tab:red", linestyle="--", linewidth=0.9)
+            if ax is axes[0]:
+                ax.annotate(f"{name} {t:.3f} s", (t, 0.8), xycoords=("data", "axes fraction"),
+                            xytext=(3, 0), textcoords="offset points", fontsize=7,
+                            color="tab:red", va="top")  # fmt: skip
     ax = axes[0]
     ax.plot(L.t, L.f, linewidth=0.8, label="f = ‖r‖")
     ax.axhline(hyb.f_d, color="tab:red", linestyle=":", label=f"f_d = {hyb.f_d:g} N·m")
     ax.set_ylabel("f [N·m]")
     ax.legend(fontsize=7, loc="lower right")
-    ax.set_title(f"{scenario.name}: this run (solid) and the paper's timeline (dashed)")
+    ax.set_title(f"{scenario.name}: this run (dash-dotted) and the paper's timeline (dashed)")
 
     ax = axes[1]
-    p = L.contact_point
-    ang = np.degrees(np.arctan2(p[:, 2] - circle.center[1], p[:, 0] - circle.center[0]))
+    ang = contact_angle_deg(L.contact_point, circle.center)
     ax.plot(L.t, ang, linewidth=0.9, label="contact angle")
     if np.any(w) and np.any(np.isfinite(ang[w])):
         lo, hi = float(np.nanmin(ang[w])), float(np.nanmax(ang[w]))

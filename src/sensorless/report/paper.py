@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from sensorless.core.control import HybridTask, tangent_basis
 from sensorless.core.model import FloatArray, RobotModel
@@ -52,6 +53,7 @@ PAPER = {
 }
 
 GRID = 20001  # samples of q1 over one turn (0.018° apart)
+WINDOW = 2000  # samples of θ over one stroke
 NEAR = 0.1  # rad: how far from the curve (in q2, at its q1) a reference configuration may lie
 
 
@@ -75,9 +77,7 @@ class ContactCurve:
 
     def locate(self, q: FloatArray) -> float:
         """Arc length ``S`` [rad] of the curve point nearest (joint space) to ``q`` (2,) [rad]."""
-        dq = self.q - np.asarray(q, dtype=float)
-        dq[:, 0] = np.angle(np.exp(1j * dq[:, 0]))
-        dq[:, 1] = np.angle(np.exp(1j * dq[:, 1]))
+        dq = np.angle(np.exp(1j * (self.q - np.asarray(q, dtype=float))))  # wrapped to ±π
         return float(self.S[int(np.argmin(np.einsum("ij,ij->i", dq, dq)))])
 
     def range_deg(self, lo: float, hi: float) -> float | None:
@@ -85,24 +85,26 @@ class ContactCurve:
         branch (the contact changes kind there, e.g. to the tip: no prediction)."""
         if lo < self.S[0] or hi > self.S[-1]:
             return None
-        th = np.interp(np.linspace(lo, hi, 2001), self.S, self.theta)
+        th = np.interp(np.linspace(lo, hi, WINDOW + 1), self.S, self.theta)
         return math.degrees(float(np.ptp(th)))
 
     def limit_deg(self, length: float, through: float | None = None) -> float | None:
         """Largest range of ``θ`` [deg] over a stretch of the curve ``length`` [rad] long
-        (that contains ``S = through`` when given); None when the branch is shorter."""
+        (that contains ``S = through`` when given); None when the branch is shorter. Every
+        stretch starting on a grid of ``length / WINDOW`` is tried."""
         if not length > 0.0:
             raise ValueError(f"length must be > 0 rad, got {length!r}")
-        lo, hi = float(self.S[0]), float(self.S[-1]) - length
-        if through is not None:
-            lo, hi = max(lo, through - length), min(hi, through)
-        if hi < lo:
+        s = np.arange(self.S[0], self.S[-1], length / WINDOW)
+        if s.size <= WINDOW:
             return None
-        starts = np.linspace(lo, hi, 401)
-        best = int(np.argmax([self.range_deg(a, a + length) or 0.0 for a in starts]))
-        step = (hi - lo) / 400  # refine around the best start: the result is within 1e-4°
-        fine = np.linspace(max(lo, starts[best] - step), min(hi, starts[best] + step), 201)
-        return max(self.range_deg(a, a + length) or 0.0 for a in fine)
+        th = sliding_window_view(np.interp(s, self.S, self.theta), WINDOW + 1)
+        ranges = th.max(axis=1) - th.min(axis=1)
+        if through is not None:
+            starts = s[: ranges.size]
+            ranges = ranges[(starts <= through) & (through <= starts + length)]
+            if ranges.size == 0:
+                return None
+        return math.degrees(float(ranges.max()))
 
 
 def contact_curve(
@@ -151,12 +153,10 @@ def contact_curve(
     k = int(np.clip(i_ref - lo, 1, len(S) - 2))
     tau_c = -np.array([d[lo + k] + l1 * math.cos(q[k, 1]), d[lo + k]])
     T = tangent_basis(tau_c / np.linalg.norm(tau_c))[:, 0]
+    d = d[lo : hi + 1]
     if T @ (q[k + 1] - q[k - 1]) < 0.0:
-        q, theta, d_branch = q[::-1], theta[::-1], d[lo : hi + 1][::-1]
-        S = S[-1] - S[::-1]
-    else:
-        d_branch = d[lo : hi + 1]
-    return ContactCurve(q=q, S=S, theta=theta, d=d_branch)
+        q, theta, d, S = q[::-1], theta[::-1], d[::-1], S[-1] - S[::-1]
+    return ContactCurve(q=q, S=S, theta=theta, d=d)
 
 
 @dataclass(frozen=True)
@@ -247,17 +247,23 @@ def run_excursion_bounds(
     """:func:`excursion_bounds` of a run switched at ``t_sw`` [s] when they apply: a planar 2R
     with a hybrid task, one circle, and the switch configuration beside a link-2 tangency
     to it (not the tip, not link 1, not another obstacle); None otherwise."""
-    circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
     k_sw = int(np.searchsorted(L.t, t_sw))
+    obstacles = scenario.obstacles
     if (
         scenario.hybrid is None
         or not isinstance(model, Planar2R)
-        or len(scenario.obstacles) != 1
-        or len(circles) != 1
+        or len(obstacles) != 1
+        or not isinstance(obstacles[0], CircleObstacle)
         or int(L.contact_link[k_sw]) != 2
     ):
         return None
     try:
-        return excursion_bounds(model, circles[0], scenario.hybrid.task(), L.q[k_sw], t_sw)
+        return excursion_bounds(model, obstacles[0], scenario.hybrid.task(), L.q[k_sw], t_sw)
     except ValueError:  # e.g. the tip on the circle: another contact curve
         return None
+
+
+def contact_angle_deg(points: FloatArray, center: tuple[float, float]) -> FloatArray:
+    """Polar angle [deg] ``(N,)`` of contact points ``(N, 3)`` [m] (world x–z, the paper's
+    plane; nan where none) about a circle's ``center`` (2,) [m] — the paper's Fig. 8."""
+    return np.degrees(np.arctan2(points[:, 2] - center[1], points[:, 0] - center[0]))

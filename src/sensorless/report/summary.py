@@ -55,7 +55,7 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
 from sensorless.report.outcomes import first_touch_path, run_outcomes
-from sensorless.report.paper import run_excursion_bounds
+from sensorless.report.paper import contact_angle_deg, run_excursion_bounds
 from sensorless.report.sensitivity import detection_keys
 from sensorless.sim.checks import run_warnings
 from sensorless.sim.obstacles import CircleObstacle
@@ -160,9 +160,7 @@ def _hybrid(scenario: Scenario, model: RobotModel, L: RunLog, t_sw: float) -> di
     )
     circles = [o for o in scenario.obstacles if isinstance(o, CircleObstacle)]
     if scenario.robot.model == "planar2r" and circles:
-        c = circles[0].center
-        p = L.contact_point[w]
-        ang = np.degrees(np.arctan2(p[:, 2] - c[1], p[:, 0] - c[0]))
+        ang = contact_angle_deg(L.contact_point[w], circles[0].center)
         if np.any(np.isfinite(ang)):
             out["contact_angle_excursion_deg"] = rounded(float(np.nanmax(ang) - np.nanmin(ang)))
         b = run_excursion_bounds(scenario, model, L, t_sw)
