@@ -6,9 +6,9 @@
 #   cmake -S . -B build -DCMEEL_PREFIX="$(python -m cmeel cmake)" && cmake --build build
 #   cmake --install build --prefix /opt/sensorless
 cmake_minimum_required(VERSION 3.18)
-# the version is written once, in the Python package
-file(STRINGS src/sensorless/__init__.py _version REGEX "^__version__ = ")
-string(REGEX REPLACE "^__version__ = \"([0-9.]+)\".*" "\\1" _version "${_version}")
+# the version is written once, in pyproject.toml
+file(STRINGS pyproject.toml _version REGEX "^version = ")
+string(REGEX REPLACE "^version = \"([0-9.]+)\".*" "\\1" _version "${_version}")
 project(sensorless VERSION ${_version} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)

@@ -1,23 +1,51 @@
 # Two entry points on a fresh machine: `make demo` and `make test`.
+# Both install the versions locked in uv.lock (every direct and transitive dependency of
+# .[all,test] and of the native build) into .venv with uv, itself pinned here.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+UV_VERSION := 0.13.15
+UV := .uv/bin/uv
+export UV_PYTHON_DOWNLOADS := never
 # the native core is compiled by the editable install: rebuild when it changes
 NATIVE := CMakeLists.txt $(wildcard native/src/*.cpp native/python/*.cpp native/include/sensorless/*.hpp native/cmake/*)
-BUILD_REQUIRES = $(PY) -c "import tomllib; print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))"
+EXTRAS := --extra all --extra test
+# 2 workers on this project's 2-core machines; `make test PYTEST_WORKERS=0` runs in one process
+PYTEST_WORKERS ?= auto
 
-.PHONY: demo test lint bench clean browser study-demo
+.PHONY: demo test check lint lock test-latest bench clean browser study-demo
 
-# Build requirements go into the venv first and the build uses them (no isolation): the
-# extension is then compiled against the very Pinocchio the venv runs.
-$(STAMP): pyproject.toml $(NATIVE)
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	eval $(PY) -m pip install --quiet $$($(BUILD_REQUIRES))
-	command -v cmake > /dev/null || $(PY) -m pip install --quiet 'cmake>=3.18' ninja
-	$(PY) -m pip install --quiet --no-build-isolation -e '.[all,test]'
+$(UV):
+	$(PYTHON) -m venv .uv
+	.uv/bin/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+
+# The build group (scikit-build-core, nanobind, numpy, pin, cmeel-*, cmake, ninja) goes into the
+# venv first and the build uses it (no isolation, [tool.uv] in pyproject.toml): the extension
+# is then compiled against the very Pinocchio the venv runs.
+$(STAMP): $(UV) pyproject.toml uv.lock $(NATIVE)
+	@$(UV) lock --check --quiet --python $(PYTHON) 2> /dev/null || { \
+	  echo "uv.lock does not match pyproject.toml (a dependency edited without relocking?): run 'make lock'" >&2; \
+	  exit 1; }
+	$(UV) sync --quiet --locked --python $(PYTHON) --only-group build
+	$(UV) sync --quiet --locked --python $(PYTHON) $(EXTRAS) --group build --reinstall-package sensorless
 	touch $(STAMP)
+
+# Refresh uv.lock to the newest releases that pyproject.toml allows; then `make test`.
+lock: $(UV)
+	$(UV) lock --upgrade --python $(PYTHON)
+
+# The newest releases, unlocked, in a venv of their own: finds an upstream break before a user
+# does. Runs the same checks as `make test`.
+LATEST := .venv-latest
+test-latest: $(UV) browser
+	$(UV) venv --quiet --allow-existing --python $(PYTHON) $(LATEST)
+	$(UV) pip install --quiet --python $(LATEST)/bin/python --upgrade --group build
+	$(UV) pip install --quiet --python $(LATEST)/bin/python --upgrade --reinstall-package sensorless \
+	  --no-build-isolation -C build-dir=build/latest -e '.[all,test]'
+	$(LATEST)/bin/python -m pip list --format=freeze 2> /dev/null > $(LATEST)/versions.txt || \
+	  $(UV) pip freeze --python $(LATEST)/bin/python > $(LATEST)/versions.txt
+	$(MAKE) check VENV=$(LATEST)
 
 demo: $(STAMP)
 	$(VENV)/bin/sensorless run scenarios/paper_2r.toml --out out/paper_2r
@@ -30,10 +58,13 @@ browser:
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium > /dev/null; }
 
 test: $(STAMP) browser
+	$(MAKE) check
+
+check:
 	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
-	SENSORLESS_REQUIRE_BROWSER=1 $(PY) -m pytest
+	SENSORLESS_REQUIRE_BROWSER=1 $(VENV)/bin/python -m pytest -n $(PYTEST_WORKERS)
 
 # out/bench.json: the native core's figures with their baselines (bench_native.py); then what
 # bounds the closed loops and the live monitor, part by part
@@ -50,4 +81,4 @@ study-demo: $(STAMP)
 	$(VENV)/bin/sensorless study studies/paper_2r/roc.toml --out out/study_paper_2r
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) $(LATEST) .uv out build

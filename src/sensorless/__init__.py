@@ -8,4 +8,6 @@ a real robot) <- ``sensorless.sim`` (plants, sensors, scenarios) <- ``sensorless
 ``sensorless.cli``.
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import version as _version
+
+__version__ = _version("sensorless")  # written once, in pyproject.toml

@@ -167,8 +167,8 @@ class Shapes:
         """``geometry`` (a coal shape) at placement ``M`` (a ``pin.SE3``)."""
         geometry.computeLocalAABB()
         self.items.append((geometry, coal.Transform3s(M.rotation, M.translation)))
-        c = M.rotation @ np.asarray(geometry.aabb_center) + M.translation
-        self._spheres.append((*c.tolist(), float(geometry.aabb_radius)))
+        x, y, z = (float(v) for v in M.rotation @ np.asarray(geometry.aabb_center) + M.translation)
+        self._spheres.append((x, y, z, float(geometry.aabb_radius)))
         self.__dict__.pop("_bounds", None)  # the arrays below are of the shapes added so far
 
     @functools.cached_property
