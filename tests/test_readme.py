@@ -49,11 +49,13 @@ def test_every_python_snippet_runs() -> None:
 def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
     """Each ``sh`` block of the README, run by bash exactly as printed (``set -e``), in a fresh
     folder that has the repository's ``.venv``, ``examples``, ``Makefile``,
-    ``pyproject.toml`` and native sources (the install's inputs) and a copy of
+    ``pyproject.toml``, ``uv.lock``, the pinned uv (``.uv``) and native sources (the install's inputs) and a copy of
     ``scenarios`` (``generate.py`` rewrites it), so that every ``out/…`` the README names is
     made by its own commands."""
     for name in (
         ".venv",
+        ".uv",
+        "uv.lock",
         "examples",
         "Makefile",
         "pyproject.toml",

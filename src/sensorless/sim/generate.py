@@ -21,19 +21,20 @@ obstacles only).
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from sensorless.config import ConfigError
 from sensorless.core.pinocchio_model import (
     PinocchioModel,
     SurfaceCandidates,
     candidate_jacobians,
+    joint_placements,
     surface_candidates,
 )
 from sensorless.sim.obstacles import SphereObstacle
@@ -79,14 +80,8 @@ def place_obstacle(
     k = round(t_hit / free.simulation.control_period)
     q, qd = log.q[k], log.qd[k]
     samples = range(0, min(k + 80, len(log.t)), 5)  # the path up to 80 ms after t_hit, 5 ms
-    # every point the other links' surfaces pass through, one (m, 3) cloud [m]
-    clouds = [
-        candidate_jacobians(model, log.q[i], c)[0]
-        for j, c in surfaces.items()
-        if j != link
-        for i in samples
-    ]
-    swept = _Cloud(np.vstack(clouds) if clouds else np.empty((0, 3)), RADIUS + 0.005)
+    others = [c for j, c in surfaces.items() if j != link]
+    swept = _Sweep(model, log.q[samples], others, RADIUS + 0.005)
     cand = surface_candidates(model, free.urdf, link, spacing=spacing)
     P, N, J = candidate_jacobians(model, q, cand)
     v_out = -np.einsum("kij,j,ki->k", J, qd, N)  # speed along the outward normal
@@ -109,37 +104,24 @@ def place_obstacle(
     return None
 
 
-_NEIGHBOURS = np.array(list(itertools.product((-1, 0, 1), repeat=3)), dtype=np.int64)
+class _Sweep:
+    """The surfaces ``others`` of other links along a path ``qs`` ``(k, n)`` [rad]:
+    :meth:`near` asks whether one of their points comes within ``reach`` [m] of a world
+    point at some configuration. Each surface is a KD-tree in its own link's frame, built
+    once; the point is moved into that frame at every configuration instead (distances are
+    rigid-invariant), so the swept cloud (points × configurations) is never formed."""
 
-
-class _Cloud:
-    """Points ``(m, 3)`` [m] hashed on a grid of cell ``reach`` [m]: :meth:`near` asks whether
-    one lies within ``reach`` of a point, looking only at the 27 cells around it."""
-
-    def __init__(self, points: np.ndarray, reach: float) -> None:
+    def __init__(
+        self, model: PinocchioModel, qs: np.ndarray, others: list[SurfaceCandidates], reach: float
+    ) -> None:
         self.reach = reach
-        self.cells: dict[int, np.ndarray] = {}
-        if len(points):
-            keys = self._key(np.floor(points / reach).astype(np.int64))
-            order = np.argsort(keys, kind="stable")
-            sorted_keys = keys[order]
-            starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-            for a, b in itertools.pairwise([*starts.tolist(), len(keys)]):
-                self.cells[int(sorted_keys[a])] = points[order[a:b]]
-
-    @staticmethod
-    def _key(ijk: np.ndarray) -> np.ndarray:
-        """One integer per cell (21 bits per axis, ±1e6 cells: ±50 km at 5 cm)."""
-        off = np.int64(1 << 20)
-        ijk = ijk + off
-        return (ijk[..., 0] << 42) | (ijk[..., 1] << 21) | ijk[..., 2]
+        self.links = [(cKDTree(c.points), *joint_placements(model, qs, c.joint)) for c in others]
 
     def near(self, x: np.ndarray) -> bool:
         """Whether some point lies within ``reach`` of ``x`` (3,) [m]."""
-        base = np.floor(x / self.reach).astype(np.int64)
-        for key in self._key(base[None, :] + _NEIGHBOURS).tolist():
-            pts = self.cells.get(key)
-            if pts is not None and np.min(np.sum((pts - x) ** 2, axis=1)) <= self.reach**2:
+        for tree, R, t in self.links:
+            local = np.einsum("kji,kj->ki", R, x - t)  # Rᵀ (x − t) at every configuration
+            if np.any(tree.query_ball_point(local, self.reach, return_length=True) > 0):
                 return True
         return False
 
