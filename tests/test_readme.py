@@ -47,11 +47,14 @@ def test_every_python_snippet_runs() -> None:
 
 
 def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
-    """Each ``sh`` block of the README, run by bash exactly as printed (``set -e``), in a fresh
-    folder that has the repository's ``.venv``, ``examples``, ``Makefile``,
-    ``pyproject.toml``, ``uv.lock``, the pinned uv (``.uv``) and native sources (the install's inputs) and a copy of
-    ``scenarios`` (``generate.py`` rewrites it), so that every ``out/…`` the README names is
-    made by its own commands."""
+    """Each ``sh`` block of the README, run by bash exactly as printed (``set -e``), in a
+    fresh folder that has the repository's ``.venv``, ``examples``, ``Makefile``,
+    ``pyproject.toml``, ``uv.lock``, the pinned uv (``.uv``) and native sources (the
+    install's inputs) and a copy of ``scenarios`` (``generate.py`` rewrites it), so that
+    every ``out/…`` the README names is made by its own commands. About 100 s: they are the
+    README's own workflows (the paper run, the reactions study, a small study, the UR10e
+    calibration, a generated UR5 hit, the Panda runs and their re-derived placements), run
+    in sequence as a user would."""
     for name in (
         ".venv",
         ".uv",

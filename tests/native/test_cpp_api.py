@@ -102,7 +102,9 @@ def test_example_loop_names_a_bad_log(example: Path, tmp_path: Path) -> None:
 
 def test_a_plain_cmake_build_installs_a_package_the_example_finds(tmp_path: Path) -> None:
     """Without pip: the repository's CMakeLists builds and installs the C++ library alone
-    (headers, libsensorless, CMake package under a prefix), and the example runs on it."""
+    (headers, libsensorless, CMake package under a prefix), and the example runs on it.
+    About 80 s: the library is compiled from nothing, as a C++ user would (Pinocchio's
+    templates are instantiated in it)."""
     cmeel = subprocess.run(
         [sys.executable, "-m", "cmeel", "cmake"], check=True, capture_output=True, text=True
     ).stdout.strip()

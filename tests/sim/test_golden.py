@@ -174,8 +174,10 @@ def test_log_reproduced(case: Case) -> None:
             np.testing.assert_allclose(new, golden[key], rtol=1e-14, atol=1e-16, err_msg=key)
         elif name == "panda_link7" or label.endswith("(native)") or relaxed:
             # MuJoCo's own arithmetic changes in its last bits between releases (4.0.1 froze
-            # this file; 4.1.0 differs by 1 ulp after the contact), and numpy's and the C
-            # library's between CPUs (FLIP_COUNTS): equal to 1e-9, not bit for bit
+            # this file; on the locked 4.2.0 q̇ first differs at 1.12 s, just after the
+            # contact at 1.106 s; the native exp moves r from 5 ms), and numpy's and the C
+            # library's between CPUs (FLIP_COUNTS): equal to 1e-9, not bit for bit (measured
+            # on uv.lock's versions: the largest deviation is 9 % of this tolerance)
             np.testing.assert_allclose(new, golden[key], rtol=1e-9, atol=1e-12, err_msg=key)
         else:  # the RK4 plant is numpy alone: bit for bit on the CPU that froze it
             np.testing.assert_array_equal(new, golden[key], err_msg=key)

@@ -66,6 +66,8 @@ HELD_OUT = range(20, 40)  # encoder seeds not used to choose the gains (0–19 w
 
 @pytest.fixture(scope="module")
 def held_out() -> list[dict]:
+    """20 full runs of the paper's 20 s (the hybrid statistics need one period of s_d after
+    the switch): about 140 s of CPU, shared by the two tests below."""
     with ProcessPoolExecutor(max_workers=2) as pool:
         return list(pool.map(_seed_summary, HELD_OUT))
 
@@ -111,7 +113,8 @@ def test_switch_spread_is_the_encoders(held_out: list[dict], paper: Scenario) ->
     passes when the creep falls under one encoder count per dwell, so where the counts'
     edges lie (the seed) spreads the switch over 0.62 s, wider than the band (17 of these 20
     seeds are within it, the others at most 0.32 s off). With encoders twice as fine the
-    spread falls to about a third (measured 0.22 s; 0.14 s at four times)."""
+    spread falls to about a third (measured 0.22 s; 0.14 s at four times). About 30 s: 20
+    runs with the finer encoders, each only up to 6 s (the switch is at about 4.1 s)."""
     t_sw = [r["switch_s"] for r in held_out]
     spread = max(t_sw) - min(t_sw)
     finer = tuple(2 * c for c in paper.sensors.counts_per_turn)

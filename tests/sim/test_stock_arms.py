@@ -9,7 +9,6 @@ the humanoids, legged robots, hands and mobile bases are not serial arms with a 
 from __future__ import annotations
 
 import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -45,13 +44,6 @@ def _hit(rel: str) -> dict:
     return s
 
 
-@pytest.fixture(scope="module")
-def hits() -> dict[str, dict]:
-    with ProcessPoolExecutor(2) as pool:
-        out = pool.map(_hit, ARMS.values())
-    return dict(zip(ARMS, out, strict=True))
-
-
 @pytest.mark.parametrize("arm", ARMS)
 def test_mujoco_matches_pinocchio_on_the_stock_urdf(arm: str) -> None:
     from sensorless.core.pinocchio_model import PinocchioModel
@@ -67,8 +59,11 @@ def test_mujoco_matches_pinocchio_on_the_stock_urdf(arm: str) -> None:
 
 
 @pytest.mark.parametrize("arm", ARMS)
-def test_generated_hit_is_detected_within_5_ms(hits, arm: str) -> None:
-    s = hits[arm]
+def test_generated_hit_is_detected_within_5_ms(arm: str) -> None:
+    """Up to 35 s per arm: `scenario new` simulates the free move, its rescaling and each
+    hit it tries in MuJoCo, then the hit itself is run (one arm per test, so that the
+    workers share them)."""
+    s = _hit(ARMS[arm])
     assert s["true_link"] == s["placed_link"]  # the link the generator aimed at
     assert s["false_alarms"] == 0
     assert s["detection_delay_s"] is not None and 0.0 <= s["detection_delay_s"] <= 0.005
