@@ -24,7 +24,7 @@ $(UV):
 # venv first and the build uses it (no isolation, [tool.uv] in pyproject.toml): the extension
 # is then compiled against the very Pinocchio the venv runs.
 $(STAMP): $(UV) pyproject.toml uv.lock $(NATIVE)
-	@$(UV) lock --check --quiet --python $(PYTHON) 2> /dev/null || { \
+	@$(UV) lock --check --quiet --python $(PYTHON) || { \
 	  echo "uv.lock does not match pyproject.toml (a dependency edited without relocking?): run 'make lock'" >&2; \
 	  exit 1; }
 	$(UV) sync --quiet --locked --python $(PYTHON) --only-group build
