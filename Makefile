@@ -43,8 +43,8 @@ test-latest: $(UV) browser
 	$(UV) pip install --quiet --python $(LATEST)/bin/python --upgrade --group build
 	$(UV) pip install --quiet --python $(LATEST)/bin/python --upgrade --reinstall-package sensorless \
 	  --no-build-isolation -C build-dir=build/latest -e '.[all,test]'
-	$(LATEST)/bin/python -m pip list --format=freeze 2> /dev/null > $(LATEST)/versions.txt || \
-	  $(UV) pip freeze --python $(LATEST)/bin/python > $(LATEST)/versions.txt
+	$(UV) pip freeze --quiet --python $(LATEST)/bin/python > $(LATEST)/versions.txt
+	touch $(LATEST)/.installed
 	$(MAKE) check VENV=$(LATEST)
 
 demo: $(STAMP)

@@ -55,8 +55,9 @@ def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
     README's own workflows (the paper run, the reactions study, a small study, the UR10e
     calibration, a generated UR5 hit, the Panda runs and their re-derived placements), run
     in sequence as a user would."""
+    # .venv: the venv running this suite (`make test-latest` runs it in .venv-latest)
+    (tmp_path / ".venv").symlink_to(Path(sys.prefix))
     for name in (
-        ".venv",
         ".uv",
         "uv.lock",
         "examples",
