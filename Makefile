@@ -11,7 +11,8 @@ export UV_PYTHON_DOWNLOADS := never
 # the native core is compiled by the editable install: rebuild when it changes
 NATIVE := CMakeLists.txt $(wildcard native/src/*.cpp native/python/*.cpp native/include/sensorless/*.hpp native/cmake/*)
 EXTRAS := --extra all --extra test
-# 2 workers on this project's 2-core machines; `make test PYTEST_WORKERS=0` runs in one process
+# one worker per core (pytest-xdist); modules whose fixtures are expensive runs stay on one
+# worker (xdist_group); `make test PYTEST_WORKERS=0` runs in one process
 PYTEST_WORKERS ?= auto
 
 .PHONY: demo test check lint lock test-latest bench clean browser study-demo
@@ -64,7 +65,7 @@ check:
 	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
-	SENSORLESS_REQUIRE_BROWSER=1 $(VENV)/bin/python -m pytest -n $(PYTEST_WORKERS)
+	SENSORLESS_REQUIRE_BROWSER=1 $(VENV)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
 # out/bench.json: the native core's figures with their baselines (bench_native.py); then what
 # bounds the closed loops and the live monitor, part by part

@@ -21,9 +21,12 @@ from sensorless.robots import example_robot_data_urdf
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "native" / "examples" / "observer_loop"
 FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
-pytestmark = pytest.mark.skipif(
-    native.module() is None, reason=f"native core not built: {native.unavailable_reason()}"
-)
+pytestmark = [
+    pytest.mark.skipif(
+        native.module() is None, reason=f"native core not built: {native.unavailable_reason()}"
+    ),
+    pytest.mark.xdist_group("cpp_api"),  # the example is built once, on one worker
+]
 
 
 def cmake(*args: str) -> None:

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("cli_offline")
+
 EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
 DATA = EX / "data"
 CAL = [  # fold A of test_ur10e.py

@@ -17,6 +17,9 @@ import pytest
 
 from sensorless.core.reactions import REACTIONS
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("reactions_study")
+
 ROOT = Path(__file__).resolve().parents[2]
 
 

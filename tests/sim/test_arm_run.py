@@ -19,6 +19,9 @@ from sensorless.report.summary import summarize
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("arm_run")
+
 PANDA = Path(__file__).resolve().parents[2] / "scenarios" / "panda"
 LINKS = (4, 5, 6, 7)  # generate.py finds no fast, clean hit for links 1–3 in this motion
 THRESHOLD = 0.5  # N·m, detection.thresholds of every Panda scenario

@@ -17,6 +17,9 @@ from sensorless.report.summary import summarize
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("golden")
+
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden"
 CASES = {

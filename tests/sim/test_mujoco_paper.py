@@ -23,6 +23,9 @@ from sensorless.sim.scenario import PlantConfig, load_scenario
 
 from conftest import PAPER_SCENARIO
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("mujoco_paper")
+
 
 def _summary(kind: str) -> dict:
     paper = load_scenario(PAPER_SCENARIO)

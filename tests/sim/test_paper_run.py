@@ -19,6 +19,9 @@ from sensorless.sim.scenario import Scenario, load_scenario
 
 from conftest import PAPER_SCENARIO
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("paper_run")
+
 
 @pytest.fixture(scope="module")
 def summary(paper: Scenario) -> dict:

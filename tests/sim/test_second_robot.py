@@ -26,6 +26,9 @@ from sensorless.offline.robot import load_robot
 from sensorless.robots import example_robot_data_urdf
 from sensorless.sim.joint_logs import Motion, Pulse, simulate_log, write_log
 
+# its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
+pytestmark = pytest.mark.xdist_group("second_robot")
+
 N = 7
 LOCKED = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
 TRUE_FRICTION = JointFriction((0.5,) * N, (1.0,) * N, (0.0,) * N, 0.02, load=(0.08,) * N)
@@ -33,6 +36,7 @@ AMPLITUDE = (0.4, 0.3, 0.4, 0.3, 0.5, 0.4, 0.5)
 READY = Motion(
     (0, -0.785, 0, -2.356, 0, 1.571, 0.785), AMPLITUDE, (0.11, 0.13, 0.17, 0.19, 0.23, 0.29, 0.31)
 )
+
 READY_FAST = Motion(READY.center, AMPLITUDE, tuple(1.3 * f for f in READY.frequency))
 REACH = Motion(
     (0.5, 0.2, -0.3, -1.3, 0.3, 1.8, 0.3), AMPLITUDE, (0.07, 0.17, 0.13, 0.23, 0.19, 0.37, 0.29)
