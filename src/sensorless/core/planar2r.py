@@ -155,16 +155,23 @@ class Planar2R:
 
         ``tau`` ``(2,)`` [N·m] is the total generalized force (command plus contact).
         """
-        s2, c2 = math.sin(q[1]), math.cos(q[1])
-        s1, s12 = math.sin(q[0]), math.sin(q[0] + q[1])
+        return np.array(self.forward_dynamics_scalar(q[0], q[1], qd[0], qd[1], tau[0], tau[1]))
+
+    def forward_dynamics_scalar(
+        self, q1: float, q2: float, qd1: float, qd2: float, tau1: float, tau2: float
+    ) -> tuple[float, float]:
+        """:meth:`forward_dynamics` on scalars (rad, rad/s, N·m → rad/s²), the same
+        arithmetic: what an integrator calls several times per step."""
+        s2, c2 = math.sin(q2), math.cos(q2)
+        s1, s12 = math.sin(q1), math.sin(q1 + q2)
         h = self._b * s2
         m11 = self._a + 2.0 * self._b * c2
         m12 = self._delta + self._b * c2
         m22 = self._delta
-        b1 = tau[0] + h * (2.0 * qd[0] * qd[1] + qd[1] ** 2) - self._g1 * s1 - self._g2 * s12
-        b2 = tau[1] - h * qd[0] ** 2 - self._g2 * s12
+        b1 = tau1 + h * (2.0 * qd1 * qd2 + qd2**2) - self._g1 * s1 - self._g2 * s12
+        b2 = tau2 - h * qd1**2 - self._g2 * s12
         det = m11 * m22 - m12 * m12
-        return np.array([(m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det])
+        return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
     def kinetic_energy(self, q: FloatArray, qd: FloatArray) -> float:
         """``½ q̇ᵀ M q̇`` [J]."""

@@ -50,10 +50,11 @@ class ContactState:
 
 
 NO_CONTACT_POINT = np.array([math.nan, math.nan])
+Pair = FloatArray | tuple[float, float]  # (2,): a joint vector, as an array or two floats
 
 
 def _scan(
-    model: Planar2R, obstacles: tuple[CircleObstacle, ...], q: FloatArray, qd: FloatArray
+    model: Planar2R, obstacles: tuple[CircleObstacle, ...], q: Pair, qd: Pair
 ) -> tuple[float, float, int, float, tuple[float, int, float, float, float, float, float]]:
     """Scalar core shared by the plant's right-hand side and the logged contact state."""
     l1, l2 = model.link_lengths
@@ -101,7 +102,7 @@ def _scan(
 
 
 def contact_torque(
-    model: Planar2R, obstacles: tuple[CircleObstacle, ...], q: FloatArray, qd: FloatArray
+    model: Planar2R, obstacles: tuple[CircleObstacle, ...], q: Pair, qd: Pair
 ) -> tuple[float, float]:
     """Joint torque ``τ_c`` [N·m] of all contacts at ``q`` (2,) [rad], ``qd`` (2,) [rad/s]."""
     tau1, tau2, _, _, _ = _scan(model, obstacles, q, qd)

@@ -133,10 +133,13 @@ class Planar2RPlant:
         return self._qd.copy()
 
     def _rhs(
-        self, q: FloatArray, qd: FloatArray, tau: FloatArray
-    ) -> tuple[FloatArray, float, float]:
-        t1, t2 = contact_torque(self.model, self.obstacles, q, qd)
-        return self.model.forward_dynamics(q, qd, np.array([tau[0] + t1, tau[1] + t2])), t1, t2
+        self, q1: float, q2: float, v1: float, v2: float, tau1: float, tau2: float
+    ) -> tuple[float, float, float, float]:
+        """Accelerations (2 floats) [rad/s²] and contact torque (2 floats) [N·m] at one
+        state: scalars, as the RK4 stages below call it eight times per control period."""
+        t1, t2 = contact_torque(self.model, self.obstacles, (q1, q2), (v1, v2))
+        a1, a2 = self.model.forward_dynamics_scalar(q1, q2, v1, v2, tau1 + t1, tau2 + t2)
+        return a1, a2, t1, t2
 
     def step(self, tau: FloatArray, duration: float) -> None:
         """Advance ``duration`` [s] under constant torque ``tau`` (2,) [N·m] with RK4 steps
@@ -162,20 +165,26 @@ class Planar2RPlant:
     def _rk4(
         self, q: FloatArray, qd: FloatArray, tau: FloatArray, h: float, substeps: int
     ) -> tuple[FloatArray, FloatArray, float, float]:
+        # per joint in scalars: the arithmetic of the (2,) vector form, without its arrays
+        x1, x2, v1, v2 = float(q[0]), float(q[1]), float(qd[0]), float(qd[1])
+        f1, f2 = float(tau[0]), float(tau[1])
         c1 = c2 = 0.0
+        hh, h6 = 0.5 * h, h / 6.0
         for _ in range(substeps):
-            a1, u1, w1 = self._rhs(q, qd, tau)
-            q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
-            a2, u2, w2 = self._rhs(q2, v2, tau)
-            q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2
-            a3, u3, w3 = self._rhs(q3, v3, tau)
-            q4, v4 = q + h * v3, qd + h * a3
-            a4, u4, w4 = self._rhs(q4, v4, tau)
-            q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
-            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            a1, b1, u1, w1 = self._rhs(x1, x2, v1, v2, f1, f2)
+            y1, y2, s1, s2 = x1 + hh * v1, x2 + hh * v2, v1 + hh * a1, v2 + hh * b1
+            a2, b2, u2, w2 = self._rhs(y1, y2, s1, s2, f1, f2)
+            z1, z2, r1, r2 = x1 + hh * s1, x2 + hh * s2, v1 + hh * a2, v2 + hh * b2
+            a3, b3, u3, w3 = self._rhs(z1, z2, r1, r2, f1, f2)
+            e1, e2, p1, p2 = x1 + h * r1, x2 + h * r2, v1 + h * a3, v2 + h * b3
+            a4, b4, u4, w4 = self._rhs(e1, e2, p1, p2, f1, f2)
+            x1 = x1 + h6 * (v1 + 2.0 * s1 + 2.0 * r1 + p1)
+            x2 = x2 + h6 * (v2 + 2.0 * s2 + 2.0 * r2 + p2)
+            v1 = v1 + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            v2 = v2 + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
             c1 += (u1 + 2.0 * u2 + 2.0 * u3 + u4) / 6.0
             c2 += (w1 + 2.0 * w2 + 2.0 * w3 + w4) / 6.0
-        return q, qd, c1, c2
+        return np.array([x1, x2]), np.array([v1, v2]), c1, c2
 
     def contact(self) -> ContactState:
         """Contact state at the current plant state (planar terms)."""
