@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -72,13 +73,17 @@ def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
     shutil.copytree(ROOT / "scenarios", tmp_path / "scenarios")
     blocks = _blocks("sh")
     assert len(blocks) >= 4
+    # a user's shell, not this make's: `make test-latest` passes VENV=.venv-latest to its
+    # sub-make, and MAKEFLAGS would hand it on to the README's `make demo`
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
     for block in blocks:
         script = "\n".join(
             ln for ln in block.splitlines() if ln.split("#")[0].strip() not in SKIPPED
         )
         proc = subprocess.run(
-            ["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True, check=False
-        )
+            ["bash", "-e", "-c", script],
+            cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+        )  # fmt: skip
         assert proc.returncode == 0, f"{script}\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
         assert "warning:" not in proc.stderr, proc.stderr
     out = tmp_path / "out"
