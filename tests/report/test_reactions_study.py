@@ -92,7 +92,8 @@ def test_the_papers_hybrid_keeps_the_slow_contact_and_regulates_f(rows) -> None:
 
 
 def test_every_strategy_stays_finite_and_within_effort_limits_over_100_random_hits() -> None:
-    """About 50 s: 100 MuJoCo Panda runs (20 bases × 5 hits), every reaction drawn."""
+    """About 50 s alone: 100 MuJoCo Panda runs (20 bases × 5 hits, two processes), every
+    reaction drawn."""
     from collections import Counter
 
     from sensorless.report.reactions import randomized_hits

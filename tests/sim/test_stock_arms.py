@@ -60,9 +60,9 @@ def test_mujoco_matches_pinocchio_on_the_stock_urdf(arm: str) -> None:
 
 @pytest.mark.parametrize("arm", ARMS)
 def test_generated_hit_is_detected_within_5_ms(arm: str) -> None:
-    """Up to 35 s per arm: `scenario new` simulates the free move, its rescaling and each
-    hit it tries in MuJoCo, then the hit itself is run (one arm per test, so that the
-    workers share them)."""
+    """Up to about 30 s per arm alone (so101; more beside another worker): `scenario new`
+    simulates the free move, its rescaling and each hit it tries in MuJoCo, then the hit
+    itself is run (one arm per test, so that the workers share them)."""
     s = _hit(ARMS[arm])
     assert s["true_link"] == s["placed_link"]  # the link the generator aimed at
     assert s["false_alarms"] == 0
