@@ -104,11 +104,6 @@ class Planar2R:
         m12 = self._delta + self._b * c2
         return np.array([[self._a + 2.0 * self._b * c2, m12], [m12, self._delta]])
 
-    def dM_dq2(self, q: FloatArray) -> FloatArray:
-        """``∂M/∂q2`` ``(2, 2)`` [kg·m²/rad]; ``∂M/∂q1 = 0``."""
-        s2 = math.sin(q[1])
-        return -self._b * s2 * np.array([[2.0, 1.0], [1.0, 0.0]])
-
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis/centrifugal matrix ``(2, 2)`` [kg·m²/s], Christoffel symbols of ``M``."""
         h = self._b * math.sin(q[1])

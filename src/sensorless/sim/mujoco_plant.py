@@ -328,14 +328,6 @@ class MujocoPlant:
             )
         return out
 
-    def obstacle_displacement(self, k: int) -> FloatArray:
-        """Displacement ``(3,)`` [m] of obstacle ``k`` from its rest position (0 if fixed)."""
-        body = self.model.body(self._obstacle_bodies[k])
-        if body.jntnum[0] == 0:
-            return np.zeros(3)
-        a = int(self.model.jnt_qposadr[body.jntadr[0]])
-        return self.data.qpos[a : a + 3].copy()
-
     def step(self, tau: FloatArray, duration: float) -> None:
         """Advance ``duration`` [s] (a whole number of MuJoCo steps) under constant robot
         joint torque ``tau`` (n,) [N·m]. After the call, :attr:`tau_c_last_step` is the mean
