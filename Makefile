@@ -65,7 +65,7 @@ check:
 	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
-	SENSORLESS_REQUIRE_BROWSER=1 $(VENV)/bin/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
+	SENSORLESS_REQUIRE_BROWSER=1 $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
 # out/bench.json: the native core's figures with their baselines (bench_native.py); then what
 # bounds the closed loops and the live monitor, part by part

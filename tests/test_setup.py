@@ -43,8 +43,7 @@ def test_the_lock_pins_every_requirement_and_its_dependencies() -> None:
             assert _name(req) in locked, f"{where}: {req} is not in uv.lock (run make lock)"
     # transitively: every dependency of a locked package is locked too, with a version
     for package in locked.values():
-        if package["name"] != "sensorless":
-            assert "version" in package, package["name"]
+        assert "version" in package, package["name"]
         for dep in package.get("dependencies", []):
             assert dep["name"] in locked, f"{package['name']} needs {dep['name']}"
 
@@ -54,4 +53,4 @@ def test_the_package_metadata_pins_no_user() -> None:
     for where, reqs in _requirements().items():
         if where.startswith(("dependencies", "optional-dependencies")):
             for req in reqs:
-                assert "==" not in req and "===" not in req, f"{where}: {req}"
+                assert "==" not in req, f"{where}: {req}"
