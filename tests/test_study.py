@@ -3,7 +3,9 @@ after a kill with no duplicate or lost row, every bad study file refused by key.
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -57,13 +59,108 @@ def test_runs_are_seeded_by_index_alone_and_rows_hold_params_and_summary(tmp_pat
     assert max(reflex) < min(stop)  # what the study is for: the rows carry the physics
 
 
-def test_a_failed_run_is_a_row_with_its_error(tmp_path) -> None:
-    body = '[grid]\n"simulation.duration" = [2.0, 1.5004]\n'
+HIT_BASE = ROOT / "studies" / "panda" / "base.toml"
+
+
+def write_hit(tmp: Path, body: str, allow: str = "") -> Path:
+    """A study of the Panda base with a ``[hit]``, 0.3 s long; ``allow``: a study line."""
+    base = HIT_BASE.read_text().replace("after = 0.2 ", "after = 0.05")
+    (tmp / "base.toml").write_text(base, encoding="utf-8")
+    path = tmp / "study.toml"
+    path.write_text(f'[study]\nname = "t"\nbase = "base.toml"\n{allow}\n' + body)
+    return path
+
+
+UNREACHABLE = '[grid]\n"hit.speed" = [0.3, 5.0]\n'  # 5 m/s needs a move under 0.5 s
+
+
+def test_a_failed_run_is_a_row_with_its_error_and_the_study_exits_non_zero(tmp_path) -> None:
+    """What only a run can find (here a hit the arm cannot reach at 5 m/s) is an error row;
+    the command says how many failed and why, and exits 2 unless allow_failed tolerates it."""
     out = tmp_path / "out"
-    execute(load_study(write(tmp_path, body)), out, workers=1, progress=False)
+    execute(load_study(write_hit(tmp_path, UNREACHABLE)), out, workers=1, progress=False)
     ok, bad = table(out)
     assert ok["error"] is None
-    assert "whole number of control_period" in bad["error"]
+    assert "hit.speed = 5.0 m/s needs a move time" in bad["error"]
+    proc = cli(str(tmp_path / "study.toml"), "--out", str(tmp_path / "cli"), "--workers", "1")
+    assert proc.returncode == 2, proc.stderr
+    assert re.search(r"error: study: 1 of 2 runs failed \(50\.0%.*1 × ConfigError: hit\.speed"
+                     r" \(run 1\)", proc.stderr), proc.stderr  # fmt: skip
+    assert (tmp_path / "cli" / "results.parquet").is_file()  # the rows are kept
+    write_hit(tmp_path, UNREACHABLE, "allow_failed = 0.5")
+    proc = cli(str(tmp_path / "study.toml"), "--out", str(tmp_path / "allowed"), "--workers", "1")
+    assert proc.returncode == 0 and "warning: study: 1 of 2 runs failed" in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ('[grid]\n"simulation.durration" = [1.0]\n', r"2 of 2 runs|unknown key simulation\.dur"),
+        ('[grid]\n"sensors.sed" = [1, 2]\n', r"unknown key sensors\.sed"),
+        ('[grid]\n"simulation.duration" = ["one second"]\n', r"simulation\.duration must be a n"),
+        ('[grid]\n"simulation" = [1.0]\n', r"'simulation' names a table of the scenario"),
+        ('[grid]\n"observer.K" = [[1.0, 1.0], [1.0, 1.0, 1.0]]\n', r"1 of 2 runs cannot be built"),
+        ('[grid]\n"simulation.duration" = [2.0, 1.5004]\n', r"whole number of plant\.step|period"),
+    ],
+)
+def test_a_study_no_run_of_which_can_be_built_is_refused_before_any_run(
+    tmp_path, body: str, message: str
+) -> None:
+    path = tmp_path / "study.toml"
+    path.write_text(
+        f'[study]\nname = "t"\nbase = "{ROOT / "scenarios" / "paper_2r.toml"}"\n' + body
+    )
+    with pytest.raises(ConfigError, match=message):
+        load_study(path)
+    proc = cli(str(path), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and "error:" in proc.stderr, proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_base_scenario_that_does_not_validate_is_refused(tmp_path) -> None:
+    base = (ROOT / "scenarios" / "paper_2r.toml").read_text()
+    (tmp_path / "b.toml").write_text(
+        base.replace("[plant]", "[plant]\nviscous_friction = [-1.0, 0.0]")
+    )
+    path = tmp_path / "study.toml"
+    path.write_text('[study]\nname = "t"\nbase = "b.toml"\n[grid]\n"sensors.seed" = [1]\n')
+    with pytest.raises(ConfigError, match=r"study\.base .*plant\.viscous_friction"):
+        load_study(path)
+
+
+def test_a_folder_of_another_study_is_refused_naming_the_difference(tmp_path) -> None:
+    study = load_study(write(tmp_path, GRID))
+    out = tmp_path / "out"
+    execute(study, out, workers=1, progress=False)
+    assert json.loads((out / "study.json").read_text())["runs"] == 2
+    other = load_study(write(tmp_path, GRID.replace('"stop2", ', "")))  # half the runs
+    with pytest.raises(ConfigError, match=r"made by another study \(the study file differs: gri"):
+        execute(other, out, workers=1, progress=False)
+    reseeded = write(tmp_path, GRID).read_text().replace("seed = 4", "seed = 5")
+    (tmp_path / "study.toml").write_text(reseeded)
+    with pytest.raises(ConfigError, match=r"study\.seed = 5 here, 4 there"):
+        execute(load_study(tmp_path / "study.toml"), out, workers=1, progress=False)
+    assert len(table(out)) == 2  # untouched
+
+
+def test_a_damaged_run_file_is_run_again_and_a_foreign_one_refused(tmp_path) -> None:
+    study = load_study(write(tmp_path, GRID))
+    out = tmp_path / "out"
+    execute(study, out, workers=1, progress=False)
+    before = table(out)
+    (out / "runs" / "000001.json").write_text("")
+    execute(study, out, workers=1, progress=False)
+    assert table(out) == before
+    (out / "runs" / "000007.json").write_text(json.dumps({"run": 7}))
+    with pytest.raises(ConfigError, match=r"000007\.json is not a run of this study"):
+        execute(study, out, workers=1, progress=False)
+
+
+def test_an_unreachable_scheduler_is_named_and_leaves_no_folder(tmp_path) -> None:
+    proc = cli(str(write(tmp_path, GRID)), "--out", str(tmp_path / "o"), "--scheduler",
+               f"tcp://127.0.0.1:{_free_port()}")  # fmt: skip
+    assert proc.returncode == 2 and "--scheduler tcp://127.0.0.1" in proc.stderr, proc.stderr
+    assert "cannot connect" in proc.stderr and not (tmp_path / "o").exists()
 
 
 def test_a_killed_study_resumes_with_no_duplicate_or_lost_row(tmp_path) -> None:
@@ -94,7 +191,7 @@ def test_a_killed_study_resumes_with_no_duplicate_or_lost_row(tmp_path) -> None:
 @pytest.mark.parametrize(
     ("body", "message"),
     [
-        ('[grid]\n"observer.Kx" = [1.0]\n', None),
+        ('[grid]\n"observer.Kx" = [1.0]\n', r"unknown key observer\.Kx"),
         ('[grid]\n"nosuch.key" = [1.0]\n', r"table 'nosuch' is not in the base scenario"),
         ('[grid]\n"obstacles.3.stiffness" = [1.0]\n', r"obstacles.3 is not in the base"),
         ('[grid]\n"observer.K" = []\n', r"grid.observer.K must be a non-empty list"),
@@ -106,6 +203,26 @@ def test_a_killed_study_resumes_with_no_duplicate_or_lost_row(tmp_path) -> None:
         (
             '[random]\n"obstacles.0.mass" = { dist = "loguniform", low = 0, high = 1 }\n',
             r"loguniform needs 0 < low < high",
+        ),
+        (
+            '[random]\n"obstacles.0.mass" = { dist = "uniform", low = 2, high = 1 }\n',
+            r"random.obstacles.0.mass: dist = 'uniform' needs low < high, got low = 2",
+        ),
+        (
+            '[random]\n"obstacles.0.mass" = { dist = "normal", mean = 1, std = -5 }\n',
+            r"random.obstacles.0.mass.std must be >= 0, got -5",
+        ),
+        (
+            '[random]\n"obstacles.0.mass" = { dist = "uniform", low = "a", high = "b" }\n',
+            r"random.obstacles.0.mass.low must be a finite number, got 'a'",
+        ),
+        (
+            '[random]\n"sensors.seed" = { dist = "integers", low = 0.5, high = 4 }\n',
+            r"random.sensors.seed.low must be an integer",
+        ),
+        (
+            '[random]\n"obstacles.0.mass" = { dist = "uniform", lo = 1, high = 2 }\n',
+            r"unknown key random.obstacles.0.mass.lo",
         ),
         ("[other]\n", r"unknown table \[other\]"),
         (
@@ -124,11 +241,6 @@ def test_a_killed_study_resumes_with_no_duplicate_or_lost_row(tmp_path) -> None:
 )
 def test_bad_study_files_are_refused_by_key(tmp_path, body: str, message: str | None) -> None:
     path = write(tmp_path, body)
-    if message is None:  # a new key in an existing table is the scenario's to refuse
-        out = tmp_path / "out"
-        execute(load_study(path), out, workers=1, progress=False)
-        assert "unknown key observer.Kx" in table(out)[0]["error"]
-        return
     with pytest.raises(ConfigError, match=message):
         load_study(path)
 

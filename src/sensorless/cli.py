@@ -358,7 +358,7 @@ def _margin(text: str) -> float | str:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from sensorless.study import execute, load_study, missing, report
+    from sensorless.study import check_folder, execute, failures, load_study, report
 
     study = load_study(args.study)
     out = Path(args.out)
@@ -366,17 +366,33 @@ def _study(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {out} is a file: give a folder (it holds the runs)")
     if out.is_dir() and any(out.iterdir()) and not (out / "runs").is_dir():
         raise ConfigError(f"--out {out} holds other files: give a new folder or a study's own")
-    todo = len(missing(study, out)) if out.is_dir() else study.size
-    print(f"study {study.name}: {study.size} runs, {todo} to run")
     if args.scheduler is not None and args.workers is not None:
         raise ConfigError("--workers and --scheduler: give one (a cluster has its own workers)")
+    todo = len(check_folder(study, out))
+    print(f"study {study.name}: {study.size} runs, {todo} to run")
     t0 = time.perf_counter()
     path = execute(study, out, args.workers, scheduler=args.scheduler)
     wall = time.perf_counter() - t0
     print(f"wrote {path} ({todo} runs in {wall:.1f} s, {todo / wall:.2f} runs/s)" if todo
           else f"wrote {path}")  # fmt: skip
     print(f"wrote {report(study, out)}")
-    return 0
+    total, failed, by = failures(out)
+    if not failed:
+        return 0
+    reasons = "; ".join(
+        f"{len(runs)} × {reason} (run {runs[0]})"
+        for reason, runs in sorted(by.items(), key=lambda kv: -len(kv[1]))[:3]
+    )
+    more = f"; and {len(by) - 3} other reason(s)" if len(by) > 3 else ""
+    share = failed / total
+    tolerated = share <= study.allow_failed
+    print(
+        f"sensorless: {'warning' if tolerated else 'error'}: study: {failed} of {total} runs"
+        f" failed ({share:.1%}; study.allow_failed = {study.allow_failed:g}): {reasons}{more};"
+        f" their error rows are in {path.name}",
+        file=sys.stderr,
+    )
+    return 0 if tolerated else 2
 
 
 def _scenario_new(args: argparse.Namespace) -> int:

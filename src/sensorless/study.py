@@ -32,18 +32,27 @@ the study runs, and at its end) gathers them, one row per run: the run index, ev
 key, every summary key that is a scalar or a list of numbers, and ``error`` (a failed or
 diverged run is a row with its error, never a lost study). After a kill, the same command
 runs only what is missing.
+
+A study is checked whole before any run starts: every run's scenario document must validate
+(a typo in a key, a value of the wrong type, a per-joint list of the wrong length is refused
+with the runs it breaks), and every distribution must be one that can be drawn. What only a run
+can find out (a drawn hit the arm cannot reach, a diverged simulation) is an error row; the
+command then exits non-zero, saying how many failed and why, unless ``study.allow_failed``
+(a share of the runs, default 0) tolerates them. ``DIR/study.json`` records what made the
+folder — the study and its base scenario, parsed, with their SHA-256 —, and a resume with
+anything else is refused, naming the first key that differs.
 """
 
 from __future__ import annotations
 
 import copy
+import hashlib
 import itertools
 import json
 import math
 import os
 import sys
 import time
-import tomllib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -52,7 +61,8 @@ from typing import Any
 
 import numpy as np
 
-from sensorless.config import ConfigError
+from sensorless import __version__
+from sensorless.config import ConfigError, read_toml
 from sensorless.report.study import AnalysisConfig, analysis_config
 
 NEEDS = {
@@ -62,6 +72,7 @@ NEEDS = {
     "integers": ("low", "high"),
     "choice": ("values",),
 }  # what each distribution table must give
+MANIFEST = "study.json"  # what made a study folder (module docstring)
 DISTRIBUTIONS = tuple(NEEDS)
 GATHER_EVERY = 30.0  # s: results.parquet is rewritten (whole) this often while a study runs
 
@@ -79,6 +90,10 @@ class Study:
     grid: dict[str, list[Any]]
     random: dict[str, dict[str, Any]]
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    allow_failed: float = 0.0
+    """The share of runs that may fail (an error row) with the study still a success."""
+    source: dict[str, Any] = field(default_factory=dict, compare=False)
+    """The parsed study file, as :data:`MANIFEST` records it."""
 
     @property
     def size(self) -> int:
@@ -125,7 +140,7 @@ def draw(rng: np.random.Generator, spec: dict[str, Any]) -> Any:
 
 def set_key(doc: dict[str, Any], key: str, value: Any) -> None:
     """Set dotted ``key`` (``table.key`` or ``obstacles.<i>.key``) in ``doc``; ``ConfigError``
-    naming it if the path does not exist in the base scenario."""
+    naming it if the path does not exist in the base scenario, or if it names a table."""
     parts = key.split(".")
     node: Any = doc
     for i, part in enumerate(parts[:-1]):
@@ -143,25 +158,81 @@ def set_key(doc: dict[str, Any], key: str, value: Any) -> None:
             )
     if not isinstance(node, dict):
         raise ConfigError(f"study key {key!r} does not name a scenario key")
+    old = node.get(parts[-1])
+    if isinstance(old, dict) and not isinstance(value, dict):
+        raise ConfigError(
+            f"study key {key!r} names a table of the scenario, not a key: give table.key"
+            f" (e.g. {key}.{next(iter(old), 'key')})"
+        )
+    tables = isinstance(old, list) and old and all(isinstance(o, dict) for o in old)
+    if tables and not (isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+        raise ConfigError(f"study key {key!r} names an array of tables: give {key}.<i>.key")
     node[parts[-1]] = value
 
 
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def check_distribution(key: str, spec: Any) -> None:
+    """A ``[random]`` entry that can be drawn: known ``dist``, its numbers, ``low < high``,
+    ``std >= 0``, no other key; ``ConfigError`` naming ``random.<key>.<field>``."""
+    where = f"random.{key}"
+    if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
+        got = spec.get("dist") if isinstance(spec, dict) else spec
+        raise ConfigError(f"{where}.dist must be one of {DISTRIBUTIONS}, got {got!r}")
+    dist = spec["dist"]
+    extra = sorted(set(spec) - {"dist", "size", *NEEDS[dist]})
+    if extra:
+        raise ConfigError(
+            f"unknown key {where}.{extra[0]} for dist = {dist!r} (allowed: dist, size,"
+            f" {', '.join(NEEDS[dist])})"
+        )
+    for needed in NEEDS[dist]:
+        if needed not in spec:
+            raise ConfigError(f"{where}.{needed} is missing for dist = {dist!r}")
+    if dist == "choice":
+        values = spec["values"]
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}.values must be a non-empty list, got {values!r}")
+    else:
+        for name in NEEDS[dist]:
+            value = spec[name]
+            integer = dist == "integers"
+            if not _finite(value) or (integer and not isinstance(value, int)):
+                kind = "an integer" if integer else "a finite number"
+                raise ConfigError(f"{where}.{name} must be {kind}, got {value!r}")
+        if dist in ("uniform", "loguniform", "integers") and not spec["low"] < spec["high"]:
+            high = "high (exclusive)" if dist == "integers" else "high"
+            raise ConfigError(
+                f"{where}: dist = {dist!r} needs low < {high}, got low = {spec['low']!r},"
+                f" high = {spec['high']!r}"
+            )
+        if dist == "loguniform" and not spec["low"] > 0:
+            raise ConfigError(f"{where}: loguniform needs 0 < low < high, got low = {spec['low']}")
+        if dist == "normal" and not spec["std"] >= 0:
+            raise ConfigError(f"{where}.std must be >= 0, got {spec['std']!r}")
+    size = spec.get("size", 1)
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+        raise ConfigError(f"{where}.size must be an integer >= 1, got {size!r}")
+
+
 def load_study(path: str | Path) -> Study:
-    """Read and validate a study file; errors name the key."""
+    """Read and validate a study file, and every run's scenario document; errors name the
+    key (and, for a document, the runs it breaks) before any run starts."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not TOML: {exc}") from None
+    data = read_toml(path)
     unknown = sorted(set(data) - {"study", "grid", "random", "analysis"})
     if unknown:
         raise ConfigError(f"unknown table [{unknown[0]}] (allowed: study, grid, random, analysis)")
     st = data.get("study")
     if not isinstance(st, dict):
         raise ConfigError("[study] is missing")
-    extra = sorted(set(st) - {"name", "base", "seed", "runs"})
+    extra = sorted(set(st) - {"name", "base", "seed", "runs", "allow_failed"})
     if extra:
-        raise ConfigError(f"unknown key study.{extra[0]} (allowed: name, base, seed, runs)")
+        raise ConfigError(
+            f"unknown key study.{extra[0]} (allowed: name, base, seed, runs, allow_failed)"
+        )
     name = st.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"study.name must be a non-empty string, got {name!r}")
@@ -175,36 +246,155 @@ def load_study(path: str | Path) -> Study:
             raise ConfigError(
                 f"study.{key} must be an integer >= {0 if key == 'seed' else 1}, got {value!r}"
             )
+    allow = st.get("allow_failed", 0.0)
+    if not _finite(allow) or not 0 <= allow < 1:
+        raise ConfigError(
+            f"study.allow_failed must be a share of the runs in [0, 1), got {allow!r}"
+        )
     base_rel = st.get("base")
     if not isinstance(base_rel, str):
         raise ConfigError("study.base must be the path of a scenario file")
     base_path = (path.parent / base_rel).resolve()
     if not base_path.is_file():
         raise ConfigError(f"study.base: no file {base_path}")
-    base = tomllib.loads(base_path.read_text(encoding="utf-8"))
+    base = read_toml(base_path)
     grid = data.get("grid", {})
+    random = data.get("random", {})
+    for table, value in (("grid", grid), ("random", random)):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{table} must be a table of dotted scenario keys, got {value!r}")
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise ConfigError(f"grid.{key} must be a non-empty list of values")
-    random = data.get("random", {})
     for key, spec in random.items():
-        if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
-            raise ConfigError(f"random.{key}.dist must be one of {DISTRIBUTIONS}")
-        need = NEEDS[spec["dist"]]
-        for needed in need:
-            if needed not in spec:
-                raise ConfigError(f"random.{key}.{needed} is missing for dist = {spec['dist']!r}")
-        if spec["dist"] == "loguniform" and not 0 < spec["low"] < spec["high"]:
-            raise ConfigError(f"random.{key}: loguniform needs 0 < low < high")
-        size = spec.get("size", 1)
-        if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-            raise ConfigError(f"random.{key}.size must be an integer >= 1, got {size!r}")
+        check_distribution(key, spec)
+    both = sorted(set(grid) & set(random))
+    if both:
+        raise ConfigError(f"{both[0]} is in [grid] and in [random]: vary it in one")
     analysis = analysis_config(data.get("analysis", {}), [*grid, *random])  # names analysis.*
     study = Study(name, path, base, base_path.parent, int(st.get("seed", 0)),
-                  int(st.get("runs", 1)) if random else 1, grid, random, analysis)  # fmt: skip
+                  int(st.get("runs", 1)) if random else 1, grid, random, analysis,
+                  float(allow), {"study": data, "base": base})  # fmt: skip
     for key in [*grid, *random]:  # every key names something in the base scenario
-        set_key(copy.deepcopy(base), key, 0)
+        set_key(copy.deepcopy(base), key, 0 if key in random else grid[key][0])
+    check_runs(study)
     return study
+
+
+def check_runs(study: Study) -> None:
+    """Every run's scenario document must validate (the tables, not the hit placement nor
+    the run: those are the run's to find); ``ConfigError`` naming the first reason, how many
+    runs it breaks and the varied keys it names, so that nothing runs of a study that cannot."""
+    from sensorless.sim.scenario import scenario_from_dict
+
+    try:
+        scenario_from_dict(study.base, study.base_dir, place_hit=False)
+    except ConfigError as exc:
+        raise ConfigError(f"study.base {study.base_dir}: {exc}") from None
+    broken: dict[str, list[int]] = {}
+    for index in range(study.size):
+        try:
+            scenario_from_dict(study.document(index), study.base_dir, place_hit=False)
+        except ConfigError as exc:
+            broken.setdefault(str(exc), []).append(index)
+    if not broken:
+        return
+    reason, runs = max(broken.items(), key=lambda kv: len(kv[1]))
+    failing = sum(len(v) for v in broken.values())
+    params = study.parameters(runs[0])
+    named = [k for k in params if k in reason or k.rsplit(".", 1)[-1] in reason] or list(params)
+    values = ", ".join(f"{k} = {params[k]!r}" for k in named)
+    raise ConfigError(
+        f"{failing} of {study.size} runs cannot be built, so none was run; {len(runs)} of them"
+        f" (first: run {runs[0]}, {values}): {reason}"
+        + (f"; and {len(broken) - 1} other reason(s)" if len(broken) > 1 else "")
+    )
+
+
+def _digest(doc: Any) -> str:
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def manifest(study: Study) -> dict[str, Any]:
+    """What :data:`MANIFEST` records of a study: its file and base scenario, parsed, and
+    their SHA-256 (of sorted JSON: a comment or a reordering is no change)."""
+    return {
+        "name": study.name,
+        "runs": study.size,
+        "study_sha256": _digest(study.source["study"]),
+        "base_sha256": _digest(study.source["base"]),
+        "study": study.source["study"],
+        "base": study.source["base"],
+        "sensorless": __version__,
+    }
+
+
+def _first_difference(here: Any, there: Any, where: str = "") -> str:
+    """The first dotted key whose value differs between two parsed documents."""
+    if isinstance(here, dict) and isinstance(there, dict):
+        for key in sorted(set(here) | set(there), key=str):
+            sub = f"{where}.{key}" if where else str(key)
+            if key not in here or key not in there:
+                return f"{sub} is {'absent' if key not in here else repr(here[key])} here and" \
+                    f" {'absent' if key not in there else repr(there[key])} there"  # fmt: skip
+            if _digest(here[key]) != _digest(there[key]):
+                return _first_difference(here[key], there[key], sub)
+    return f"{where or 'the document'} = {here!r} here, {there!r} there"
+
+
+def check_folder(study: Study, out: Path) -> list[int]:
+    """Check a study folder before running into it; the runs to (re)do.
+
+    A folder with runs must have been made by this very study (:data:`MANIFEST`); every run
+    file must be one of its runs, with its parameters. A run file that is not a run record
+    (emptied, cut short) is run again. ``ConfigError`` naming the difference otherwise."""
+    if not out.is_dir():
+        return list(range(study.size))
+    record = out / MANIFEST
+    files = sorted((out / "runs").glob("*.json")) if (out / "runs").is_dir() else []
+    if not record.is_file():
+        if files:
+            raise ConfigError(
+                f"--out {out}: holds runs/ but no {MANIFEST}, so which study made its runs is"
+                " unknown: give a new folder"
+            )
+        return list(range(study.size))
+    try:
+        made = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(
+            f"--out {out}: {MANIFEST} is damaged ({exc}): give a new folder"
+        ) from None
+    mine = manifest(study)
+    for part, label in (("study", "the study file"), ("base", "the base scenario")):
+        if not isinstance(made, dict) or made.get(f"{part}_sha256") != mine[f"{part}_sha256"]:
+            there = made.get(part) if isinstance(made, dict) else None
+            raise ConfigError(
+                f"--out {out}: was made by another study ({label} differs:"
+                f" {_first_difference(mine[part], there)}): give a new folder, or the study"
+                " that made it"
+            )
+    todo = set(range(study.size))
+    for p in files:
+        try:
+            row = json.loads(p.read_text(encoding="utf-8"))
+            index = int(row["run"])
+        except (OSError, ValueError, KeyError, TypeError):
+            print(f"sensorless: warning: {p}: not a run record (emptied or cut short): it is"
+                  " run again", file=sys.stderr)  # fmt: skip
+            continue
+        if p.stem != f"{index:06d}" or index not in todo:
+            raise ConfigError(
+                f"--out {out}: {p.name} is not a run of this study ({study.size} runs)"
+            )
+        expected = {f"param.{k}": v for k, v in study.parameters(index).items()}
+        if {k: row.get(k) for k in expected} != expected:
+            raise ConfigError(
+                f"--out {out}: {p.name} holds other parameters than run {index} of this study:"
+                " give a new folder"
+            )
+        todo.discard(index)
+    return sorted(todo)
 
 
 def run_one(study: Study, index: int) -> dict[str, Any]:
@@ -251,15 +441,21 @@ def _task(args: tuple[Study, int]) -> dict[str, Any]:
 
 
 def missing(study: Study, out: Path) -> list[int]:
-    """Runs of ``study`` without a result file in ``out/runs``."""
-    done = {int(p.stem) for p in (out / "runs").glob("*.json") if p.stem.isdigit()}
-    return [i for i in range(study.size) if i not in done]
+    """Runs of ``study`` without a result in ``out/runs`` (:func:`check_folder`)."""
+    return check_folder(study, out)
 
 
 def _write_row(out: Path, row: dict[str, Any]) -> None:
     final = out / "runs" / f"{row['run']:06d}.json"
     tmp = final.with_name(final.name + ".partial")
     tmp.write_text(json.dumps(row, default=float), encoding="utf-8")
+    os.replace(tmp, final)
+
+
+def _write_manifest(study: Study, out: Path) -> None:
+    final = out / MANIFEST
+    tmp = final.with_name(final.name + ".partial")
+    tmp.write_text(json.dumps(manifest(study), indent=1, default=str), encoding="utf-8")
     os.replace(tmp, final)
 
 
@@ -272,42 +468,93 @@ def execute(
 ) -> Path:
     """Run what is missing of ``study`` into ``out`` — with ``workers`` local processes
     (default: all cores), or, given a ``scheduler`` address (``tcp://HOST:PORT``), as tasks
-    of that Dask distributed cluster — then gather ``out/results.parquet``; its path."""
+    of that Dask distributed cluster — then gather ``out/results.parquet``; its path. A
+    folder this call created is removed again if it fails before the first run ends."""
+    todo = check_folder(study, out)
+    created = not out.exists()
+    try:
+        if todo and scheduler is not None:
+            from distributed import Client
+
+            try:
+                client = Client(scheduler, timeout="30s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ConfigError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+            with client:
+                _prepare(study, out)
+                _run_cluster(study, out, todo, client, progress)
+        else:
+            _prepare(study, out)
+            if todo:
+                _run_local(study, out, todo, workers, progress)
+    except BaseException:
+        if created and out.is_dir() and not any((out / "runs").glob("*.json")):
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    return gather(out, study)
+
+
+def _prepare(study: Study, out: Path) -> None:
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    todo = missing(study, out)
-    t0, done, failed = time.perf_counter(), 0, 0
-    gathered = t0
+    if not (out / MANIFEST).is_file():
+        _write_manifest(study, out)
 
-    def finished(row: dict[str, Any]) -> None:
-        nonlocal done, failed, gathered
-        _write_row(out, row)
-        done += 1
-        failed += row["error"] is not None
-        if time.perf_counter() - gathered > GATHER_EVERY:  # the table so far, for a reader
-            gather(out)
-            gathered = time.perf_counter()
-        if progress:
-            eta = (len(todo) - done) / (done / (time.perf_counter() - t0))
-            print(f"\r{done}/{len(todo)} runs, {failed} failed, ETA {eta:6.1f} s",
+
+class _Progress:
+    """Writes each finished row, rewrites the table every :data:`GATHER_EVERY` s, prints."""
+
+    def __init__(self, study: Study, out: Path, total: int, show: bool) -> None:
+        self.study, self.out, self.total, self.show = study, out, total, show
+        self.t0 = self.gathered = time.perf_counter()
+        self.done = self.failed = 0
+
+    def __call__(self, row: dict[str, Any]) -> None:
+        _write_row(self.out, row)
+        self.done += 1
+        self.failed += row["error"] is not None
+        if time.perf_counter() - self.gathered > GATHER_EVERY:  # the table so far, for a reader
+            gather(self.out, self.study)
+            self.gathered = time.perf_counter()
+        if self.show:
+            eta = (self.total - self.done) / (self.done / (time.perf_counter() - self.t0))
+            print(f"\r{self.done}/{self.total} runs, {self.failed} failed, ETA {eta:6.1f} s",
                   end="", file=sys.stderr, flush=True)  # fmt: skip
+            if self.done == self.total:
+                print(file=sys.stderr)
 
-    if todo and scheduler is not None:
-        from distributed import Client, as_completed
 
-        with Client(scheduler, timeout="30s") as client:
-            futures = client.map(run_one, [study] * len(todo), todo, pure=False)
-            for future in as_completed(futures):
-                finished(future.result())
-    elif todo:
-        with ProcessPoolExecutor(workers or os.cpu_count() or 1) as pool:
-            pending = {pool.submit(_task, (study, i)) for i in todo}
-            while pending:
-                ready, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in ready:
-                    finished(fut.result())
-    if todo and progress:
-        print(file=sys.stderr)
-    return gather(out)
+def _run_cluster(study: Study, out: Path, todo: list[int], client: Any, show: bool) -> None:
+    from distributed import as_completed
+
+    finished = _Progress(study, out, len(todo), show)
+    futures = client.map(run_one, [study] * len(todo), todo, pure=False)
+    for future in as_completed(futures):
+        finished(future.result())
+
+
+def _run_local(study: Study, out: Path, todo: list[int], workers: int | None, show: bool) -> None:
+    finished = _Progress(study, out, len(todo), show)
+    with ProcessPoolExecutor(workers or os.cpu_count() or 1) as pool:
+        pending = {pool.submit(_task, (study, i)) for i in todo}
+        while pending:
+            ready, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in ready:
+                finished(fut.result())
+
+
+def failures(out: Path) -> tuple[int, int, dict[str, list[int]]]:
+    """Of the rows in ``out/runs``: how many, how many failed, and the failed runs by reason
+    (the error up to its first number, so that one cause is one reason)."""
+    total = 0
+    by: dict[str, list[int]] = {}
+    for row in rows(out):
+        total += 1
+        if row.get("error"):
+            reason = str(row["error"]).split(" = ", 1)[0][:120]
+            by.setdefault(reason, []).append(int(row["run"]))
+    return total, sum(len(v) for v in by.values()), by
 
 
 def report(study: Study, out: Path) -> Path:
@@ -324,15 +571,19 @@ def report(study: Study, out: Path) -> Path:
 def rows(out: Path) -> Iterator[dict[str, Any]]:
     """Every run's row in ``out/runs``, in run order."""
     for p in sorted((out / "runs").glob("*.json")):
-        yield json.loads(p.read_text(encoding="utf-8"))
+        try:
+            yield json.loads(p.read_text(encoding="utf-8"))
+        except ValueError:  # emptied or cut short: not a row (check_folder runs it again)
+            continue
 
 
-def gather(out: Path) -> Path:
-    """``out/results.parquet`` from the run files (one row per run); its path."""
+def gather(out: Path, study: Study | None = None) -> Path:
+    """``out/results.parquet`` from the run files (one row per run; of ``study``'s runs only,
+    if given); its path."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    every = list(rows(out))
+    every = [r for r in rows(out) if study is None or 0 <= r.get("run", -1) < study.size]
     keys = list(dict.fromkeys(k for row in every for k in row))  # every row's keys, in order
     # by column, over every row: from_pylist would take the columns of the first row only
     table = pa.Table.from_pydict({k: [row.get(k) for row in every] for k in keys})

@@ -277,8 +277,9 @@ def _joint_count(urdf: Path, stamp: int, locked: tuple[tuple[str, float], ...]) 
     return PinocchioModel(urdf, dict(locked)).n
 
 
-def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
-    """Validate a parsed scenario document; ``base`` is the folder paths resolve against."""
+def scenario_from_dict(data: dict[str, Any], base: Path, place_hit: bool = True) -> Scenario:
+    """Validate a parsed scenario document; ``base`` is the folder paths resolve against;
+    ``place_hit=False`` checks a ``[hit]`` table without placing its obstacle (a search)."""
     allowed = {"name", "obstacles", *_TABLES}
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -310,7 +311,7 @@ def scenario_from_dict(data: dict[str, Any], base: Path) -> Scenario:
     urdf = resolve_urdf(robot.urdf, base) if robot.urdf else None
     kwargs["urdf"] = urdf
     scenario = Scenario(**kwargs)
-    if scenario.hit is not None:
+    if scenario.hit is not None and place_hit:
         from sensorless.sim.hits import resolve_hit
 
         scenario = resolve_hit(scenario)
