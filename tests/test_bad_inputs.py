@@ -497,22 +497,52 @@ ACCEPTED_LOGS = [
 TH_GOOD: dict[str, str] = {}  # filled by the fixture: a thresholds file from the static log
 
 
-def thresholds(id: str, old: str, new: str, expect: str) -> Case:
-    """``old`` is a regex over the good thresholds file (one line: ``^…$`` anchors)."""
+def thresholds(
+    id: str, old: str, new: str | Callable[[re.Match], str], expect: str, command: str = "analyze"
+) -> Case:
+    """``old`` is a regex over the good thresholds file (one line: ``^…$`` anchors);
+    ``command``: ``analyze`` or ``monitor``, which must refuse the same files."""
 
     def edit(text: str) -> str:
         out, count = re.subn(old, new, text, count=1, flags=re.M)
         assert count == 1, old
         return out
 
+    common = ("--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv")
+    out = ("--out", "{tmp}/out") if command == "analyze" else ()
     return Case(
-        id,
+        f"{id} ({command})",
         {"r.toml": ROBOT_TEXT, "log.csv": PUSH},
-        ("analyze", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv",
-         "--out", "{tmp}/out"),
+        (command, *common, *out),
         expect,
         setup=lambda tmp: (tmp / "th.toml").write_text(edit(TH_GOOD["text"])),
-    )  # fmt: skip
+    )
+
+
+def _times_ten(m: re.Match) -> str:
+    return f"{m.group(1)}{10 * float(m.group(2))!r},"
+
+
+UNJUSTIFIED = [  # levels no contact-free residual gives: refused by both commands alike
+    (
+        "a[0] 1e300",
+        r"^(a = \[)([^,]*),",
+        r"\g<1>1e300,",
+        r"collision level at rest is \d+e\+300 N·m, over joint 1",
+    ),
+    (
+        "coulomb[0] × 10",
+        r"^(coulomb = \[)([^,]*),",
+        _times_ten,
+        r"thresholds\.coulomb = .* not the robot's Coulomb",
+    ),
+    (
+        "b[0] 1e6",
+        r"^(b = \[)([^,]*),",
+        r"\g<1>1e6,",
+        r"joint 1 .*envelope reaches .* coverage\.r_max",
+    ),
+]
 
 
 TH_CASES = [
@@ -542,6 +572,11 @@ TH_CASES = [
     thresholds("th no table", r"^\[thresholds\]", "[thresh]", r"unknown key thresh|missing table"),
     thresholds("th syntax", r"^\[thresholds\]", "[thresholds", r"th\.toml is not valid TOML"),
     thresholds("th beta nan", r"^beta = .*$", "beta = nan", r"thresholds\.beta must be finite"),
+    *(
+        thresholds(f"th unjustified {name}", old, new, expect, command)
+        for name, old, new, expect in UNJUSTIFIED
+        for command in ("analyze", "monitor")
+    ),
 ]
 
 
@@ -552,6 +587,12 @@ def cli_case(id: str, argv: tuple[str, ...], expect: str, files=None, setup=None
 
 
 CAL = ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv")
+
+
+def _ms(text: str) -> str:
+    """The log with its time column (the first) in ms, as if log.time_unit were wrong."""
+    rows = [line.split(",") for line in text.splitlines()]
+    return "\n".join(",".join([repr(float(r[0]) * 1000), *r[1:]]) for r in rows) + "\n"
 
 
 def _blocked(tmp: Path) -> None:
@@ -806,6 +847,13 @@ CLI_CASES = [
         "monitor log missing",
         ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/none.csv"),
         r"cannot read .*none\.csv: No such file",
+        setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
+    ),
+    cli_case(
+        "monitor time in ms",
+        ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv"),
+        r"log\.csv: the measured velocity \(log\.qd\) is 1e\+03 times the derivative",
+        {"r.toml": ROBOT_TEXT, "log.csv": _ms(MOVING)},
         setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
     ),
     cli_case(

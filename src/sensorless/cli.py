@@ -237,7 +237,7 @@ def _analyze(args: argparse.Namespace) -> int:
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
-    calibrated = read_thresholds(args.thresholds, cfg, model.joint_names)
+    calibrated = read_thresholds(args.thresholds, cfg, model)
     th = calibrated.thresholds
     out = Path(args.out)
     inputs = (args.robot, args.thresholds, args.log, *([args.labels] if args.labels else []))
@@ -288,7 +288,7 @@ def _monitor(args: argparse.Namespace) -> int:
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
-    calibrated = read_thresholds(args.thresholds, cfg, model.joint_names)
+    calibrated = read_thresholds(args.thresholds, cfg, model)
     costs: list[float] = []
     for line in replay(cfg, calibrated.thresholds, args.log, costs, calibrated):
         print(json.dumps(line, ensure_ascii=False), flush=True)

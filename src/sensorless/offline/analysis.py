@@ -77,13 +77,27 @@ def sensor_limits(model: PinocchioModel) -> SensorLimits:
     )
 
 
-def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
-    """Read ``path`` with the robot's log format and run the observer over it.
+@dataclass(frozen=True)
+class CheckedLog:
+    """A log as every command takes it — ``analyze``, ``monitor`` and a live replay share
+    this one check —: ``log`` read with the robot's format; ``tau`` (N, n) [N·m] its joint
+    torque; ``K`` (n,) [1/s] the observer gains of its rate; ``faults`` ``[(index, what)]``
+    its sensor faults (0-based sample index); ``ok`` (N,) bool the valid samples; ``step``
+    [s] its median time step."""
 
-    ``q̈`` is the backward difference of ``q̇`` over the actual steps, unfiltered: a filter
-    would delay the acceleration term of the threshold behind the residual, which reacts to
-    an abrupt stop within one sample (cross-validation on the UR10e logs: with a 0.1 s
-    filter the stop at the end of a fast trajectory crosses the threshold)."""
+    log: JointLog
+    tau: FloatArray
+    K: FloatArray
+    faults: list[tuple[int, str]]
+    ok: np.ndarray
+    step: float
+
+
+def check_log(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> CheckedLog:
+    """Read ``path`` and refuse what no command could use right: joints other than the
+    model's, mostly faults (:func:`checked_faults`), units that disagree
+    (:func:`check_units`: a time in ms gives q̇ 1000 × Δq/Δt), gains with ``K·T_s`` over
+    :data:`MAX_K_STEP`. ``LogError`` / ``ConfigError`` naming the file and the key."""
     log = read_log(path, cfg.log, model.joint_names)
     n = model.n
     if log.q.shape[1] != n:
@@ -100,6 +114,19 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
             f"observer.K = {K.tolist()} 1/s: K·T_s must be <= {MAX_K_STEP} at this log's step"
             f" T_s = {step:g} s (a time constant shorter than half a sample is noise)"
         )
+    return CheckedLog(log, tau, K, faults, ok, step)
+
+
+def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
+    """Read ``path`` with the robot's log format (:func:`check_log`) and run the observer
+    over it.
+
+    ``q̈`` is the backward difference of ``q̇`` over the actual steps, unfiltered: a filter
+    would delay the acceleration term of the threshold behind the residual, which reacts to
+    an abrupt stop within one sample (cross-validation on the UR10e logs: with a 0.1 s
+    filter the stop at the end of a fast trajectory crosses the threshold)."""
+    checked = check_log(cfg, model, path)
+    log, tau, K, faults, ok = checked.log, checked.tau, checked.K, checked.faults, checked.ok
     r = np.full_like(log.qd, np.nan)
     with np.errstate(over="ignore", invalid="ignore"):
         p, alpha, gravity = model.batch_terms(log.q[ok], log.qd[ok])
@@ -310,7 +337,9 @@ def false_alarm_time(run: Signals, level: FloatArray) -> float:
 def coverage(runs: list[Signals]) -> dict[str, list[float]]:
     """The state region the calibration logs cover, in what the thresholds depend on:
     largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest gravity load
-    ``|g_i|`` [N·m]. A log beyond it is analyzed with thresholds extrapolated past their data."""
+    ``|g_i|`` [N·m] and the largest residual ``|r_i|`` [N·m] (what the levels are checked
+    against, :func:`check_levels`). A log beyond it is analyzed with thresholds extrapolated
+    past their data."""
     qd = np.concatenate([s.qd for s in runs])
     qdd = np.concatenate([s.qdd for s in runs])
     load = np.concatenate([np.abs(s.load) for s in runs])
@@ -318,6 +347,7 @@ def coverage(runs: list[Signals]) -> dict[str, list[float]]:
         "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
         "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
         "load_max": [float(v) for v in load.max(axis=0)],
+        "r_max": [float(v) for v in np.nanmax(np.abs(np.concatenate([s.r for s in runs])), axis=0)],
     }
 
 
@@ -439,18 +469,20 @@ def check_gains(log_name: str, K: FloatArray, file: ThresholdsFile) -> None:
 
 
 def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
-    """The thresholds of a file :func:`read_thresholds` accepts (the model built for its
-    joint names)."""
-    return read_thresholds(path, cfg, cfg.build_model().joint_names).thresholds
+    """The thresholds of a file :func:`read_thresholds` accepts (the robot file's model)."""
+    return read_thresholds(path, cfg, cfg.build_model()).thresholds
 
 
-def read_thresholds(
-    path: str | Path, cfg: RobotConfig, joint_names: Sequence[str]
-) -> ThresholdsFile:
-    """Read a thresholds file, once; it must be for this robot — its name, its unlocked
-    ``joint_names`` (the model's, in order), observer gains and ``[friction]`` —, else a
+JUSTIFIED = 10.0  # the envelope at the corner of the covered region, at most × max free |r|
+
+
+def read_thresholds(path: str | Path, cfg: RobotConfig, model: PinocchioModel) -> ThresholdsFile:
+    """Read a thresholds file, once; it must be for this robot — its name, the model's
+    unlocked joints in order, observer gains and ``[friction]`` —, and its levels must be
+    ones that contact-free data could have given (:func:`check_levels`), else a
     :class:`ConfigError` naming the key."""
     name = Path(path).name
+    joint_names = model.joint_names
     data = read_toml(path)
     allowed = {"robot", "joints", "observer_K", "friction_model", "thresholds", "coverage"}
     unknown = sorted(set(data) - allowed)
@@ -495,9 +527,68 @@ def read_thresholds(
             " changed since the calibration; calibrate again"
         )
     cov = data.get("coverage")
-    return ThresholdsFile(
-        th, np.asarray(K, dtype=float), cov if isinstance(cov, dict) else None, name
-    )
+    cov = cov if isinstance(cov, dict) else None
+    check_levels(th, model, cov, name)
+    return ThresholdsFile(th, np.asarray(K, dtype=float), cov, name)
+
+
+def check_levels(
+    th: StateThresholds, model: PinocchioModel, cov: dict[str, Any] | None, name: str
+) -> None:
+    """Refuse levels no free-motion residual could justify — an edited file, a wrong
+    unit —, by key:
+
+    * ``thresholds.coulomb`` must be the model's Coulomb level (calibrate takes it from there);
+    * the collision level at rest, ``collision_factor (margin a + β F_c)``, must be under the
+      joint's effort limit: beyond it no contact the arm holds against could latch;
+    * with the ``[coverage]`` a calibration writes, the envelope at the corner of the covered
+      region, ``a + b ‖q̇‖max + c ‖q̈‖max + d |g|max``, must be within :data:`JUSTIFIED` × the
+      largest ``|r|`` of the calibration logs (``r_max``; measured on the UR10e logs: ≤ 3.4 ×)."""
+    n = th.n
+    if model.friction is not None:
+        coulomb = np.asarray(model.friction.coulomb_level, dtype=float)
+        if not np.allclose(th.coulomb, coulomb, rtol=1e-9, atol=1e-12):
+            raise ConfigError(
+                f"thresholds.coulomb = {list(th.coulomb)} in {name} is not the robot's Coulomb"
+                f" level {coulomb.tolist()} N·m ([friction]), which calibrate writes: calibrate"
+                " again"
+            )
+    a, b, c = (np.asarray(v, dtype=float) for v in (th.a, th.b, th.c))
+    d = np.asarray(th.d or (0.0,) * n, dtype=float)
+    rest = th.collision_factor * (th.margin * a + th.beta * np.asarray(th.coulomb, dtype=float))
+    effort = np.asarray(model.effort_limit, dtype=float)
+    over = np.flatnonzero(np.isfinite(effort) & (effort > 0) & ~(rest < effort))
+    if over.size:
+        j = int(over[0])
+        raise ConfigError(
+            f"thresholds.a[{j}] in {name}: the collision level at rest is {rest[j]:.4g} N·m,"
+            f" over joint {j + 1}'s effort limit {effort[j]:.4g} N·m: no contact could latch;"
+            " these are not calibrated levels: calibrate again"
+        )
+    if cov is None or "r_max" not in cov:
+        return
+    try:
+        r_max = np.asarray(cov["r_max"], dtype=float).reshape(n)
+        corner = (
+            a
+            + b * float(cov["qd_norm_max"][0])
+            + c * float(cov["qdd_norm_max"][0])
+            + d * np.asarray(cov["load_max"], dtype=float).reshape(n)
+        )
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise ConfigError(
+            f"[coverage] in {name} must hold qd_norm_max, qdd_norm_max, load_max and r_max as"
+            " calibrate writes them: calibrate again"
+        ) from None
+    bad = np.flatnonzero(~(corner <= JUSTIFIED * r_max + 1e-9))
+    if bad.size:
+        j = int(bad[0])
+        raise ConfigError(
+            f"thresholds of joint {j + 1} in {name}: the envelope reaches {corner[j]:.4g} N·m in"
+            f" the calibrated region, {corner[j] / max(r_max[j], 1e-300):.3g} × the largest"
+            f" contact-free |r| of the calibration ({r_max[j]:.4g} N·m, coverage.r_max); at most"
+            f" {JUSTIFIED:g} × is what a fit gives: calibrate again"
+        )
 
 
 # --------------------------------------------------------------------------- events

@@ -19,12 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from sensorless.config import ConfigError
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.analysis import ThresholdsFile, check_gains, checked_faults, sensor_limits
-from sensorless.offline.logfile import read_log
+from sensorless.offline.analysis import ThresholdsFile, check_gains, check_log, sensor_limits
 from sensorless.offline.robot import RobotConfig
 
 
@@ -73,15 +71,12 @@ def replay(
     is gone. ``costs`` (if given) receives each step's wall time [s]; ``calibrated``: the
     thresholds file, whose gains the log's must be."""
     model = cfg.build_model()  # once: the joint names, the monitor, the fault bounds
-    log = read_log(path, cfg.log, model.joint_names)
-    period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
-    mon = monitor_for(cfg, th, period, model=model)
+    checked = check_log(cfg, model, path)  # the check analyze makes: one for both
+    log, tau = checked.log, checked.tau
+    mon = monitor_for(cfg, th, checked.step, checked.K, model)
     if calibrated is not None:
         check_gains(Path(path).name, mon.observer.K, calibrated)
-    if log.q.shape[1] != mon.n:
-        raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {mon.n} joints")
-    tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
-    faults = dict(checked_faults(log, tau, model))
+    faults = dict(checked.faults)
     latched = False
     tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):
