@@ -77,6 +77,19 @@ SCENARIO_CASES = [
     scenario("K string", "K = [50.0, 50.0]", 'K = "fifty"', r"observer\.K must be an array"),
     scenario("K nan", "K = [50.0, 50.0]", "K = [nan, 50.0]", r"observer\.K\[0\] must be finite"),
     scenario("K inf", "K = [50.0, 50.0]", "K = [inf, 50.0]", r"observer\.K\[0\] must be finite"),
+    scenario(
+        "K over 2 / T_s",
+        "K = [50.0, 50.0]",
+        "K = [1e9, 50.0]",
+        r"observer\.K = \[1000000000\.0, 50\.0\] 1/s: K·T_s must be <= 2 at simulation\.contr",
+    ),
+    scenario(
+        "starts inside the obstacle",
+        "center = [0.4, 0.0]",
+        "center = [0.0, -0.4]",
+        r"started_in_contact: the arm is in contact within the first sample",
+        code=0,
+    ),
     scenario("duration negative", "duration = 0.2", "duration = -1.0", r"simulation\.duration"),
     scenario("duration zero", "duration = 0.2", "duration = 0.0", r"simulation\.duration"),
     scenario(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from sensorless.core.pinocchio_model import (
@@ -47,3 +49,21 @@ def test_sweep_is_the_brute_force_distance_to_the_swept_cloud() -> None:
     truth = np.array([np.min(np.linalg.norm(cloud - x, axis=1)) <= reach for x in X])
     assert 20 < truth.sum() < 180
     np.testing.assert_array_equal([sweep.near(x) for x in X], truth)
+
+
+def test_a_relative_urdf_is_planned_on_the_arm_the_scenario_file_names(tmp_path, monkeypatch):
+    """``--urdf robots/arm.urdf`` from the working folder, ``--out out/x.toml``: the file names
+    ``../robots/arm.urdf`` and the hit is planned on that same arm, not on one the rewritten
+    path would find from the working folder (none here: the input was refused)."""
+    from sensorless import cli
+    from sensorless.robots import PLANAR_2R_URDF
+    from sensorless.sim.scenario import load_scenario
+
+    work = tmp_path / "sn2"
+    (work / "robots").mkdir(parents=True)
+    (work / "robots" / "arm.urdf").write_text(Path(PLANAR_2R_URDF).read_text())
+    monkeypatch.chdir(work)
+    code = cli.main(["scenario", "new", "--urdf", "robots/arm.urdf", "--out", "out/x.toml"])
+    assert code == 0
+    sc = load_scenario(work / "out" / "x.toml")
+    assert sc.urdf == (work / "robots" / "arm.urdf").resolve()

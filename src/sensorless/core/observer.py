@@ -42,6 +42,11 @@ from sensorless.core.model import (
     check_vector,
 )
 
+MAX_K_STEP = 2.0
+"""The largest observer gain times the sample period, ``K T_s``, a log or a scenario may use:
+beyond it the residual's time constant ``1/K`` is shorter than half a sample period, and the
+residual follows the noise of each sample rather than the contact."""
+
 
 class ObserverState(NamedTuple):
     """State carried between samples.

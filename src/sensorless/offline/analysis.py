@@ -21,6 +21,7 @@ from sensorless.core.batch import residual_batch
 from sensorless.core.events import MERGE_GAP, CollisionEvent
 from sensorless.core.faults import MIN_STEP, SensorLimits, log_faults
 from sensorless.core.model import FloatArray
+from sensorless.core.observer import MAX_K_STEP
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
 from sensorless.offline.labels import Label, combine, score
@@ -150,9 +151,6 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
         log, log.t, log.qd[held], qdd[held], tau[held], r, K, load[held], rows,
         None if ok.all() else ok,
     )  # fmt: skip
-
-
-MAX_K_STEP = 2.0  # observer K times the sample period
 
 
 def checked_faults(log: JointLog, tau: FloatArray, model: PinocchioModel) -> list[tuple[int, str]]:

@@ -78,11 +78,12 @@ def run_warnings(scenario: Scenario, summary: dict[str, Any], model: RobotModel)
     onset, det = summary.get("contact_onset_s"), summary.get("detection_s")
     if scenario.obstacles and onset is None and scenario.report.expect_contact:
         add("never_touched", "the arm never touched an obstacle: no collision to detect")
-    if onset == 0.0:
+    if onset is not None and onset <= scenario.simulation.control_period * (1 + 1e-9):
         add(
             "started_in_contact",
-            "the arm is in contact at t = 0: the observer starts with r = 0 and reads the"
-            " contact force as it builds up (eq. 7), not as an impact; move q0 or the obstacle",
+            f"the arm is in contact within the first sample (onset {onset} s): the observer"
+            " starts with r = 0 and reads the contact force as it builds up (eq. 7), not as an"
+            " impact; move q0 or the obstacle",
         )
     end = scenario.simulation.duration
     if onset is not None and det is None and end - onset >= DETECTION_WINDOW:

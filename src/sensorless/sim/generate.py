@@ -307,7 +307,9 @@ def new_scenario(
         raise ConfigError(f"--speed must be > 0 m/s, got {speed!r}")
     urdf = resolve_urdf(urdf_spec, base)
     if written_to is not None and not urdf_spec.startswith(EXAMPLE_ROBOT_DATA):
-        urdf_spec = Path(os.path.relpath(urdf, written_to.resolve())).as_posix()
+        # the document names the URDF as the file will, so it resolves against that folder
+        base = written_to.resolve()
+        urdf_spec = Path(os.path.relpath(urdf, base)).as_posix()
     try:
         model, locked = arm_model(urdf)
     except (ValueError, RuntimeError) as exc:  # not a URDF Pinocchio can read, unphysical

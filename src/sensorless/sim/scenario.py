@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from sensorless.config import ConfigError, build_table, read_toml
+from sensorless.core.observer import MAX_K_STEP
 from sensorless.core.planar2r import Planar2RParams
 from sensorless.core.supervisor import SupervisorConfig
 from sensorless.sim.obstacles import CircleObstacle, Obstacle, SphereObstacle
@@ -136,6 +137,14 @@ class Scenario:
                 raise ConfigError(f"{key} must be > 0 in every entry, got {list(per_joint[key])}")
         self.detection.behaviour(n)  # lower above upper, named by key
         sim, plant = self.simulation, self.plant
+        fast = [k for k in self.observer.K if k * sim.control_period > MAX_K_STEP]
+        if fast:
+            raise ConfigError(
+                f"observer.K = {list(self.observer.K)} 1/s: K·T_s must be <= {MAX_K_STEP:g} at"
+                f" simulation.control_period T_s = {sim.control_period:g} s (K <="
+                f" {MAX_K_STEP / sim.control_period:g}; a time constant shorter than half a"
+                " sample is noise, as analyze refuses it)"
+            )
         ratio = sim.control_period / plant.step
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ConfigError(
