@@ -175,7 +175,7 @@ SCENARIO_CASES = [
         "WARN panda obstacle overlapping at t = 0",
         "center = [0.244219, 0.397703, 0.564167]",
         "center = [0.0, 0.0, 0.45]",
-        r"warning: started_in_contact: the arm is in contact at t = 0",
+        r"warning: started_in_contact: the arm is in contact within the first sample",
         SHORT_PANDA,
         code=0,
     ),
@@ -594,12 +594,17 @@ TH_CASES = [
 
 
 # --------------------------------------------------------------------------------- CLI
-def cli_case(id: str, argv: tuple[str, ...], expect: str, files=None, setup=None) -> Case:
+def cli_case(
+    id: str, argv: tuple[str, ...], expect: str, files=None, setup=None, outputs=("out",)
+) -> Case:
     files = files if files is not None else {"r.toml": ROBOT_TEXT, "log.csv": STATIC}
-    return Case(id, files, argv, expect, setup=setup)
+    return Case(id, files, argv, expect, outputs=outputs, setup=setup)
 
 
 CAL = ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv")
+LABELLED = (*CAL, "--contact", "{tmp}/push.csv", "--labels", "{tmp}/L.csv", "--out",
+            "{tmp}/th.toml", "--report", "{tmp}/out")  # fmt: skip
+LABEL_FILES = {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "push.csv": PUSH}
 
 
 def _ms(text: str) -> str:
@@ -808,6 +813,26 @@ CLI_CASES = [
         },
     ),
     cli_case("calibrate margin word", (*CAL, "--out", "o", "--margin", "big"), r"--margin"),
+    cli_case(
+        "calibrate meta without folds",
+        (*CAL, "--out", "{tmp}/out", "--meta", "{tmp}/meta.csv"),
+        r"--meta .*meta\.csv: the day and motion of each log are read by --folds day",
+        {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "meta.csv": "file,day,motion\nlog.csv,d,s\n"},
+    ),
+    cli_case(
+        "labels outside their log",
+        LABELLED,
+        r"L\.csv: the label of push\.csv at 1000–1001 s lies beyond the log's end \(18\.406 s\)",
+        {**LABEL_FILES, "L.csv": "file,start_s,end_s\npush.csv,1000,1001\n"},
+        outputs=("out", "th.toml"),
+    ),
+    cli_case(
+        "labels of another log only",
+        LABELLED,
+        r"L\.csv: names none of the logs it would score \(push\.csv\), only other\.csv",
+        {**LABEL_FILES, "L.csv": "file,start_s,end_s\nother.csv,1,2\n"},
+        outputs=("out", "th.toml"),
+    ),
     cli_case(
         "analyze out empty",
         (

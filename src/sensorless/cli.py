@@ -132,6 +132,12 @@ def _calibrate(args: argparse.Namespace) -> int:
         inputs = (*inputs, args.meta)
     if args.folds in ("day", "motion") and not args.meta:
         raise ConfigError(f"--folds {args.folds} needs --meta (file,day,motion per log)")
+    if args.meta and args.folds not in ("day", "motion"):
+        raise ConfigError(
+            f"--meta {args.meta}: the day and motion of each log are read by --folds day or"
+            f" --folds motion only, and --folds is {args.folds or 'not given'}: add --folds day"
+            " (or motion), or leave --meta out"
+        )
     out = _output_file(args.out, inputs, THRESHOLDS_MARKER)
     if args.report is not None:
         check_output_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report")
@@ -139,7 +145,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     runs = [signals(cfg, model, p) for p in args.logs]
     holdout = [signals(cfg, model, p) for p in args.holdout]  # read every input first
     contact = [signals(cfg, model, p) for p in args.contact]
-    labels = _labels(args.labels, [*args.holdout, *args.contact])
+    labels = _labels(args.labels, [*holdout, *contact])
     settings = CalibrationSettings(
         margin=2.0 if args.margin == "auto" else args.margin,
         collision_factor=args.collision_factor,
@@ -191,7 +197,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.report:
         print(f"wrote {args.report}/summary.json and roc.png")
         for row in rows:
-            print("  " + ", ".join(f"{k} = {v:g}" for k, v in row.items()))
+            print(
+                "  "
+                + ", ".join(f"{k} = {'none' if v is None else f'{v:g}'}" for k, v in row.items())
+            )
     return 0
 
 
@@ -258,7 +267,7 @@ def _analyze(args: argparse.Namespace) -> int:
         if outside:
             summary["warnings"].append(outside)
         if args.labels:
-            labels = _labels(args.labels, [args.log])
+            labels = _labels(args.labels, [sig])
             assert labels is not None
             mine = labels.get(sig.log.path.name, [])
             duration = float(sig.t[-1])
@@ -307,19 +316,22 @@ def _monitor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _labels(path: str | None, logs: list[str]) -> dict | None:
-    """The labels file (or None); a log it does not name is scored as contact-free, which
-    is said on stderr (a misspelled name would make every event a false alarm)."""
+def _labels(path: str | None, logs: list[Any]) -> dict | None:
+    """The labels file (or None), checked against the ``logs`` (:class:`Signals`) it scores;
+    a log it does not name is scored as contact-free, which is said on stderr (a misspelled
+    name would make every event a false alarm)."""
     if not path:
         return None
-    from sensorless.offline.labels import read_labels
+    from sensorless.offline.labels import check_labels, read_labels
 
     labels = read_labels(path)
-    for log in logs:
-        if Path(log).name not in labels:
+    durations = {s.log.path.name: float(s.t[-1]) for s in logs}
+    check_labels(labels, Path(path).name, durations)
+    for log in durations:
+        if log not in labels:
             print(
                 f"sensorless: warning: labels: {Path(path).name} has no row for"
-                f" {Path(log).name}: scored as contact-free",
+                f" {log}: scored as contact-free",
                 file=sys.stderr,
             )
     return labels

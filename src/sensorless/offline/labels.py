@@ -68,6 +68,24 @@ def read_labels(path: str | Path) -> dict[str, list[Label]]:
     return out
 
 
+def check_labels(labels: dict[str, list[Label]], name: str, logs: dict[str, float]) -> None:
+    """Labels must be for the ``logs`` they score (``file name → duration`` [s]): a file
+    that names none of them, or a label beyond its log's end, is a :class:`ConfigError`
+    (either would score every event as a false alarm, or a label as missed)."""
+    if labels and logs and not set(labels) & set(logs):
+        raise ConfigError(
+            f"{name}: names none of the logs it would score ({', '.join(sorted(logs))}), only"
+            f" {', '.join(sorted(labels)[:3])}: the file column must be the logs' file names"
+        )
+    for log, duration in logs.items():
+        for lb in labels.get(log, []):
+            if lb.end_s > duration:
+                raise ConfigError(
+                    f"{name}: the label of {log} at {lb.start_s:g}–{lb.end_s:g} s lies beyond"
+                    f" the log's end ({duration:.3f} s): times are from its first sample"
+                )
+
+
 def score(
     events: list[dict[str, Any]],
     labels: list[Label],
