@@ -1008,7 +1008,39 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
         return CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 2), 1e-3, **kw)
 
     V, R = ValueError, RuntimeError
+    from sensorless.core.batch import residual_batch
+    from sensorless.core.detection import isolate_link
+
+    ur10e = PinocchioModel(DATA / "ur10e.urdf")
+    t3, q3 = np.arange(3) * 2e-3, np.zeros((3, 6))
     return [
+        ("isolate nan", lambda: isolate_link([math.nan, 1.0], [0.1, 0.1]), V, r"r must be finite"),
+        (
+            "isolate shapes",
+            lambda: isolate_link([1.0, 1.0, 1.0], [0.1, 0.1]),
+            V,
+            r"r and thresholds must both have shape \(n,\), got \(3,\) and \(2,\)",
+        ),
+        (
+            "isolate threshold 0",
+            lambda: isolate_link([1.0, 1.0], [0.0, 0.1]),
+            V,
+            r"thresholds must be > 0",
+        ),
+        (
+            "residual_batch qd 1e200",
+            lambda: residual_batch(ur10e, 10.0, t3, q3, np.full((3, 6), 1e200), q3),
+            V,
+            r"the residual overflows at row \d",
+        ),
+        ("2R M of 3 angles", lambda: Planar2R().M(np.zeros(3)), V, r"q must have shape \(2,\)"),
+        ("2R g of a scalar", lambda: Planar2R().g(0.0), V, r"q must have shape \(2,\), got 0\.0"),
+        (
+            "URDF alpha of 2 for 6",
+            lambda: ur10e.alpha([0.0] * 6, [0.0, 0.0]),
+            V,
+            r"qd must have shape \(6,\)",
+        ),
         ("observer K < 0", lambda: MomentumObserver(M, -1.0), V, r"K must be > 0"),
         ("observer K nan", lambda: MomentumObserver(M, math.nan), V, r"K must be finite"),
         ("observer K 3", lambda: MomentumObserver(M, [1.0, 2, 3]), V, r"K must have shape \(2,\)"),
@@ -1251,6 +1283,19 @@ API_CASES = _api_cases()
 def test_bad_api_call_raises_the_documented_error(name, call, kind, message) -> None:
     with pytest.raises(kind, match=message):
         call()
+
+
+def test_a_model_takes_lists_as_it_takes_arrays() -> None:
+    """Python lists are what a user types: the Pinocchio model converts them (Boost.Python
+    would raise an ArgumentError), with the array's result."""
+    import numpy as np
+
+    from sensorless.core.pinocchio_model import PinocchioModel
+
+    model = PinocchioModel(DATA / "ur10e.urdf")
+    q, qd = [0.1, -1.2, 0.5, 0.3, 0.2, 0.1], [0.2, 0.1, -0.3, 0.0, 0.4, 0.1]
+    np.testing.assert_array_equal(model.alpha(q, qd), model.alpha(np.array(q), np.array(qd)))
+    np.testing.assert_array_equal(model.M(q), model.M(np.array(q)))
 
 
 def test_the_catalogue_counts() -> None:

@@ -87,15 +87,34 @@ def residual_batch(
     the blockwise closed form above (equal to rounding)."""
     Kv, t, q, qd, tau = check_log(model, K, t, q, qd, tau)
     dyn = native_dynamics(model)
-    if dyn is not None:  # the native core: the per-sample recursion of MomentumObserver
-        c = np.ascontiguousarray
-        if terms is None:
-            return dyn.residual_batch(c(Kv), c(t), c(q), c(qd), c(tau))
-        ext = native.module()
-        assert ext is not None
-        p, alpha = terms
-        return ext.residual_from_terms(
-            c(Kv), c(t), c(p, dtype=float), c(alpha, dtype=float), c(tau)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if dyn is not None:  # the native core: the per-sample recursion of MomentumObserver
+            c = np.ascontiguousarray
+            if terms is None:
+                r = dyn.residual_batch(c(Kv), c(t), c(q), c(qd), c(tau))
+            else:
+                ext = native.module()
+                assert ext is not None
+                p, alpha = terms
+                r = ext.residual_from_terms(
+                    c(Kv), c(t), c(p, dtype=float), c(alpha, dtype=float), c(tau)
+                )
+        else:
+            p, alpha = momentum_and_alpha(model, q, qd) if terms is None else terms
+            r = residual_from_terms(t, p, alpha, tau, Kv)
+    if not np.isfinite(r).all():
+        k = int(np.flatnonzero(~np.isfinite(r).all(axis=1))[0])
+        raise ResidualOverflow(k, float(t[k]))
+    return r
+
+
+class ResidualOverflow(ValueError):
+    """The residual of :func:`residual_batch` is not finite from sample ``row`` (0-based) at
+    time ``t`` [s] on: the log's numbers, or the model's, are beyond physical ones."""
+
+    def __init__(self, row: int, t: float) -> None:
+        super().__init__(
+            f"the residual overflows at row {row} (t = {t!r} s): q, qd or tau there, or the"
+            " model's parameters, are beyond physical values"
         )
-    p, alpha = momentum_and_alpha(model, q, qd) if terms is None else terms
-    return residual_from_terms(t, p, alpha, tau, Kv)
+        self.row = row

@@ -63,6 +63,16 @@ def isolate_link(r: FloatArray, thresholds: FloatArray) -> int:
     int — link index ``k`` in ``1..n`` (1-based, as in the paper), or ``0`` if no residual
     exceeds its threshold.
     """
+    r = np.asarray(r, dtype=float)
+    thresholds = np.asarray(thresholds, dtype=float)
+    if r.ndim != 1 or thresholds.shape != r.shape:
+        raise ValueError(
+            f"r and thresholds must both have shape (n,), got {r.shape} and {thresholds.shape}"
+        )
+    if not np.isfinite(r).all():
+        raise ValueError(f"r must be finite, got {r.tolist()} (a faulty sample: skip it)")
+    if not (thresholds > 0).all():
+        raise ValueError(f"thresholds must be > 0, got {thresholds.tolist()}")
     over = np.flatnonzero(np.abs(r) > thresholds)
     return int(over[-1]) + 1 if over.size else 0
 

@@ -30,7 +30,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from sensorless.core import native
-from sensorless.core.model import FloatArray, check_scalar
+from sensorless.core.model import FloatArray, as_shaped, check_scalar
 from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 
@@ -239,6 +239,7 @@ class PinocchioModel:
 
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(n, n)`` [kg·m²] (crba, armature included)."""
+        q = as_shaped("q", q, self.n)
         M = np.asarray(pin.crba(self.model, self.data, q).copy(), dtype=float)
         if not self._crba_full:
             M[self._lower] = M.T[self._lower]
@@ -247,17 +248,22 @@ class PinocchioModel:
     def momentum(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``p = M(q) q̇`` ``(n,)`` [N·m·s]: one RNEA pass on the gravity-free copy (with
         ``q̇ = 0`` and ``q̈ = v`` RNEA returns ``M v``), no matrix formed."""
+        q = as_shaped("q", q, self.n)
+        qd = as_shaped("qd", qd, self.n)
         m0, d0 = self.without_gravity()
         return np.asarray(pin.rnea(m0, d0, q, self._zero_v, qd).copy(), dtype=float)
 
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis matrix ``(n, n)`` [kg·m²/s] with ``Ṁ − 2C`` skew-symmetric."""
+        q = as_shaped("q", q, self.n)
+        qd = as_shaped("qd", qd, self.n)
         return np.asarray(
             pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy(), dtype=float
         )
 
     def g(self, q: FloatArray) -> FloatArray:
         """Generalized gravity ``(n,)`` [N·m]."""
+        q = as_shaped("q", q, self.n)
         return np.asarray(
             pin.computeGeneralizedGravity(self.model, self.data, q).copy(), dtype=float
         )
@@ -265,10 +271,14 @@ class PinocchioModel:
     def nle(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``C(q, q̇) q̇ + g(q)`` ``(n,)`` [N·m] (``pin.nonLinearEffects``, one RNEA pass;
         rigid body only: the friction model is not in it)."""
+        q = as_shaped("q", q, self.n)
+        qd = as_shaped("qd", qd, self.n)
         return np.asarray(pin.nonLinearEffects(self.model, self.data, q, qd).copy(), dtype=float)
 
     def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``α = g − Cᵀ q̇ (+ τ_friction(q̇))`` ``(n,)`` [N·m], eq. (4)."""
+        q = as_shaped("q", q, self.n)
+        qd = as_shaped("qd", qd, self.n)
         C = np.asarray(pin.computeCoriolisMatrix(self.model, self.data, q, qd), dtype=float)
         g = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, q), dtype=float)
         a = g - C.T @ qd

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.core import native
-from sensorless.core.model import FloatArray, check_scalar
+from sensorless.core.model import FloatArray, as_shaped, check_scalar
 
 
 @dataclass(frozen=True)
@@ -100,17 +100,22 @@ class Planar2R:
     # ------------------------------------------------------------------ dynamics
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(2, 2)`` [kg·m²] at ``q`` ``(2,)`` [rad]."""
+        q = as_shaped("q", q, 2)
         c2 = math.cos(q[1])
         m12 = self._delta + self._b * c2
         return np.array([[self._a + 2.0 * self._b * c2, m12], [m12, self._delta]])
 
     def C(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Coriolis/centrifugal matrix ``(2, 2)`` [kg·m²/s], Christoffel symbols of ``M``."""
+        q = as_shaped("q", q, 2)
+        qd = as_shaped("qd", qd, 2)
         h = self._b * math.sin(q[1])
         return np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
 
     def coriolis(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """``c(q, q̇) = C(q, q̇) q̇`` ``(2,)`` [N·m]."""
+        q = as_shaped("q", q, 2)
+        qd = as_shaped("qd", qd, 2)
         h = self._b * math.sin(q[1])
         return np.array([-h * (2.0 * qd[0] * qd[1] + qd[1] ** 2), h * qd[0] ** 2])
 
@@ -120,11 +125,14 @@ class Planar2R:
 
     def g(self, q: FloatArray) -> FloatArray:
         """Generalized gravity ``(2,)`` [N·m]."""
+        q = as_shaped("q", q, 2)
         s12 = math.sin(q[0] + q[1])
         return np.array([self._g1 * math.sin(q[0]) + self._g2 * s12, self._g2 * s12])
 
     def alpha(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """eq. (4): ``α_i = g_i − ½ q̇ᵀ (∂M/∂q_i) q̇`` ``(2,)`` [N·m] (equals ``g − Cᵀq̇``)."""
+        q = as_shaped("q", q, 2)
+        qd = as_shaped("qd", qd, 2)
         s12 = math.sin(q[0] + q[1])
         h = self._b * math.sin(q[1])
         return np.array(
@@ -136,6 +144,8 @@ class Planar2R:
 
     def momentum(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         """Generalized momentum ``p = M(q) q̇`` ``(2,)`` [N·m·s]."""
+        q = as_shaped("q", q, 2)
+        qd = as_shaped("qd", qd, 2)
         c2 = math.cos(q[1])
         m12 = self._delta + self._b * c2
         return np.array(
@@ -150,6 +160,9 @@ class Planar2R:
 
         ``tau`` ``(2,)`` [N·m] is the total generalized force (command plus contact).
         """
+        q = as_shaped("q", q, 2)
+        qd = as_shaped("qd", qd, 2)
+        tau = as_shaped("tau", tau, 2)
         return np.array(self.forward_dynamics_scalar(q[0], q[1], qd[0], qd[1], tau[0], tau[1]))
 
     def forward_dynamics_scalar(

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ConfigError, build_table, read_toml
-from sensorless.core.batch import residual_batch
+from sensorless.core.batch import ResidualOverflow, residual_batch
 from sensorless.core.events import MERGE_GAP, CollisionEvent
 from sensorless.core.faults import MIN_STEP, SensorLimits, log_faults
 from sensorless.core.model import FloatArray
@@ -129,18 +129,19 @@ def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signal
     checked = check_log(cfg, model, path)
     log, tau, K, faults, ok = checked.log, checked.tau, checked.K, checked.faults, checked.ok
     r = np.full_like(log.qd, np.nan)
-    with np.errstate(over="ignore", invalid="ignore"):
-        p, alpha, gravity = model.batch_terms(log.q[ok], log.qd[ok])
-        r[ok] = residual_batch(
-            model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok], terms=(p, alpha)
-        )
-    if not np.all(np.isfinite(r[ok])):
-        k = int(np.flatnonzero(~np.isfinite(r[ok]).all(axis=1))[0])
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            p, alpha, gravity = model.batch_terms(log.q[ok], log.qd[ok])
+            r[ok] = residual_batch(
+                model, K, log.t[ok], log.q[ok], log.qd[ok], tau[ok], terms=(p, alpha)
+            )
+    except ResidualOverflow as exc:
+        row = log.row(int(np.flatnonzero(ok)[exc.row]))
         raise ConfigError(
-            f"{log.path.name}: the residual overflows by row {log.row(int(np.flatnonzero(ok)[k]))}:"
+            f"{log.path.name}: the residual overflows by row {row}:"
             " the numbers of the robot file (friction, gravity, inertias, observer.K) or of the"
             " log are beyond physical ones"
-        )
+        ) from None
     # q̈ over the valid samples' real steps; a fault holds its predecessor's q̇, q̈, τ and load
     qdd, load = np.zeros_like(log.qd), np.empty_like(log.q)
     qdd[np.flatnonzero(ok)[1:]] = np.diff(log.qd[ok], axis=0) / np.diff(log.t[ok])[:, None]
