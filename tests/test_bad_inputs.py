@@ -619,7 +619,69 @@ def _blocked(tmp: Path) -> None:
     (tmp / "ro").write_text("a file")
 
 
+BAG_ROBOT = (
+    ROBOT_TEXT[: ROBOT_TEXT.index("[log]")]
+    + '[log]\nformat = "rosbag"\ntopic = "/joint_states"\neffort = "current"\n\n'
+    + ROBOT_TEXT[ROBOT_TEXT.index("[[links]]") :]
+)
+
+
+def _urdf(joints: list[tuple[str, str, str]], mesh: bool = False) -> str:
+    """A small URDF: a base and ``link1..``, ``joints`` as (name, parent, child); link 2
+    with a mesh that does not exist if ``mesh``."""
+    links = sorted({c for _, p, c in joints} | {p for _, p, _ in joints} | {"base"})
+    inertial = ('<inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.01" iyy="0.01"'
+                ' izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>')  # fmt: skip
+    shape = '<cylinder radius="0.03" length="0.2"/>'
+
+    def collision(name: str) -> str:
+        geometry = '<mesh filename="meshes/missing.stl"/>' if mesh and name == "link2" else shape
+        return f'<collision><origin xyz="0 0 0.1"/><geometry>{geometry}</geometry></collision>'
+
+    body = "".join(f'<link name="{n}">{inertial}{collision(n)}</link>' for n in links)
+    body += "".join(
+        f'<joint name="{j}" type="revolute"><parent link="{p}"/><child link="{c}"/><origin'
+        ' xyz="0 0 0.2"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="50"'
+        ' velocity="3"/></joint>'
+        for j, p, c in joints
+    )
+    return f'<robot name="arm">{body}</robot>'
+
+
+CHAIN = [("j1", "base", "link1"), ("j2", "link1", "link2"), ("j3", "link2", "link3")]
+NEW = ("scenario", "new", "--urdf", "{tmp}/arm.urdf", "--out", "{tmp}/out")
+
 CLI_CASES = [
+    cli_case(
+        "bag that is a gzipped CSV",
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.bag", "--out", "{tmp}/out"),
+        r"log\.bag: is not a readable ROS bag .*: it is gzip-compressed",
+        {"r.toml": BAG_ROBOT, "log.bag": gzip.compress(STATIC.encode())},
+    ),
+    cli_case(
+        "bag that is not UTF-8 text",
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.bag", "--out", "{tmp}/out"),
+        r"log\.bag: is not a readable ROS bag",
+        {"r.toml": BAG_ROBOT, "log.bag": STATIC.encode() + b"\xff\xfe"},
+    ),
+    cli_case(
+        "URDF with no joint",
+        NEW,
+        r"arm\.urdf: has no joint left to move: the observer needs at least one revolute",
+        {"arm.urdf": _urdf([]).replace('<link name="base">', '<link name="base">', 1)},
+    ),
+    cli_case(
+        "URDF with a closed chain",
+        NEW,
+        r"link 'link1' is the child of two joints, 'j1' and 'j4': a closed chain",
+        {"arm.urdf": _urdf([*CHAIN, ("j4", "link3", "link1")])},
+    ),
+    cli_case(
+        "URDF with a missing mesh",
+        NEW,
+        r"^sensorless: error: arm\.urdf: .*meshes/missing\.stl",
+        {"arm.urdf": _urdf(CHAIN, mesh=True)},
+    ),
     cli_case("no command", (), r"required: command|the following arguments are required"),
     cli_case("unknown command", ("explode",), r"invalid choice: 'explode'"),
     cli_case("run missing --out", ("run", "{tmp}/r.toml"), r"--out"),

@@ -190,6 +190,12 @@ class PinocchioModel:
                 f" nq={self.model.nq} != nv={self.model.nv}"
             )
         n = self.model.nv
+        if n == 0:
+            raise ValueError(
+                f"{path.name}: has no joint left to move"
+                + (f" (locked: {', '.join(locked)})" if locked else "")
+                + ": the observer needs at least one revolute or prismatic joint"
+            )
         if armature is not None:
             arm = np.asarray(armature, dtype=float)
             if arm.shape != (n,) or np.any(~(arm >= 0)):

@@ -13,10 +13,14 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path
+from typing import Any
+
+from sensorless.config import InputError
 
 
-class MeshNotFound(FileNotFoundError):
-    """A mesh named by a URDF is in none of the package folders searched."""
+class MeshNotFound(InputError):
+    """A mesh named by a URDF is in none of the package folders searched (an input error:
+    the message names the URDF and the mesh, not the file being written)."""
 
 
 def package_dirs(urdf: str | Path) -> list[Path]:
@@ -92,6 +96,7 @@ def urdf_xml(urdf: str | Path) -> str:
         root = ET.fromstring(path.read_text(encoding="utf-8"))
     except ET.ParseError as exc:
         raise ValueError(f"{path.name} is not valid XML: {exc}") from exc
+    check_tree(root, path.name)
     changed = False
     for joint in root.iter("joint"):
         if joint.get("type") == "continuous":
@@ -105,3 +110,23 @@ def urdf_xml(urdf: str | Path) -> str:
     if not changed:
         return path.read_text(encoding="utf-8")
     return ET.tostring(root, encoding="unicode")
+
+
+def check_tree(root: Any, name: str) -> None:
+    """A URDF must describe a tree (a serial arm is one): ``ValueError`` naming the link
+    that two joints move — a closed chain, which URDF cannot express and Pinocchio would
+    report as a missing body. Only the robot's own joints count (a ``<transmission>`` names
+    joints too)."""
+    parent_of: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        link = None if child is None else child.get("link")
+        if link is None:
+            continue  # Pinocchio names what is wrong with it
+        if link in parent_of:
+            raise ValueError(
+                f"{name}: link {link!r} is the child of two joints, {parent_of[link]!r} and"
+                f" {joint.get('name')!r}: a closed chain; sensorless takes serial arms (a URDF"
+                " tree): remove one of the joints"
+            )
+        parent_of[link] = str(joint.get("name"))

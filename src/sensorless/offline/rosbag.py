@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sensorless.config import COMPRESSED
 from sensorless.core.model import FloatArray
 from sensorless.offline.logfile import JointLog, LogError
 
@@ -105,6 +106,12 @@ def read_bag(
     )
     if path.is_dir() and not (path / "metadata.yaml").is_file():
         raise LogError(f"{not_a_bag}: the folder has no metadata.yaml")
+    if path.is_file():
+        with path.open("rb") as f:
+            head = f.read(8)
+        kind = next((k for magic, k in COMPRESSED.items() if head.startswith(magic)), None)
+        if kind is not None:
+            raise LogError(f"{not_a_bag}: it is {kind}-compressed: decompress it first")
     is_ros1 = path.suffix == ".bag"  # how AnyReader tells the versions apart
     default_store = get_typestore(Stores.ROS1_NOETIC if is_ros1 else Stores.ROS2_HUMBLE)
     name = path.name or str(path)
@@ -112,7 +119,7 @@ def read_bag(
     try:
         reader = AnyReader([path], default_typestore=default_store)
         reader.open()
-    except (AnyReaderError, FileNotFoundError) as exc:
+    except (AnyReaderError, FileNotFoundError, UnicodeDecodeError) as exc:
         raise LogError(f"{not_a_bag}: {_one_line(exc)}") from None
     try:
         messages = _messages(reader, name, topic, default_store, is_ros1)
