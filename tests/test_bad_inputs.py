@@ -963,7 +963,60 @@ CLI_CASES = [
     ),
 ]
 
-CASES = SCENARIO_CASES + ROBOT_CASES + LOG_CASES + TH_CASES + CLI_CASES
+
+# ------------------------------------------------------------------------------- studies
+def study(id: str, body: str, expect: str, base: str | bytes = SHORT_PAPER) -> Case:
+    """A study of ``base`` (written as b.toml) with ``body`` after its [study] table."""
+    text = '[study]\nname = "s"\nbase = "b.toml"\n' + body
+    return Case(id, {"st.toml": text, "b.toml": base}, ("study", "{tmp}/st.toml", "--out",
+                "{tmp}/out", "--workers", "1"), expect)  # fmt: skip
+
+
+STUDY_CASES = [
+    study(
+        "study key typo", '[grid]\n"simulation.durration" = [1.0]', r"unknown key simulation\.durr"
+    ),
+    study("study random key", '[grid]\n"sensors.sed" = [1, 2]', r"2 of 2 runs .*sensors\.sed"),
+    study("study value text", '[grid]\n"simulation.duration" = ["one second"]', r"must be a num"),
+    study("study key is a table", '[grid]\n"simulation" = [1.0]', r"'simulation' names a table"),
+    study(
+        "study base negative friction",
+        '[grid]\n"sensors.seed" = [1]',
+        r"study\.base .*plant\.viscous_friction",
+        SHORT_PAPER.replace("[plant]", "[plant]\nviscous_friction = [-1.0, 0.0]"),
+    ),
+    study(
+        "study K of 3 for 2 joints",
+        '[grid]\n"observer.K" = [[50.0, 50.0], [50.0, 50.0, 50.0]]\n"sensors.seed" = [1, 2, 3]',
+        r"3 of 6 runs cannot be built, so none was run; .*observer\.K = \[50\.0, 50\.0, 50\.0\]",
+    ),
+    study(
+        "study low above high",
+        '[random]\n"sensors.seed" = { dist = "integers", low = 9, high = 2 }',
+        r"random\.sensors\.seed: dist = 'integers' needs low < high \(exclusive\)",
+    ),
+    study(
+        "study std negative",
+        '[random]\n"plant.payload_mass" = { dist = "normal", mean = 0.1, std = -5 }',
+        r"random\.plant\.payload_mass\.std must be >= 0, got -5",
+    ),
+    study(
+        "study uniform of strings",
+        '[random]\n"plant.payload_mass" = { dist = "uniform", low = "a", high = "b" }',
+        r"random\.plant\.payload_mass\.low must be a finite number, got 'a'",
+    ),
+    Case(
+        "study file not UTF-8",
+        {"st.toml": b"\xff\xfe[study]", "b.toml": SHORT_PAPER},
+        ("study", "{tmp}/st.toml", "--out", "{tmp}/out"),
+        r"st\.toml: is not UTF-8 text \(byte 0xff",
+    ),
+    study(
+        "study base not TOML", '[grid]\n"sensors.seed" = [1]', r"b\.toml is not valid TOML", "[x"
+    ),
+]
+
+CASES = SCENARIO_CASES + ROBOT_CASES + LOG_CASES + TH_CASES + CLI_CASES + STUDY_CASES
 
 
 @pytest.fixture(scope="module", autouse=True)
