@@ -498,6 +498,8 @@ def execute(
 
 def _prepare(study: Study, out: Path) -> None:
     (out / "runs").mkdir(parents=True, exist_ok=True)
+    for half in (out / "runs").glob("*.partial"):  # a row a killed study was writing
+        half.unlink(missing_ok=True)
     if not (out / MANIFEST).is_file():
         _write_manifest(study, out)
 

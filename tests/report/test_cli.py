@@ -150,3 +150,30 @@ def test_a_file_that_appears_in_out_during_the_run_is_not_lost(tmp_path: Path) -
     assert (out / "late.txt").read_text().startswith("written")
     kept = [p for p in tmp_path.iterdir() if p.name.startswith(".sensorless-")]
     assert len(kept) == 1 and (kept[0] / "summary.json").exists()
+
+
+def test_the_staging_folder_of_a_killed_run_is_removed_by_the_next(tmp_path: Path) -> None:
+    """SIGKILL leaves ``.sensorless-<pid>-….partial`` beside ``--out`` (nothing can run on a
+    SIGKILL); the next command removes it, says so, and leaves a live command's alone."""
+    import os
+    import signal
+    import time
+
+    cmd = [sys.executable, "-m", "sensorless", "run", str(PAPER_SCENARIO), "--out",
+           str(tmp_path / "out")]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".sensorless-*.partial")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    (stale,) = tmp_path.glob(".sensorless-*.partial")
+    assert stale.name.startswith(f".sensorless-{proc.pid}-") and not (tmp_path / "out").exists()
+    live = tmp_path / f".sensorless-{os.getpid()}-x.partial"  # this process's: alive
+    live.mkdir()
+    short = tmp_path / "short.toml"
+    short.write_text(PAPER_SCENARIO.read_text().replace("duration = 20.0", "duration = 0.2"))
+    again = subprocess.run([*cmd[:4], str(short), *cmd[5:]], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert f"note: removed {stale}, left by a command that was killed" in again.stderr
+    assert not stale.exists() and live.is_dir() and (tmp_path / "out" / "summary.json").is_file()

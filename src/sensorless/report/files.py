@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -108,6 +110,47 @@ def check_output_folder(
 
 
 STAGE_PREFIX = ".sensorless-"  # staging and old folders beside --out (short: long names fit)
+_STAGE = re.compile(rf"{re.escape(STAGE_PREFIX)}(\d+)-[^/]*\.(partial|old)")
+
+
+def _stage_dir(parent: Path, suffix: str) -> Path:
+    """A new staging (``.partial``) or old-results (``.old``) folder in ``parent``, named
+    with this process's id, so that the next command can tell a killed one's leftovers."""
+    return Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{os.getpid()}-", suffix=suffix, dir=parent))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: alive
+        return True
+    return True
+
+
+def remove_stale_stages(parent: Path) -> list[Path]:
+    """Remove the staging and old-results folders in ``parent`` that a killed command left
+    (its process id is no longer running); a note on stderr for each. Their results were
+    never complete: the folder beside them is as it was before that command."""
+    removed: list[Path] = []
+    try:
+        entries = list(parent.iterdir()) if parent.is_dir() else []
+    except OSError:
+        return removed
+    for entry in entries:
+        m = _STAGE.fullmatch(entry.name)
+        if m is None or not entry.is_dir() or entry.is_symlink() or _alive(int(m.group(1))):
+            continue
+        shutil.rmtree(entry, ignore_errors=True)
+        if not entry.exists():
+            removed.append(entry)
+            print(
+                f"sensorless: note: removed {entry}, left by a command that was killed"
+                f" (process {m.group(1)}): its results were never complete",
+                file=sys.stderr,
+            )
+    return removed
 
 
 @contextmanager
@@ -126,9 +169,10 @@ def staged_folder(
     it, or it holds anything but the ``outputs`` this command writes (it would be lost).
     """
     out = check_output_folder(path, outputs, inputs, flag)
+    remove_stale_stages(out.parent)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        stage = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, suffix=".partial", dir=out.parent))
+        stage = _stage_dir(out.parent, ".partial")
     except OSError as exc:
         raise ConfigError(f"{flag} {out}: cannot create the folder: {exc.strerror}") from exc
     try:
@@ -145,7 +189,7 @@ def staged_folder(
         raise ConfigError(f"{exc}; the new results are kept in {stage}") from exc
     try:
         if out.is_dir():
-            old = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, suffix=".old", dir=out.parent))
+            old = _stage_dir(out.parent, ".old")
             old.rmdir()
             os.rename(out, old)
             try:
