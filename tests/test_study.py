@@ -320,3 +320,125 @@ def test_per_joint_draws_and_columns_of_later_rows_are_kept(tmp_path) -> None:
     assert rows[1]["isolated_link_location"] == rows[1]["true_link"] == 7
     assert rows[1]["approach_speed_mps"] > 0.3
     assert rows[1]["param.observer.K"] == study.parameters(1)["observer.K"]
+
+
+# ------------------------------------------------------------------ random study files
+def _schema_keys() -> list[str]:
+    """Every dotted key a study may vary: each scenario table's fields, the first
+    obstacle's, and a few that are not keys at all."""
+    import dataclasses
+
+    from sensorless.sim.scenario import _TABLES
+    from sensorless.sim.scenario_tables import ObstacleTable
+
+    keys = [f"{t}.{f.name}" for t, cls in _TABLES.items() for f in dataclasses.fields(cls)]
+    keys += [f"obstacles.0.{f.name}" for f in dataclasses.fields(ObstacleTable)]
+    return [*sorted(keys), "simulation", "obstacles", "obstacles.3.mass", "nosuch.key", "name"]
+
+
+def _toml(value: object) -> str:
+    """A value as TOML (what tomllib reads back as it)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if value != value:
+            return "nan"
+        return repr(value) if abs(value) != float("inf") else ("inf" if value > 0 else "-inf")
+    if isinstance(value, int | str):
+        return json.dumps(value) if isinstance(value, str) else str(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    assert isinstance(value, dict)
+    return "{ " + ", ".join(f"{json.dumps(k)} = {_toml(v)}" for k, v in value.items()) + " }"
+
+
+def _study_files():
+    from hypothesis import strategies as st
+
+    scalar = st.one_of(
+        st.booleans(),
+        st.integers(-(2**63), 2**63 - 1),
+        st.integers(-3, 60),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.floats(-1.0, 100.0),
+        st.text(max_size=8),
+        st.sampled_from(["stop2", "torque_reflex", "hybrid", "differentiated", "exact"]),
+    )
+    value = st.one_of(
+        scalar, st.lists(scalar, max_size=3), st.lists(st.floats(0, 60), min_size=2, max_size=2)
+    )
+    key = st.sampled_from(_schema_keys())
+    dist = st.fixed_dictionaries(
+        {"dist": st.sampled_from(["uniform", "loguniform", "normal", "integers", "choice", "x"])},
+        optional={
+            "low": scalar, "high": scalar, "mean": scalar, "std": scalar,
+            "values": st.lists(scalar, max_size=3), "size": st.integers(-1, 3),
+        },
+    )  # fmt: skip
+    valid = st.sampled_from(  # grids that run, so that exit 0 is tried too
+        [
+            {"sensors.seed": [1, 2]},
+            {"obstacles.0.stiffness": [1e3, 1e4]},
+            {"detection.thresholds": [[0.02, 0.02], [0.05, 0.05]]},
+            {"free_motion.on_collision": ["stop2", "torque_reflex"]},
+        ]
+    )
+    return st.fixed_dictionaries(
+        {
+            "grid": st.one_of(
+                valid, st.dictionaries(key, st.lists(value, min_size=0, max_size=2), max_size=2)
+            ),
+            "random": st.dictionaries(key, dist, max_size=2),
+            "runs": st.integers(0, 2),
+        }
+    )
+
+
+def test_any_study_file_is_rows_or_a_message_never_an_internal_error() -> None:
+    """Random study files over the 2R paper scenario (0.2 s runs): keys drawn from the
+    scenario schema, values of any type. Each ends with exit 0 and one row per run, or exit
+    2 and one error line; never exit 3 (a bug) or a traceback."""
+    import contextlib
+    import io
+    import tempfile
+
+    from hypothesis import HealthCheck, given, settings
+
+    from sensorless import cli
+
+    base = (
+        (ROOT / "scenarios" / "paper_2r.toml")
+        .read_text()
+        .replace("duration = 20.0", "duration = 0.2")
+    )
+
+    codes: list[int] = []
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(_study_files())
+    def check(doc: dict) -> None:
+        text = f'[study]\nname = "h"\nbase = "b.toml"\nruns = {doc["runs"]}\n'
+        for table in ("grid", "random"):
+            if doc[table]:
+                text += f"[{table}]\n" + "".join(
+                    f"{json.dumps(k)} = {_toml(v)}\n" for k, v in doc[table].items()
+                )
+        with tempfile.TemporaryDirectory() as tmp:
+            (Path(tmp) / "b.toml").write_text(base)
+            (Path(tmp) / "s.toml").write_text(text)
+            err, out = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+                code = cli.main(["study", f"{tmp}/s.toml", "--out", f"{tmp}/o", "--workers", "1"])
+            lines = [ln for ln in err.getvalue().splitlines() if "error:" in ln]
+            assert code in (0, 2), (text, err.getvalue())
+            assert "Traceback" not in err.getvalue()
+            codes.append(code)
+            if code == 2:
+                assert len(lines) == 1, (text, err.getvalue())
+            else:
+                assert not lines
+                study = load_study(Path(tmp) / "s.toml")
+                assert len(pq.read_table(Path(tmp) / "o" / "results.parquet")) == study.size
+
+    check()
+    assert {0, 2} <= set(codes), codes  # both ends were reached

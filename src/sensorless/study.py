@@ -538,6 +538,10 @@ def _run_cluster(study: Study, out: Path, todo: list[int], client: Any, show: bo
 
 def _run_local(study: Study, out: Path, todo: list[int], workers: int | None, show: bool) -> None:
     finished = _Progress(study, out, len(todo), show)
+    if workers == 1:  # in this process: the same rows, without a pool to start
+        for i in todo:
+            finished(run_one(study, i))
+        return
     with ProcessPoolExecutor(workers or os.cpu_count() or 1) as pool:
         pending = {pool.submit(_task, (study, i)) for i in todo}
         while pending:
