@@ -84,8 +84,8 @@ def test_a_failed_run_is_a_row_with_its_error_and_the_study_exits_non_zero(tmp_p
     assert "hit.speed = 5.0 m/s needs a move time" in bad["error"]
     proc = cli(str(tmp_path / "study.toml"), "--out", str(tmp_path / "cli"), "--workers", "1")
     assert proc.returncode == 2, proc.stderr
-    assert re.search(r"error: study: 1 of 2 runs failed \(50\.0%.*1 × ConfigError: hit\.speed"
-                     r" \(run 1\)", proc.stderr), proc.stderr  # fmt: skip
+    expect = r"error: study: 1 of 2 runs failed \(50\.0%.*1 × like run 1: ConfigError: hit\.speed"
+    assert re.search(expect + r" = 5\.0 m/s needs a move time", proc.stderr), proc.stderr
     assert (tmp_path / "cli" / "results.parquet").is_file()  # the rows are kept
     write_hit(tmp_path, UNREACHABLE, "allow_failed = 0.5")
     proc = cli(str(tmp_path / "study.toml"), "--out", str(tmp_path / "allowed"), "--workers", "1")

@@ -44,7 +44,8 @@ REPORT_OUTPUTS = ("summary.json", "roc.png")
 def _output_file(
     path: str, inputs: tuple[str | Path, ...], marker: str, flag: str = "--out"
 ) -> Path:
-    """A file to write (its folder is created): never a folder, never one of the inputs, and,
+    """A file to write (its folder can be created; it is, when the file is written): never a
+    folder, never one of the inputs, and,
     if it exists, one that sensorless wrote (its text starts with ``marker``), so that a
     mistyped ``--out`` cannot replace a URDF, a log or a robot file."""
     if not path.strip():
@@ -54,10 +55,11 @@ def _output_file(
         raise ConfigError(f"{flag} {out}: is a folder, expected a file name")
     if out.resolve() in {Path(p).resolve() for p in inputs}:
         raise ConfigError(f"{flag} {out}: would overwrite an input file; name a new file")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"{flag} {out}: cannot create its folder: {exc.strerror}") from exc
+    ancestor = out.absolute().parent  # created when the file is written, not before
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ConfigError(f"{flag} {out}: cannot create its folder: Not a directory")
     if out.exists():
         try:
             with out.open("rb") as f:
@@ -72,6 +74,14 @@ def _output_file(
         if not os.access(out, os.W_OK):
             raise ConfigError(f"{flag} {out}: is not writable")
     return out
+
+
+def _make_parent(out: Path) -> None:
+    """The folder of an output file, created once every input has been checked."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot create its folder: {exc.strerror}") from exc
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -116,7 +126,6 @@ def _calibrate(args: argparse.Namespace) -> int:
         CalibrationSettings,
         calibrate,
         calibration_notes,
-        coverage,
         roc,
         signals,
         write_thresholds,
@@ -176,9 +185,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     # every result is computed: now write — the thresholds to a temporary sibling, the report
     # folder swapped in, then the thresholds renamed in place (a failure leaves both as they were)
     tmp = out.with_name(out.name + ".partial")
-    write_thresholds(
-        th, cfg, tmp, f"calibrated on {names}", runs[0].K, coverage(runs), model.joint_names
-    )
+    _make_parent(out)
+    write_thresholds(th, cfg, tmp, f"calibrated on {names}", runs, model.joint_names)
     try:
         if args.report:
             _write_report(args, th, rows, validation, inputs, out)
@@ -252,7 +260,7 @@ def _analyze(args: argparse.Namespace) -> int:
     inputs = (args.robot, args.thresholds, args.log, *([args.labels] if args.labels else []))
     with staged_folder(args.out, ANALYZE_OUTPUTS, inputs) as stage:
         sig = signals(cfg, model, args.log)
-        check_gains(sig.log.path.name, sig.K, calibrated)
+        check_gains(sig.log.path.name, sig.K, calibrated, float(np.median(np.diff(sig.t))))
         level = sig.levels(th)
         events = find_events(sig, level, th.collision_factor)
         cols = {"t": sig.t}
@@ -263,7 +271,7 @@ def _analyze(args: argparse.Namespace) -> int:
             sig.t, sig.r, level, th.collision_factor, sig.tau, events, sig.log.path.name, stage
         )
         summary = summarize_log(sig, th, events)
-        outside = coverage_warning(sig, calibrated.coverage) if calibrated.coverage else None
+        outside = coverage_warning(sig, calibrated.coverage)
         if outside:
             summary["warnings"].append(outside)
         if args.labels:
@@ -301,6 +309,8 @@ def _monitor(args: argparse.Namespace) -> int:
     costs: list[float] = []
     for line in replay(cfg, calibrated.thresholds, args.log, costs, calibrated):
         print(json.dumps(line, ensure_ascii=False), flush=True)
+        if line["type"] == "warning":
+            print(f"sensorless: warning: {line['code']}: {line['message']}", file=sys.stderr)
     c = cost_of(costs)
     print(
         json.dumps(
@@ -380,10 +390,11 @@ def _study(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {out} holds other files: give a new folder or a study's own")
     if args.scheduler is not None and args.workers is not None:
         raise ConfigError("--workers and --scheduler: give one (a cluster has its own workers)")
-    todo = len(check_folder(study, out))
+    todo = len(check_folder(study, out, warn=False))  # execute warns of what it finds
     print(f"study {study.name}: {study.size} runs, {todo} to run")
     t0 = time.perf_counter()
-    path = execute(study, out, args.workers, scheduler=args.scheduler)
+    progress = sys.stderr.isatty()  # a progress line is for a terminal, not a log
+    path = execute(study, out, args.workers, progress, args.scheduler)
     wall = time.perf_counter() - t0
     print(f"wrote {path} ({todo} runs in {wall:.1f} s, {todo / wall:.2f} runs/s)" if todo
           else f"wrote {path}")  # fmt: skip
@@ -392,8 +403,8 @@ def _study(args: argparse.Namespace) -> int:
     if not failed:
         return 0
     reasons = "; ".join(
-        f"{len(runs)} × {reason} (run {runs[0]})"
-        for reason, runs in sorted(by.items(), key=lambda kv: -len(kv[1]))[:3]
+        f"{len(runs)} × like run {runs[0][0]}: {runs[0][1]}"
+        for runs in sorted(by.values(), key=lambda v: -len(v))[:3]
     )
     more = f"; and {len(by) - 3} other reason(s)" if len(by) > 3 else ""
     share = failed / total
@@ -415,6 +426,7 @@ def _scenario_new(args: argparse.Namespace) -> int:
     gen = new_scenario(
         args.urdf, Path.cwd(), args.link, args.speed, args.seed, written_to=out.parent
     )
+    _make_parent(out)
     write_file_atomic(out, gen.text)
     p = gen.placement
     print(

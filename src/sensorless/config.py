@@ -105,6 +105,8 @@ def read_text(path: Path, error: type[InputError] = InputError, compressed_ok: b
     bzip2-compressed when ``compressed_ok``, recognised by content). Errors name the file:
     unreadable, compressed where text is expected, or not UTF-8 (with the byte offset)."""
     try:
+        if path.exists() and not path.is_file() and not path.is_dir():
+            raise error(f"{path}: is not a regular file (a device or a pipe); expected a file")
         raw = path.read_bytes()
     except IsADirectoryError:
         raise error(f"{path}: is a folder, expected a file") from None

@@ -73,6 +73,7 @@ NEEDS = {
     "choice": ("values",),
 }  # what each distribution table must give
 MANIFEST = "study.json"  # what made a study folder (module docstring)
+MAX_RUNS = 1_000_000  # runs of one study (each is validated before the first starts)
 DISTRIBUTIONS = tuple(NEEDS)
 GATHER_EVERY = 30.0  # s: results.parquet is rewritten (whole) this often while a study runs
 
@@ -94,6 +95,8 @@ class Study:
     """The share of runs that may fail (an error row) with the study still a success."""
     source: dict[str, Any] = field(default_factory=dict, compare=False)
     """The parsed study file, as :data:`MANIFEST` records it."""
+    base_path: Path | None = None
+    """The base scenario's file."""
 
     @property
     def size(self) -> int:
@@ -254,7 +257,10 @@ def load_study(path: str | Path) -> Study:
     base_rel = st.get("base")
     if not isinstance(base_rel, str):
         raise ConfigError("study.base must be the path of a scenario file")
-    base_path = (path.parent / base_rel).resolve()
+    try:
+        base_path = (path.parent / base_rel).resolve()
+    except (OSError, RuntimeError) as exc:  # a symbolic-link loop
+        raise ConfigError(f"study.base {base_rel!r}: cannot be resolved: {exc}") from None
     if not base_path.is_file():
         raise ConfigError(f"study.base: no file {base_path}")
     base = read_toml(base_path)
@@ -271,10 +277,16 @@ def load_study(path: str | Path) -> Study:
     both = sorted(set(grid) & set(random))
     if both:
         raise ConfigError(f"{both[0]} is in [grid] and in [random]: vary it in one")
+    size = math.prod(len(v) for v in grid.values()) * (int(st.get("runs", 1)) if random else 1)
+    if size > MAX_RUNS:
+        raise ConfigError(
+            f"the study has {size:.3g} runs (grid points × study.runs); at most {MAX_RUNS:,}:"
+            " split it into studies"
+        )
     analysis = analysis_config(data.get("analysis", {}), [*grid, *random])  # names analysis.*
     study = Study(name, path, base, base_path.parent, int(st.get("seed", 0)),
                   int(st.get("runs", 1)) if random else 1, grid, random, analysis,
-                  float(allow), {"study": data, "base": base})  # fmt: skip
+                  float(allow), {"study": data, "base": base}, base_path)  # fmt: skip
     for key in [*grid, *random]:  # every key names something in the base scenario
         set_key(copy.deepcopy(base), key, 0 if key in random else grid[key][0])
     check_runs(study)
@@ -290,7 +302,7 @@ def check_runs(study: Study) -> None:
     try:
         scenario_from_dict(study.base, study.base_dir, place_hit=False)
     except ConfigError as exc:
-        raise ConfigError(f"study.base {study.base_dir}: {exc}") from None
+        raise ConfigError(f"study.base {study.base_path}: {exc}") from None
     broken: dict[str, list[int]] = {}
     for index in range(study.size):
         try:
@@ -342,7 +354,7 @@ def _first_difference(here: Any, there: Any, where: str = "") -> str:
     return f"{where or 'the document'} = {here!r} here, {there!r} there"
 
 
-def check_folder(study: Study, out: Path) -> list[int]:
+def check_folder(study: Study, out: Path, warn: bool = True) -> list[int]:
     """Check a study folder before running into it; the runs to (re)do.
 
     A folder with runs must have been made by this very study (:data:`MANIFEST`); every run
@@ -380,8 +392,9 @@ def check_folder(study: Study, out: Path) -> list[int]:
             row = json.loads(p.read_text(encoding="utf-8"))
             index = int(row["run"])
         except (OSError, ValueError, KeyError, TypeError):
-            print(f"sensorless: warning: {p}: not a run record (emptied or cut short): it is"
-                  " run again", file=sys.stderr)  # fmt: skip
+            if warn:
+                print(f"sensorless: warning: {p}: not a run record (emptied or cut short): it"
+                      " is run again", file=sys.stderr)  # fmt: skip
             continue
         if p.stem != f"{index:06d}" or index not in todo:
             raise ConfigError(
@@ -550,16 +563,18 @@ def _run_local(study: Study, out: Path, todo: list[int], workers: int | None, sh
                 finished(fut.result())
 
 
-def failures(out: Path) -> tuple[int, int, dict[str, list[int]]]:
-    """Of the rows in ``out/runs``: how many, how many failed, and the failed runs by reason
-    (the error up to its first number, so that one cause is one reason)."""
+def failures(out: Path) -> tuple[int, int, dict[str, list[tuple[int, str]]]]:
+    """Of the rows in ``out/runs``: how many, how many failed, and the failed runs with their
+    errors by reason (the error with its numbers masked, so that one cause is one reason)."""
+    import re
+
     total = 0
-    by: dict[str, list[int]] = {}
+    by: dict[str, list[tuple[int, str]]] = {}
     for row in rows(out):
         total += 1
         if row.get("error"):
-            reason = str(row["error"]).split(" = ", 1)[0][:120]
-            by.setdefault(reason, []).append(int(row["run"]))
+            reason = re.sub(r"-?\d+(\.\d+)?(e[-+]?\d+)?", "#", str(row["error"]))
+            by.setdefault(reason, []).append((int(row["run"]), str(row["error"])))
     return total, sum(len(v) for v in by.values()), by
 
 

@@ -129,10 +129,10 @@ def test_after_a_block_of_faults_analyze_has_the_live_monitors_levels(tmp_path: 
 def test_a_thresholds_file_round_trips_exactly_and_names_its_friction(tmp_path: Path) -> None:
     from sensorless.offline.analysis import load_thresholds, write_thresholds
 
-    th = calibrate(CFG, MODEL, [signals(CFG, MODEL, DATA / "static_pose_p1.csv")],
-                   CalibrationSettings())  # fmt: skip
+    runs = [signals(CFG, MODEL, DATA / "static_pose_p1.csv")]
+    th = calibrate(CFG, MODEL, runs, CalibrationSettings())
     path = tmp_path / "th.toml"
-    write_thresholds(th, CFG, path, "test")
+    write_thresholds(th, CFG, path, "test", runs)
     assert load_thresholds(path, CFG) == th  # every float to the last bit
     text = path.read_text()
     path.write_text(text.replace("friction_model = [21.", "friction_model = [22.", 1))

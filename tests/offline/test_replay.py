@@ -41,15 +41,14 @@ LOGS = ["collision_push_pose_1.csv", "moving_20_02_12-50sec_12harm.csv", "static
 def calibrated():
     cfg = load_robot(EX / "robot.toml")
     model = cfg.build_model()
-    th = calibrate(
-        cfg, model, [signals(cfg, model, DATA / f) for f in CALIBRATION], CalibrationSettings()
-    )
-    return cfg, model, th
+    runs = [signals(cfg, model, DATA / f) for f in CALIBRATION]
+    th = calibrate(cfg, model, runs, CalibrationSettings())
+    return cfg, model, th, runs
 
 
 @pytest.mark.parametrize("name", LOGS)
 def test_replay_events_equal_analyze(calibrated, name: str) -> None:
-    cfg, model, th = calibrated
+    cfg, model, th, _ = calibrated
     sig = signals(cfg, model, DATA / name)
     expected = find_events(sig, th.levels(sig.qd, sig.qdd, sig.load), th.collision_factor)
     lines = list(replay(cfg, th, DATA / name))
@@ -65,7 +64,7 @@ def test_replay_events_equal_analyze(calibrated, name: str) -> None:
 
 
 def test_replay_residual_is_the_batch_residual(calibrated) -> None:
-    cfg, model, th = calibrated
+    cfg, model, th, _ = calibrated
     name = "collision_push_pose_1.csv"
     sig = signals(cfg, model, DATA / name)
     log = read_log(DATA / name, cfg.log)
@@ -82,9 +81,9 @@ def test_replay_residual_is_the_batch_residual(calibrated) -> None:
 
 
 def test_monitor_cli_prints_json_lines_and_cost(calibrated, tmp_path: Path) -> None:
-    cfg, _, th = calibrated
+    cfg, _, th, runs = calibrated
     thr = tmp_path / "thr.toml"
-    write_thresholds(th, cfg, thr, "test")
+    write_thresholds(th, cfg, thr, "test", runs)
     proc = subprocess.run(
         [sys.executable, "-m", "sensorless", "monitor", "--robot", str(EX / "robot.toml"),
          "--thresholds", str(thr), str(DATA / "collision_push_pose_1.csv")],

@@ -112,7 +112,8 @@ def check_log(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Chec
     step = float(np.median(np.diff(log.t)))
     if np.any(K * step > MAX_K_STEP):
         raise ConfigError(
-            f"observer.K = {K.tolist()} 1/s: K·T_s must be <= {MAX_K_STEP} at this log's step"
+            f"{log.path.name}: observer.K = {K.tolist()} 1/s: K·T_s must be <= {MAX_K_STEP:g}"
+            " at this log's step"
             f" T_s = {step:g} s (a time constant shorter than half a sample is noise)"
         )
     return CheckedLog(log, tau, K, faults, ok, step)
@@ -239,16 +240,17 @@ MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold win
 GAP_STEPS = 10  # a step longer than this many median steps is a gap in the log
 
 
-def time_gap(run: Signals) -> str | None:
+def time_gap(log: JointLog) -> str | None:
     """The longest step of a log if it is a gap (over :data:`GAP_STEPS` median steps), as
     "<log>: <step> s between rows <a> and <b> (median step <m> s)", else None."""
-    steps = np.diff(run.t)
+    run = log
+    steps = np.diff(log.t)
     k, median = int(np.argmax(steps)), float(np.median(steps))
     if not steps[k] > GAP_STEPS * median:
         return None
     return (
-        f"{run.log.path.name}: {steps[k]:.4g} s between rows {run.log.row(k)} and"
-        f" {run.log.row(k + 1)} (median step {median:.3g} s)"
+        f"{run.path.name}: {steps[k]:.4g} s between rows {run.row(k)} and"
+        f" {run.row(k + 1)} (median step {median:.3g} s)"
     )
 
 
@@ -274,7 +276,7 @@ def calibrate(
         raise ValueError("calibrate needs at least one contact-free log")
     for run in runs:
         refuse_faults(run, "calibration")
-        gap = time_gap(run)
+        gap = time_gap(run.log)
         if gap is not None:
             raise LogError(f"{gap}: a calibration log must not jump; split it at the gap")
     K = float(np.max(runs[0].K))
@@ -403,17 +405,17 @@ def write_thresholds(
     cfg: RobotConfig,
     path: Path,
     note: str,
-    K: FloatArray | None = None,
-    covered: dict[str, list[float]] | None = None,
+    runs: list[Signals],
     joint_names: Sequence[str] | None = None,
 ) -> None:
-    """Write ``th`` as TOML (``[thresholds]``, with the robot name, its ``joint_names``
-    (default: the model's, built for them), the observer gains ``K`` (n,) [1/s] it was
-    calibrated with — default the robot's — and the ``[friction]`` it holds for), atomically."""
-    if K is None:
-        if not cfg.observer.K:
-            raise ValueError("write_thresholds needs K: the robot file gives none")
-        K = np.asarray(cfg.observer.K, dtype=float)
+    """Write ``th`` as TOML, atomically: ``[thresholds]`` with what they hold for — the
+    robot name, its ``joint_names`` (default: the model's), the observer gains and the median
+    sample period of the calibration logs ``runs``, the ``[friction]`` — and the state region
+    the logs cover (``[coverage]``, :func:`coverage`), which bounds the levels a file may
+    hold (:func:`check_levels`)."""
+    K = runs[0].K
+    covered = coverage(runs)
+    period = float(np.median(np.concatenate([np.diff(s.t) for s in runs])))
     vec = lambda v: "[" + ", ".join(repr(float(x)) for x in v) + "]"  # noqa: E731  (exact)
     joints = cfg.build_model().joint_names if joint_names is None else joint_names
     text = (
@@ -421,6 +423,7 @@ def write_thresholds(
         f'robot = "{cfg.name}"\n'
         f"joints = [{', '.join(json.dumps(j) for j in joints)}]   # analyze refuses others\n"
         f"observer_K = {vec(K)}   # 1/s; analyze refuses other gains\n"
+        f"sample_period = {period!r}   # s, the logs' median step; analyze refuses other rates\n"
         f"friction_model = {vec(friction_signature(cfg))}   # [friction] it was calibrated with\n\n"
         "[thresholds]   # θ = margin (a + b H‖q̇‖ + c H‖q̈‖ + d H|g(q)|)"
         " + beta coulomb H(exp(−(q̇/v_band)²))\n"
@@ -435,9 +438,8 @@ def write_thresholds(
         f"margin = {th.margin}\n"
         f"collision_factor = {th.collision_factor}\n"
     )
-    if covered is not None:
-        text += "\n[coverage]   # the state region of the calibration logs (analyze warns beyond)\n"
-        text += "".join(f"{k} = {vec(v)}\n" for k, v in covered.items())
+    text += "\n[coverage]   # the state region of the calibration logs (analyze warns beyond)\n"
+    text += "".join(f"{k} = {vec(v)}\n" for k, v in covered.items())
     tmp = path.with_name(path.name + ".partial")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
@@ -447,23 +449,31 @@ def write_thresholds(
 class ThresholdsFile:
     """A thresholds file as :func:`read_thresholds` accepted it: the ``thresholds``, the
     observer gains ``K`` (n,) [1/s] they were calibrated with, the calibrated state region
-    ``coverage`` (None in files without one) and the file's ``name``."""
+    ``coverage``, the file's ``name`` and the calibration logs' ``sample_period`` [s]."""
 
     thresholds: StateThresholds
     K: FloatArray
-    coverage: dict[str, list[float]] | None
+    coverage: dict[str, list[float]]
     name: str
+    sample_period: float
 
 
-def check_gains(log_name: str, K: FloatArray, file: ThresholdsFile) -> None:
-    """A log must be analyzed (or replayed) with the gains ``K`` (n,) [1/s] its thresholds
-    were calibrated with: with gains by rule, a log at another rate gets others (and the peak
-    hold, in samples, would not fit it either)."""
+def check_gains(log_name: str, K: FloatArray, file: ThresholdsFile, step: float) -> None:
+    """A log must be analyzed (or replayed) with the gains ``K`` (n,) [1/s] and at the sample
+    period its thresholds were calibrated at (median ``step`` [s] within 5 %): with gains by
+    rule a log at another rate gets others, the peak hold counts samples, and a time column
+    in the wrong unit shows here first."""
     if not np.allclose(K, file.K, rtol=1e-6):
         raise ConfigError(
             f"{log_name}: observer gains {np.round(K, 6).tolist()} (its rate, by the rule),"
             f" but {file.name} was calibrated with {np.round(file.K, 6).tolist()}: a log at"
             " another rate needs its own calibration"
+        )
+    if not abs(step - file.sample_period) <= 0.05 * file.sample_period:
+        raise ConfigError(
+            f"{log_name}: its median time step is {step:.4g} s, but {file.name} was calibrated"
+            f" on logs of {file.sample_period:.4g} s (sample_period): a time column in another"
+            " unit (log.time_unit), or a log at another rate, which needs its own calibration"
         )
 
 
@@ -483,7 +493,8 @@ def read_thresholds(path: str | Path, cfg: RobotConfig, model: PinocchioModel) -
     name = Path(path).name
     joint_names = model.joint_names
     data = read_toml(path)
-    allowed = {"robot", "joints", "observer_K", "friction_model", "thresholds", "coverage"}
+    allowed = {"robot", "joints", "observer_K", "sample_period", "friction_model", "thresholds",
+               "coverage"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} in {name}")
@@ -525,14 +536,24 @@ def read_thresholds(path: str | Path, cfg: RobotConfig, model: PinocchioModel) -
             f" ({data.get('friction_model')!r} against {signature}): the friction model"
             " changed since the calibration; calibrate again"
         )
+    period = data.get("sample_period")
+    if isinstance(period, bool) or not isinstance(period, int | float) or not period > 0:
+        raise ConfigError(
+            f"sample_period = {period!r} in {name}: must be the calibration logs' step > 0 [s],"
+            " as calibrate writes it: calibrate again"
+        )
     cov = data.get("coverage")
-    cov = cov if isinstance(cov, dict) else None
+    if not isinstance(cov, dict):
+        raise ConfigError(
+            f"missing table [coverage] in {name}: it bounds the levels the file may hold;"
+            " calibrate again"
+        )
     check_levels(th, model, cov, name)
-    return ThresholdsFile(th, np.asarray(K, dtype=float), cov, name)
+    return ThresholdsFile(th, np.asarray(K, dtype=float), cov, name, float(period))
 
 
 def check_levels(
-    th: StateThresholds, model: PinocchioModel, cov: dict[str, Any] | None, name: str
+    th: StateThresholds, model: PinocchioModel, cov: dict[str, Any], name: str
 ) -> None:
     """Refuse levels no free-motion residual could justify — an edited file, a wrong
     unit —, by key:
@@ -564,8 +585,6 @@ def check_levels(
             f" over joint {j + 1}'s effort limit {effort[j]:.4g} N·m: no contact could latch;"
             " these are not calibrated levels: calibrate again"
         )
-    if cov is None or "r_max" not in cov:
-        return
     try:
         r_max = np.asarray(cov["r_max"], dtype=float).reshape(n)
         corner = (
@@ -574,10 +593,12 @@ def check_levels(
             + c * float(cov["qdd_norm_max"][0])
             + d * np.asarray(cov["load_max"], dtype=float).reshape(n)
         )
+        if not (np.isfinite(corner).all() and np.isfinite(r_max).all()):
+            raise ValueError
     except (KeyError, TypeError, ValueError, IndexError):
         raise ConfigError(
-            f"[coverage] in {name} must hold qd_norm_max, qdd_norm_max, load_max and r_max as"
-            " calibrate writes them: calibrate again"
+            f"[coverage] in {name} must hold finite qd_norm_max, qdd_norm_max, load_max and"
+            " r_max as calibrate writes them: calibrate again"
         ) from None
     bad = np.flatnonzero(~(corner <= JUSTIFIED * r_max + 1e-9))
     if bad.size:
@@ -671,7 +692,7 @@ def summarize_log(
                 " order (log.sort_time = true)",
             }
         )
-    gap = time_gap(run)
+    gap = time_gap(run.log)
     if gap is not None:
         warnings.append(
             {"code": "time_gap", "message": f"{gap}: the residual across it is unreliable"}

@@ -22,7 +22,13 @@ import numpy as np
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.analysis import ThresholdsFile, check_gains, check_log, sensor_limits
+from sensorless.offline.analysis import (
+    ThresholdsFile,
+    check_gains,
+    check_log,
+    sensor_limits,
+    time_gap,
+)
 from sensorless.offline.robot import RobotConfig
 
 
@@ -65,9 +71,10 @@ def replay(
     costs: list[float] | None = None,
     calibrated: ThresholdsFile | None = None,
 ) -> Iterator[dict[str, Any]]:
-    """Yield one JSON-ready dict per event as it happens: ``{"type": "collision", …}`` when a
-    collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s events) when a
-    contact event closes — the latch is then recovered, as an operator would once the contact
+    """Yield one JSON-ready dict per event as it happens (first, ``{"type": "warning", …}``
+    for what ``analyze`` warns of in the log itself: a time gap): ``{"type": "collision",
+    …}`` when a collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s
+    events) when a contact event closes — the latch is then recovered, as an operator would once the contact
     is gone. ``costs`` (if given) receives each step's wall time [s]; ``calibrated``: the
     thresholds file, whose gains the log's must be."""
     model = cfg.build_model()  # once: the joint names, the monitor, the fault bounds
@@ -75,8 +82,15 @@ def replay(
     log, tau = checked.log, checked.tau
     mon = monitor_for(cfg, th, checked.step, checked.K, model)
     if calibrated is not None:
-        check_gains(Path(path).name, mon.observer.K, calibrated)
+        check_gains(Path(path).name, mon.observer.K, calibrated, checked.step)
     faults = dict(checked.faults)
+    gap = time_gap(log)
+    if gap is not None:  # as analyze warns of it
+        yield {
+            "type": "warning",
+            "code": "time_gap",
+            "message": f"{gap}: the residual across it is unreliable",
+        }
     latched = False
     tau_prev: np.ndarray | None = None  # the torque of the last valid row
     for k in range(len(log.t)):

@@ -212,7 +212,10 @@ def _array_of_tables(data: dict[str, Any], key: str) -> list[Any]:
 
 def load_robot(path: str | Path) -> RobotConfig:
     """Read and validate a robot TOML file."""
-    path = Path(path).resolve()
+    try:
+        path = Path(path).resolve()
+    except (OSError, RuntimeError) as exc:  # a symbolic-link loop
+        raise ConfigError(f"{path}: cannot be resolved: {exc}") from None
     data: dict[str, Any] = read_toml(path)
     allowed = {"name", "robot", "friction", "links", "payloads", "observer", "log"}
     unknown = sorted(set(data) - allowed)

@@ -133,6 +133,9 @@ class HitConfig:
             raise ConfigError(f"hit.obstacle must be >= 0, got {self.obstacle!r}")
 
 
+MAX_SAMPLES = 10_000_000  # control samples of one run (2.8 h at 1 kHz)
+
+
 @dataclass(frozen=True)
 class SimulationConfig:
     """``[simulation]``: ``duration``, ``control_period`` [s]; initial state ``q0`` (n,)
@@ -149,6 +152,12 @@ class SimulationConfig:
         if self.duration < self.control_period:
             raise ConfigError("simulation.duration must be at least one control_period")
         periods = self.duration / self.control_period
+        if periods > MAX_SAMPLES:
+            raise ConfigError(
+                f"simulation.duration ({self.duration:g} s) is {periods:.3g} control periods; at"
+                f" most {MAX_SAMPLES:.0e} (the run's log is held in memory):"
+                f" simulation.duration <= {MAX_SAMPLES * self.control_period:g} s"
+            )
         if abs(periods - round(periods)) > 1e-9 * periods:
             raise ConfigError(
                 f"simulation.duration ({self.duration} s) must be a whole number of"
