@@ -74,9 +74,9 @@ def replay(
     """Yield one JSON-ready dict per event as it happens (first, ``{"type": "warning", …}``
     for what ``analyze`` warns of in the log itself: a time gap): ``{"type": "collision",
     …}`` when a collision latches, ``{"type": "event", …}`` (the fields of ``analyze``'s
-    events) when a contact event closes — the latch is then recovered, as an operator would once the contact
-    is gone. ``costs`` (if given) receives each step's wall time [s]; ``calibrated``: the
-    thresholds file, whose gains the log's must be."""
+    events) when a contact event closes — the latch is then recovered, as an operator would
+    once the contact is gone. ``costs`` (if given) receives each step's wall time [s];
+    ``calibrated``: the thresholds file, whose gains and rate the log's must be."""
     model = cfg.build_model()  # once: the joint names, the monitor, the fault bounds
     checked = check_log(cfg, model, path)  # the check analyze makes: one for both
     log, tau = checked.log, checked.tau
