@@ -972,6 +972,85 @@ def study(id: str, body: str, expect: str, base: str | bytes = SHORT_PAPER) -> C
                 "{tmp}/out", "--workers", "1"), expect)  # fmt: skip
 
 
+def _times(text: str, factor: float) -> str:
+    """The log with its time column (the first) times ``factor``."""
+    rows = [line.split(",") for line in text.splitlines()]
+    return "\n".join(",".join([repr(float(r[0]) * factor), *r[1:]]) for r in rows) + "\n"
+
+
+def _gap(text: str) -> str:
+    """The log with 3 s added to every time from row 500 on (a gap in the recording)."""
+    rows = [line.split(",") for line in text.splitlines()]
+    shifted = [[repr(float(r[0]) + (3.0 if i >= 499 else 0.0)), *r[1:]] for i, r in enumerate(rows)]
+    return "\n".join(",".join(r) for r in shifted) + "\n"
+
+
+MONITOR = ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv")
+ANALYZE = ("analyze", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv",
+           "--out", "{tmp}/out")  # fmt: skip
+
+
+def _good_th(tmp: Path) -> None:
+    (tmp / "th.toml").write_text(TH_GOOD["text"])
+
+
+REVIEW_CASES = [
+    scenario(
+        "duration 1e300",
+        "duration = 0.2",
+        "duration = 1e300",
+        r"simulation\.duration \(1e\+300 s\)",
+    ),
+    *(
+        Case(
+            f"log time × 10 ({argv[0]})",
+            {"r.toml": ROBOT_TEXT, "log.csv": _times(PUSH, 10)},
+            argv,
+            r"log\.csv: its median time step is 0\.1 s, but th\.toml was calibrated on logs of",
+            setup=_good_th,
+        )
+        for argv in (MONITOR, ANALYZE)
+    ),
+    Case(
+        "WARN monitor of a log with a gap",
+        {"r.toml": ROBOT_TEXT, "log.csv": _gap(PUSH)},
+        MONITOR,
+        r"warning: time_gap: log\.csv: 3\.01 s between rows 499 and 500",
+        code=0,
+        outputs=(),
+        setup=_good_th,
+    ),
+    thresholds("th no coverage", r"^\[coverage\]", "[old_coverage]", r"unknown key old_coverage"),
+    Case(
+        "log is a device",
+        {"r.toml": ROBOT_TEXT},
+        ("calibrate", "--robot", "{tmp}/r.toml", "/dev/zero", "--out", "{tmp}/out"),
+        r"/dev/zero: is not a regular file",
+    ),
+    Case(
+        "robot file a symbolic-link loop",
+        {},
+        ("monitor", "--robot", "{tmp}/loop.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/l.csv"),
+        r"loop\.toml: cannot be resolved",
+        outputs=(),
+        setup=lambda tmp: (tmp / "loop.toml").symlink_to(tmp / "loop.toml"),
+    ),
+    Case(
+        "scenario new refused leaves no folder",
+        {"arm.urdf": _urdf([])},
+        ("scenario", "new", "--urdf", "{tmp}/arm.urdf", "--out", "{tmp}/a/b/x.toml"),
+        r"has no joint left to move",
+        outputs=("a",),
+    ),
+    Case(
+        "calibrate refused leaves no folder",
+        {"r.toml": ROBOT_TEXT, "log.csv": ""},
+        ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv", "--out", "{tmp}/a/b/th.toml"),
+        r"needs at least 2 rows",
+        outputs=("a",),
+    ),
+]
+
 STUDY_CASES = [
     study(
         "study key typo", '[grid]\n"simulation.durration" = [1.0]', r"unknown key simulation\.durr"
@@ -1012,11 +1091,24 @@ STUDY_CASES = [
         r"st\.toml: is not UTF-8 text \(byte 0xff",
     ),
     study(
+        "study of 1e12 runs",
+        'runs = 1000000000000\n[grid]\n"sensors.seed" = [1]\n[random]\n"plant.payload_mass" = '
+        '{ dist = "uniform", low = 0, high = 1 }',
+        r"1e\+12 runs .*at most 1,000,000",
+    ),
+    Case(
+        "study base a symbolic-link loop",
+        {"st.toml": '[study]\nname = "s"\nbase = "loop.toml"\n'},
+        ("study", "{tmp}/st.toml", "--out", "{tmp}/out"),
+        r"study\.base 'loop\.toml': cannot be resolved",
+        setup=lambda tmp: (tmp / "loop.toml").symlink_to(tmp / "loop.toml"),
+    ),
+    study(
         "study base not TOML", '[grid]\n"sensors.seed" = [1]', r"b\.toml is not valid TOML", "[x"
     ),
 ]
 
-CASES = SCENARIO_CASES + ROBOT_CASES + LOG_CASES + TH_CASES + CLI_CASES + STUDY_CASES
+CASES = SCENARIO_CASES + ROBOT_CASES + LOG_CASES + TH_CASES + CLI_CASES + STUDY_CASES + REVIEW_CASES
 
 
 @pytest.fixture(scope="module", autouse=True)
