@@ -65,6 +65,7 @@ check:
 	$(VENV)/bin/ruff check src tests benchmarks scenarios studies
 	$(VENV)/bin/ruff format --check src tests benchmarks scenarios studies
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports --no-cache
 	SENSORLESS_REQUIRE_BROWSER=1 $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
 # out/bench.json: the native core's figures with their baselines (bench_native.py); then what

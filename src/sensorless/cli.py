@@ -85,8 +85,8 @@ def _make_parent(out: Path) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from sensorless.files import staged_folder, write_log_csv, write_summary
     from sensorless.report.figures import write_figures
-    from sensorless.report.files import staged_folder, write_log_csv, write_summary
     from sensorless.report.summary import summarize
     from sensorless.sim.runner import build_model, run
     from sensorless.sim.scenario import load_scenario
@@ -122,6 +122,7 @@ def _print_warnings(summary: dict) -> None:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
+    from sensorless.files import check_output_folder
     from sensorless.offline.analysis import (
         CalibrationSettings,
         calibrate,
@@ -131,7 +132,6 @@ def _calibrate(args: argparse.Namespace) -> int:
         write_thresholds,
     )
     from sensorless.offline.robot import load_robot
-    from sensorless.report.files import check_output_folder
 
     cfg = load_robot(args.robot)
     inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *args.contact)
@@ -221,8 +221,8 @@ def _write_report(
     out: Path,
 ) -> None:
     """``calibrate --report``: the ROC figure and its summary, as one folder."""
+    from sensorless.files import staged_folder, write_summary
     from sensorless.offline.figures import roc_figure
-    from sensorless.report.files import staged_folder, write_summary
 
     with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
         roc_figure(rows, stage)
@@ -239,6 +239,7 @@ def _write_report(
 
 
 def _analyze(args: argparse.Namespace) -> int:
+    from sensorless.files import staged_folder, write_columns_csv, write_summary
     from sensorless.offline.analysis import (
         check_gains,
         coverage_warning,
@@ -250,7 +251,6 @@ def _analyze(args: argparse.Namespace) -> int:
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.labels import score
     from sensorless.offline.robot import load_robot
-    from sensorless.report.files import staged_folder, write_columns_csv, write_summary
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
@@ -419,7 +419,7 @@ def _study(args: argparse.Namespace) -> int:
 
 
 def _scenario_new(args: argparse.Namespace) -> int:
-    from sensorless.report.files import write_file_atomic
+    from sensorless.files import write_file_atomic
     from sensorless.sim.generate import new_scenario
 
     out = _output_file(args.out, (args.urdf,), SCENARIO_MARKER)

@@ -81,3 +81,23 @@ print("ok")
 
 def test_no_module_forces_a_matplotlib_backend() -> None:
     assert "ok" in _python(MATPLOTLIB_UNTOUCHED)
+
+
+def test_no_module_imports_a_private_name_of_another() -> None:
+    """``from sensorless.x import _y`` reaches into another module's insides: what a module
+    shares it names without an underscore (the import arrows themselves are checked by
+    lint-imports, from pyproject.toml, in ``make test``)."""
+    import ast
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[2] / "src" / "sensorless"
+    found = []
+    for path in sorted(src.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("sensorless"):
+                found += [
+                    f"{path.relative_to(src)}: {node.module}.{a.name}"
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")
+                ]
+    assert found == [], found

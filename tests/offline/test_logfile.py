@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.offline.logfile import LogError, LogFormat, read_log
+from sensorless.offline.jointlog import LogError
+from sensorless.offline.logfile import LogFormat, read_log
 
 FMT = LogFormat(columns=5, time=1, q=(2, 3), current=(4, 5))
 

@@ -19,7 +19,7 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
-from sensorless.offline.logfile import LogError
+from sensorless.offline.jointlog import LogError
 from sensorless.offline.rosbag import read_bag
 
 URDF = ("shoulder", "elbow", "wrist")  # the model's unlocked joints, in model order

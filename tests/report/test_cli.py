@@ -137,7 +137,7 @@ def test_a_failed_run_leaves_the_previous_results_whole(tmp_path: Path) -> None:
 
 def test_a_file_that_appears_in_out_during_the_run_is_not_lost(tmp_path: Path) -> None:
     from sensorless.config import ConfigError
-    from sensorless.report.files import staged_folder
+    from sensorless.files import staged_folder
 
     out = tmp_path / "out"
     out.mkdir()

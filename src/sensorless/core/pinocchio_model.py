@@ -598,7 +598,7 @@ def _box_points(half: FloatArray, spacing: float) -> tuple[FloatArray, FloatArra
     return np.vstack(pts), np.vstack(nrm)
 
 
-def _fcl() -> Any:
+def collision_library() -> Any:
     """The collision library Pinocchio's geometry objects come from: ``coal``, named
     ``hppfcl`` before Pinocchio 3.4 (imported here, only when collision shapes are read)."""
     try:
@@ -610,7 +610,7 @@ def _fcl() -> Any:
 
 def _inside(shape: object, local: FloatArray, margin: float) -> NDArray[np.bool_]:
     """Mask of points (k, 3), given in the shape's frame, strictly inside it by ``margin``."""
-    fcl = _fcl()
+    fcl = collision_library()
     if isinstance(shape, fcl.Sphere):
         return np.linalg.norm(local, axis=1) < float(shape.radius) - margin
     if isinstance(shape, fcl.Cylinder):
@@ -629,7 +629,7 @@ def _inside(shape: object, local: FloatArray, margin: float) -> NDArray[np.bool_
 
 
 def _shape_points(shape: object, spacing: float) -> tuple[FloatArray, FloatArray]:
-    fcl = _fcl()
+    fcl = collision_library()
     if isinstance(shape, fcl.Sphere):
         return _sphere_points(float(shape.radius), spacing)
     if isinstance(shape, fcl.Cylinder):

@@ -24,8 +24,9 @@ from sensorless.core.model import FloatArray
 from sensorless.core.observer import MAX_K_STEP
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
+from sensorless.offline.jointlog import JointLog, LogError
 from sensorless.offline.labels import Label, combine, score
-from sensorless.offline.logfile import JointLog, LogError, read_log
+from sensorless.offline.logfile import read_log
 from sensorless.offline.robot import RobotConfig
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from sensorless.core.model import FloatArray
-from sensorless.report.files import save_figures
+from sensorless.files import save_figures
 
 
 def analysis_figures(

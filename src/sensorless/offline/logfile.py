@@ -26,17 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from sensorless.config import ConfigError, InputError, read_text
+from sensorless.config import ConfigError, read_text
 from sensorless.core.model import FloatArray
+from sensorless.offline.jointlog import JointLog, LogError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 WHITESPACE = "whitespace"
 FORMATS = ("csv", "rosbag")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
-
-
-class LogError(InputError):
-    """A log file does not match its format; the message names the row and column."""
 
 
 @dataclass(frozen=True)
@@ -133,32 +130,6 @@ class LogFormat:
     def effort_is_current(self) -> bool:
         """Whether the log's effort is motor current [A] (else joint torque [N·m])."""
         return bool(self.current) if self.format == "csv" else self.effort == "current"
-
-
-@dataclass(frozen=True)
-class JointLog:
-    """One log in SI units. ``t`` (N,) [s] from the first sample; ``q``, ``qd`` (N, n)
-    [rad], [rad/s]; ``effort`` (N, n) — motor current [A] or joint torque [N·m] as
-    ``effort_is_current`` says; ``qd_measured``: whether ``qd`` came from the log."""
-
-    path: Path
-    t: FloatArray
-    q: FloatArray
-    qd: FloatArray
-    effort: FloatArray
-    effort_is_current: bool
-    qd_measured: bool
-    first_row: int = 1
-    """1-based line of the file that holds the first row read."""
-    rows: np.ndarray | None = None
-    """(N,) 1-based line of the file of each sample (they differ from ``first_row + k`` once
-    ``sort_time`` moved rows); see :meth:`row`."""
-    rows_moved: int = 0
-    """How many rows ``sort_time`` moved."""
-
-    def row(self, k: int) -> int:
-        """The file line of sample ``k``."""
-        return int(self.rows[k]) if self.rows is not None else self.first_row + k
 
 
 NUMBER = re.compile(

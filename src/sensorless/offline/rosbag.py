@@ -29,7 +29,7 @@ import numpy as np
 
 from sensorless.config import COMPRESSED
 from sensorless.core.model import FloatArray
-from sensorless.offline.logfile import JointLog, LogError
+from sensorless.offline.jointlog import JointLog, LogError
 
 if TYPE_CHECKING:
     from rosbags.highlevel import AnyReader

@@ -16,7 +16,7 @@ from matplotlib.patches import Circle
 
 from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
-from sensorless.report.files import save_figures
+from sensorless.files import save_figures
 from sensorless.report.paper import PAPER, contact_angle_deg, run_excursion_bounds
 from sensorless.sim.obstacles import CircleObstacle
 from sensorless.sim.runner import RunResult

@@ -23,6 +23,7 @@ with the ISO/TS 15066 hand limits). Run from the repository root (about 25 s on 
 from __future__ import annotations
 
 import csv
+import functools
 import re
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
@@ -53,7 +54,16 @@ CASE_NOTES = {
 AFTER_ONSET = 1.5  # s simulated after the contact onset
 Y_MAX = 320.0  # N, the figure's force axis: the ISO/TS 15066 values and every reaction
 # the paper's reaction needs the supervisor and the hybrid task (scenarios/panda/panda_hybrid)
-HYBRID = tomllib.loads((ROOT / "scenarios" / "panda" / "panda_hybrid.toml").read_text())
+HYBRID_SCENARIO = ROOT / "scenarios" / "panda" / "panda_hybrid.toml"
+
+
+@functools.lru_cache(maxsize=1)
+def hybrid_tables() -> dict[str, Any]:
+    """The ``[supervisor]`` and ``[hybrid]`` of :data:`HYBRID_SCENARIO`, read when a run
+    needs them (not at import: an installed package has no repository beside it)."""
+    return tomllib.loads(HYBRID_SCENARIO.read_text(encoding="utf-8"))
+
+
 KEYS = (
     "first_peak_n", "peak_contact_force_n", "clamp_force_n", "impulse_ns",
     "contact_duration_s", "time_to_stop_s", "retraction_m", "detection_delay_s",
@@ -121,8 +131,8 @@ def with_reaction(doc: dict[str, Any], reaction: str) -> dict[str, Any]:
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
     d["free_motion"] = {**doc["free_motion"], "on_collision": reaction}
     if reaction == "hybrid":
-        d["supervisor"] = dict(HYBRID["supervisor"])
-        hybrid = dict(HYBRID["hybrid"])
+        d["supervisor"] = dict(hybrid_tables()["supervisor"])
+        hybrid = dict(hybrid_tables()["hybrid"])
         hybrid["r_min"] = min(min(d["detection"]["thresholds"]), hybrid["r_min"])
         d["hybrid"] = hybrid
         d["report"] = {"settle_after_switch": 0.5}

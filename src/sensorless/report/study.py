@@ -579,7 +579,7 @@ def write_report(rep: Report, out: Path, figs: dict[str, Figure] | None = None) 
     """Figures (``out/figures/*.png`` and ``.svg``), ``out/report.json`` and the
     self-contained ``out/report.html`` (figures inlined as PNG data); its path. Each file is
     written under a temporary name and renamed whole."""
-    from sensorless.report.files import write_file_atomic
+    from sensorless.files import write_file_atomic
 
     figs = figures(rep) if figs is None else figs
     fdir = out / "figures"

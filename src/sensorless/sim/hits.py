@@ -37,7 +37,7 @@ import functools
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import coal
 import numpy as np
@@ -52,7 +52,9 @@ from sensorless.core.pinocchio_model import (
 )
 from sensorless.core.trajectory import StraightPath
 from sensorless.sim.obstacles import SphereObstacle
-from sensorless.sim.scenario import Scenario
+
+if TYPE_CHECKING:  # scenario imports this module to place its hit
+    from sensorless.sim.scenario import Scenario
 
 HEAD_ON = 0.5  # cos 60°: a point's velocity within 60° of its outward normal (a hit, not a graze)
 MIN_NORMAL_SPEED = 1e-3  # m/s at the scenario's move time: the point moves at all

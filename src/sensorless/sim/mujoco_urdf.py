@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from sensorless.core.pinocchio_model import _fcl, mesh_arrays
+from sensorless.core.pinocchio_model import collision_library, mesh_arrays
 from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 
@@ -66,7 +66,7 @@ def spec_from_urdf(urdf: str | Path) -> mujoco.MjSpec:
         )
     except ValueError as exc:
         raise MeshNotFound(f"{path.name}: {exc}") from exc
-    fcl = _fcl()
+    fcl = collision_library()
     bodies = {b.name: b for b in spec.bodies}
     for k, obj in enumerate(geom.geometryObjects):
         frame = model.frames[obj.parentFrame]
