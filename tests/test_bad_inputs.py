@@ -115,9 +115,7 @@ SCENARIO_CASES = [
     scenario("arming negative", "arming_delay = 0.15", "arming_delay = -0.1", r"arming_delay"),
     scenario("Kp negative", "Kp = [8.5193, 36.0]", "Kp = [-8.5193, 36.0]", r"free_motion\.Kp"),
     scenario("Kd short", "Kd = [5.8376, 4.2]", "Kd = [5.8376]", r"free_motion\.Kd"),
-    scenario(
-        "on_collision", 'on_collision = "continue"', 'on_collision = "panic"', r"on_collision"
-    ),
+    scenario("on_collision", 'on_collision = "none"', 'on_collision = "panic"', r"on_collision"),
     scenario("velocity kind", 'velocity = "differentiated"', 'velocity = "guess"', r"velocity"),
     scenario(
         "velocity filter negative", "velocity_filter = 0.02", "velocity_filter = -0.02", r"filter"

@@ -576,7 +576,7 @@ def test_a_fault_on_the_first_sample_still_applies_the_reaction() -> None:
     model = Planar2R()
     path = StraightPath(Q_STAR, Q_STAR + np.array([0.5, 0.5]), 0.0, 1.0)
     ct = ComputedTorqueController(model, 100.0, 20.0, path.q_goal)
-    ctrl = TaskController(model, ct, path, DT, on_collision="stop", stop_time=0.05)
+    ctrl = TaskController(model, ct, path, DT, on_collision="stop2", stop_time=0.05)
     mon = CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, controller=ctrl)
     rec = mon.step(0.0, np.array([math.nan, 0.0]), ZERO, model.g(Q_STAR))
     assert rec.fault and rec.collision

@@ -67,7 +67,7 @@ def test_stops_end_at_rest_where_the_path_deceleration_puts_them() -> None:
     dq = np.array([1.0, 0.5])
     s_b, sd_b = 0.5, 30.0 * 0.25 * 0.25 / 2.0
     rest = s_b + sd_b * 0.1 / 2.0
-    for name in ("stop1", "stop2", "hybrid"):
+    for name in ("stop1", "stop2"):
         reaction, q, qd = setup(name)
         _, q_ref = reaction.torque(5.0, q, qd, np.zeros(2))
         np.testing.assert_allclose(q_ref, rest * dq, rtol=0, atol=1e-15)
@@ -117,8 +117,8 @@ def test_task_controller_runs_the_reaction_from_the_latch() -> None:
     np.testing.assert_allclose(after, MODEL.g(q), rtol=0, atol=1e-15)
     with pytest.raises(ValueError, match=r"on_collision must be one of"):
         TaskController(MODEL, ct, path, 1e-3, "retreat")
-    with pytest.raises(ValueError, match=r"'hybrid' needs a hybrid task"):
-        TaskController(MODEL, ct, path, 1e-3, "hybrid")
+    with pytest.raises(ValueError, match=r"on_collision must be one of"):
+        TaskController(MODEL, ct, path, 1e-3, "hybrid")  # a phase now, not a reaction
 
 
 def test_collision_behaviour_refuses_lower_above_upper_by_name() -> None:

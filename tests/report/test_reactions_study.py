@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.core.reactions import REACTIONS
+from sensorless.report.reactions import STRATEGIES
 
 # its module fixtures are expensive runs: one worker runs the whole module (make test: xdist)
 pytestmark = pytest.mark.xdist_group("reactions_study")
@@ -50,7 +50,7 @@ def pick(rows, reaction: str, case: str, speed: float) -> dict:
 
 
 def test_the_table_covers_every_strategy_case_and_speed(rows) -> None:
-    assert len(rows) == len(REACTIONS) * 2 * 3
+    assert len(rows) == len(STRATEGIES) * 2 * 3
     assert all(r["finite"] for r in rows)
     assert all(r["peak_contact_force_n"] for r in rows)  # every run touched
     assert all(r["true_link"] == 7 for r in rows)  # link 7 is hit first, as the files say
@@ -60,7 +60,7 @@ def test_the_table_covers_every_strategy_case_and_speed(rows) -> None:
 
 @pytest.mark.parametrize("speed", [0.25, 0.5, 1.0])
 def test_the_transient_impact_peak_is_the_same_for_every_reaction(rows, speed) -> None:
-    peaks = [pick(rows, name, "transient", speed)["first_peak_n"] for name in REACTIONS]
+    peaks = [pick(rows, name, "transient", speed)["first_peak_n"] for name in STRATEGIES]
     assert max(peaks) - min(peaks) <= 0.01 * max(peaks)  # measured: no spread at all
     # and it grows with the speed, as an impact does
     assert pick(rows, "none", "transient", speed)["first_peak_n"] > 20.0 * speed
@@ -100,7 +100,7 @@ def test_every_strategy_stays_finite_and_within_effort_limits_over_100_random_hi
 
     hits = randomized_hits(n_bases=20, per_base=5, workers=2)  # link, speed, obstacle drawn
     assert len(hits) == 100 and not [h for h in hits if "error" in h]
-    assert Counter(h["reaction"] for h in hits).keys() == set(REACTIONS)
+    assert Counter(h["reaction"] for h in hits).keys() == set(STRATEGIES)
     assert all(h["finite"] and h["latched"] for h in hits)
     worst = max(hits, key=lambda h: h["command_over_limit_nm"])
     assert worst["command_over_limit_nm"] <= 1e-9, worst  # every reaction's own command

@@ -137,6 +137,6 @@ def test_bad_arm_scenarios(tmp_path: Path) -> None:
         load_scenario(bad)
     bad.write_text(text.replace("stiffness = 1000.0", "stiffness = inf"))  # inf: a fixed sphere
     assert load_scenario(bad).obstacles[0].stiffness == float("inf")
-    bad.write_text(text.replace('on_collision = "stop"', 'on_collision = "panic"'))
+    bad.write_text(text.replace('on_collision = "stop2"', 'on_collision = "panic"'))
     with pytest.raises(ConfigError, match=r"free_motion\.on_collision must be one of"):
         load_scenario(bad)

@@ -223,6 +223,7 @@ class HybridForceMotionController:
         return HybridCommand(tau=tau, f=f, s=s, r_hat=r_hat.copy(), direction_held=held)
 
 
+HYBRID_PHASE_AFTER = ("none", "stop2")  # reactions after which the arm is still in contact
 S_CLOCKS = ("run", "switch")  # what the t of s_d(t) is: see HybridTask
 
 
@@ -240,6 +241,10 @@ class HybridTask:
     starts from 0 and the first stroke always runs along ``+T`` — a bumpless start for a
     task without a timeline.
 
+    ``after``: the reaction the hybrid phase follows (``"none"``, the paper's: the arm keeps
+    regulating until the supervisor sees it quasi-static; ``"stop2"``: it stops along its
+    path first); the task controller's reaction must be it.
+
     ``force_filter`` [s]: a first-order low-pass on the residual the law reads (0 = none).
     With the exact contact force the force loop of eq. (17) has no damping of its own
     (``m s³ + K_Pf k s + K_If k``); the lag of eq. (7) supplies ``(1 − K_Pf) k / K``, enough
@@ -253,9 +258,15 @@ class HybridTask:
     s_component: int = 0
     force_filter: float = 0.0
     s_clock: str = "run"
+    after: str = "none"
 
     def __post_init__(self) -> None:
         check_scalar("HybridTask.f_d", self.f_d, "N·m")
+        if self.after not in HYBRID_PHASE_AFTER:
+            raise ValueError(
+                f"HybridTask.after must be one of {', '.join(map(repr, HYBRID_PHASE_AFTER))},"
+                f" got {self.after!r}"
+            )
         check_scalar("HybridTask.s_amplitude", self.s_amplitude, "rad/s", allow_zero=True)
         check_scalar("HybridTask.s_frequency", self.s_frequency, "Hz", allow_zero=True)
         check_scalar("HybridTask.force_filter", self.force_filter, "s", allow_zero=True)

@@ -38,9 +38,7 @@ from sensorless.core.reactions import REACTIONS, Reaction, ReactionSettings, mak
 from sensorless.core.supervisor import Phase, Supervisor
 from sensorless.core.trajectory import JointReference, StraightPath
 
-# the reaction strategies (core.reactions) and the two names kept from before them
-ON_COLLISION = (*REACTIONS, "continue", "stop")
-ALIASES = {"continue": "none", "stop": "stop2"}
+ON_COLLISION = REACTIONS  # what the task controller may do on a latched collision
 
 
 @dataclass(frozen=True)
@@ -60,10 +58,10 @@ class TaskController:
     """What the arm is asked to do, per phase: computed-torque tracking of ``reference`` in
     FREE; from a latched collision, the reaction ``on_collision``
     (:mod:`sensorless.core.reactions`: ``none``, ``stop0``, ``stop1``, ``stop2``,
-    ``floating``, ``torque_reflex``, ``admittance``, ``reversal``, ``hybrid``; ``"continue"``
-    and ``"stop"`` are the older names of ``none`` and ``stop2``); the hybrid law
+    ``floating``, ``torque_reflex``, ``admittance``, ``reversal``); given a ``hybrid`` task,
+    whose ``after`` must be that reaction (``none`` or ``stop2``), the hybrid law
     (eqs. 15–17) in HYBRID, from the first HYBRID sample whose residual has
-    ``‖r‖ >= r_min`` (the task's reference until then).
+    ``‖r‖ >= r_min`` (the reaction's torque until then).
 
     Parameters
     ----------
@@ -84,7 +82,7 @@ class TaskController:
         ct: ComputedTorqueController,
         reference: StraightPath,
         period: float,
-        on_collision: str = "continue",
+        on_collision: str = "none",
         stop_time: float = 0.1,
         hybrid: HybridTask | None = None,
         limits: FloatArray | None = None,
@@ -92,10 +90,11 @@ class TaskController:
     ) -> None:
         if on_collision not in ON_COLLISION:
             raise ValueError(f"on_collision must be one of {ON_COLLISION}, got {on_collision!r}")
-        if on_collision == "stop" and reference.move_time == 0.0:
-            raise ValueError("on_collision = 'stop' needs a trajectory (move_time > 0)")
-        if on_collision == "hybrid" and hybrid is None:
-            raise ValueError("on_collision = 'hybrid' needs a hybrid task")
+        if hybrid is not None and hybrid.after != on_collision:
+            raise ValueError(
+                f"the hybrid task follows the reaction {hybrid.after!r} (HybridTask.after), but"
+                f" on_collision = {on_collision!r}: give them equal"
+            )
         check_scalar("stop_time", stop_time, "s")
         n = model.n
         if hybrid is not None and not 0 <= hybrid.s_component < n - 1:
@@ -104,13 +103,9 @@ class TaskController:
         self.period = check_scalar("period", period, "s")
         self.on_collision, self.stop_time = on_collision, float(stop_time)
         settings = replace(settings or ReactionSettings(), stop_time=float(stop_time))
-        self.reaction: Reaction = make_reaction(
-            ALIASES.get(on_collision, on_collision), model, ct, limits, settings
-        )
+        self.reaction: Reaction = make_reaction(on_collision, model, ct, limits, settings)
         self._reacting = self._react_started = False
         self._react_at = math.nan
-        # the hybrid law follows the paper's reaction (and the older "stop" / "continue")
-        self._hybrid_after_stop = on_collision in ("hybrid", "stop", "continue")
         self.task = hybrid
         self.hybrid = HybridForceMotionController(model, hybrid.gains) if hybrid else None
         self._force_lp = LowPass(period, hybrid.force_filter if hybrid else 0.0)
@@ -150,7 +145,6 @@ class TaskController:
         r_ctrl = self._force_lp.update(r)
         if (
             phase is Phase.HYBRID
-            and self._hybrid_after_stop
             and self.hybrid is not None
             and self.task is not None
             and (self._t_switch is not None or self._can_start(r_ctrl, self.task))

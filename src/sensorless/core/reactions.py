@@ -62,7 +62,6 @@ from sensorless.core.trajectory import (
 
 REACTIONS = (
     "none", "stop0", "stop1", "stop2", "floating", "torque_reflex", "admittance", "reversal",
-    "hybrid",
 )  # fmt: skip
 
 
@@ -327,14 +326,13 @@ def make_reaction(
     limits: FloatArray | None,
     settings: ReactionSettings | None = None,
 ) -> Reaction:
-    """The strategy ``name`` (one of :data:`REACTIONS`); for ``hybrid``, the stop that comes
-    before the task controller's own hybrid phase."""
+    """The strategy ``name`` (one of :data:`REACTIONS`)."""
     s = settings or ReactionSettings()
     if name == "none":
         return NoReaction(model, ct, limits)
     if name == "stop0":
         return StopCategory0(model, ct, limits)
-    if name in ("stop1", "stop2", "hybrid"):
+    if name in ("stop1", "stop2"):
         stop = ControlledStopReaction(model, ct, limits, 1 if name == "stop1" else 2, s.stop_time)
         stop.name = name
         return stop

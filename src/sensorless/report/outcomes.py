@@ -104,12 +104,11 @@ def run_outcomes(log: Any, model: Any, reaction: str) -> dict[str, Any]:
     """:func:`outcomes` of a simulated run (``sensorless.sim.runner.RunLog``) on ``model``,
     with ``reaction`` (the strategy's name) and the ISO/TS 15066 hand values beside them.
     The first touching point is followed with the model's kinematics when it has them."""
-    from sensorless.core.monitor import ALIASES
 
     latched = np.flatnonzero(log.collision > 0)
     latch_s = float(log.t[latched[0]]) if latched.size else None
     out = outcomes(log.t, log.contact_force, log.qd, latch_s, first_touch_path(log, model))
-    out["reaction"] = ALIASES.get(reaction, reaction)
+    out["reaction"] = reaction
     out["iso_ts_15066_hand_quasi_static_n"] = ISO_TS_15066_HAND_N["quasi_static"]
     out["iso_ts_15066_hand_transient_n"] = ISO_TS_15066_HAND_N["transient"]
     return out

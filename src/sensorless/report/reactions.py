@@ -54,6 +54,7 @@ CASE_NOTES = {
 AFTER_ONSET = 1.5  # s simulated after the contact onset
 Y_MAX = 320.0  # N, the figure's force axis: the ISO/TS 15066 values and every reaction
 # the paper's reaction needs the supervisor and the hybrid task (scenarios/panda/panda_hybrid)
+STRATEGIES = (*REACTIONS, "hybrid")  # "hybrid": the paper's — stop2, then the hybrid phase
 HYBRID_SCENARIO = ROOT / "scenarios" / "panda" / "panda_hybrid.toml"
 
 
@@ -126,10 +127,12 @@ def obstacle(doc: dict[str, Any], case: str, point: np.ndarray,
 
 
 def with_reaction(doc: dict[str, Any], reaction: str) -> dict[str, Any]:
-    """``doc`` with ``on_collision = reaction`` (and, for the paper's ``hybrid``, the
-    supervisor and hybrid task of scenarios/panda/panda_hybrid.toml)."""
+    """``doc`` with the strategy ``reaction`` (:data:`STRATEGIES`): ``on_collision =
+    reaction``, or, for the paper's ``hybrid``, ``stop2`` then the supervisor and hybrid task
+    of scenarios/panda/panda_hybrid.toml."""
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
-    d["free_motion"] = {**doc["free_motion"], "on_collision": reaction}
+    on_collision = "stop2" if reaction == "hybrid" else reaction
+    d["free_motion"] = {**doc["free_motion"], "on_collision": on_collision}
     if reaction == "hybrid":
         d["supervisor"] = dict(hybrid_tables()["supervisor"])
         hybrid = dict(hybrid_tables()["hybrid"])
@@ -172,7 +175,7 @@ def tasks(folder: Path = SCENARIOS) -> list[tuple[float, str, str, dict[str, Any
     for path in sorted(folder.glob("*.toml")):
         case, speed = path.stem.rsplit("_", 1)
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        for reaction in REACTIONS:
+        for reaction in STRATEGIES:
             out.append((float(speed), case, reaction, with_reaction(doc, reaction)))
     if not out:
         raise FileNotFoundError(f"no scenario files in {folder}")
@@ -215,7 +218,7 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
     fig = Figure(figsize=(13, 10))
     axes = fig.subplots(3, 3, sharex=True, sharey=True)
     colors = dict(zip(SPEEDS, ("tab:blue", "tab:orange", "tab:red"), strict=True))
-    for ax, reaction in zip(axes.flat, REACTIONS, strict=True):
+    for ax, reaction in zip(axes.flat, STRATEGIES, strict=True):
         for res in results:
             row = res["row"]
             if row["reaction"] != reaction:
@@ -246,7 +249,7 @@ def study(out: Path, workers: int = 2, folder: Path = SCENARIOS) -> list[dict[st
     """Run every scenario of ``folder`` with every strategy and write the table and the
     figure into ``out``; the rows (ordered by speed, case, strategy)."""
     out.mkdir(parents=True, exist_ok=True)
-    jobs = sorted(tasks(folder), key=lambda j: (j[0], -ord(j[1][0]), REACTIONS.index(j[2])))
+    jobs = sorted(tasks(folder), key=lambda j: (j[0], -ord(j[1][0]), STRATEGIES.index(j[2])))
     with ProcessPoolExecutor(workers) as pool:
         results = list(pool.map(one, jobs))
     rows = [r["row"] for r in results]
@@ -272,7 +275,7 @@ def _random_base(job: tuple[int, int]) -> list[dict[str, Any]]:
     doc = {**doc, "simulation": {**doc["simulation"], "duration": onset + 1.0}}
     rows = []
     for j in range(per_base):
-        reaction = REACTIONS[(index * per_base + j) % len(REACTIONS)]
+        reaction = STRATEGIES[(index * per_base + j) % len(STRATEGIES)]
         stiffness = float(10 ** rng.uniform(3.0, np.log10(75000.0)))
         zeta, mass = float(rng.uniform(0.1, 0.5)), 0.5
         obstacle = {

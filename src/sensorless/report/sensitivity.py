@@ -3,7 +3,7 @@
 A study asks how the detector would have done at other thresholds (an ROC over the
 threshold scale), how small a contact it notices, how fast the hit was and from where. The
 residual of a run does not depend on the threshold until the arm reacts — at the first
-latch, or, for ``on_collision = "none"`` (and its alias ``"continue"``), at the switch to
+latch, or, for ``on_collision = "none"``, at the switch to
 the hybrid law, if any — so the first crossing of ``c θ`` (scale ``c`` of the run's latch
 levels ``θ``: the contact thresholds times ``detection.collision_factor``) is read off the
 stored residual exactly for every ``c`` whose crossing comes before the reaction. Keys

@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 
 from sensorless.core.model import RobotModel
-from sensorless.core.monitor import ALIASES
 from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
 from sensorless.report.identify import identify_planar2r, identify_urdf, isolate_urdf, rounded
@@ -262,7 +261,7 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
     for key, value in run_outcomes(L, model, scenario.free_motion.on_collision).items():
         out.setdefault(key, rounded(value) if isinstance(value, float) else value)
     # what a study scores detection on without re-running (ROC, sensitivity)
-    reaction = ALIASES.get(scenario.free_motion.on_collision, scenario.free_motion.on_collision)
+    reaction = scenario.free_motion.on_collision
     reacted = (  # the arm's command leaves the free motion's: at the latch, or the switch
         L.phase == Phase.HYBRID if reaction == "none" else np.maximum.accumulate(L.collision > 0)
     )

@@ -193,7 +193,7 @@ arming_delay = 0.0
 [free_motion]
 Kp = {_vec([OMEGA**2] * n)}   # 1/s²; ω_n = {OMEGA:g} rad/s
 Kd = {_vec([2 * OMEGA] * n)}   # 1/s; critically damped
-on_collision = "stop"   # brake along the path (a stop category 1/2 reaction)
+on_collision = "stop2"   # brake along the path (a stop category 2 reaction)
 stop_time = 0.1         # s
 
 [[obstacles]]

@@ -14,7 +14,7 @@ A scenario file (TOML) has the tables::
     [observer]     K (n,) [1/s]; residual_filter [s] (before detection and control)
     [detection]    thresholds (n,) [N·m], collision_factor, arming_delay [s]
     [free_motion]  Kp (n,) [1/s²], Kd (n,) [1/s]; on_collision = a reaction of
-                   core.reactions ("continue" = "none", "stop" = "stop2"), stop_time [s],
+                   core.reactions, stop_time [s],
                    reflex_gain, admittance_gain, retract_speed, reverse_time
     [supervisor]   optional: v_thres, dwell, test (and then [hybrid])
     [hybrid]       optional: f_d, gains, s_d, force_filter (needs [supervisor])
@@ -182,12 +182,12 @@ class Scenario:
                 )
         if self.hit is not None:
             self._check_hit(self.hit)
-        if self.free_motion.on_collision == "stop" and self.motion.move_time == 0.0:
+        if self.hybrid is not None and self.hybrid.after != self.free_motion.on_collision:
             raise ConfigError(
-                "free_motion.on_collision = 'stop' needs a motion (motion.move_time > 0)"
+                f"hybrid.after = {self.hybrid.after!r} but free_motion.on_collision ="
+                f" {self.free_motion.on_collision!r}: the hybrid phase follows the reaction"
+                " after names; give them equal, or remove [hybrid] and [supervisor]"
             )
-        if self.free_motion.on_collision == "hybrid" and self.hybrid is None:
-            raise ConfigError("free_motion.on_collision = 'hybrid' needs [hybrid] and [supervisor]")
         if (self.hybrid is None) != (self.supervisor is None):
             raise ConfigError("[hybrid] and [supervisor] go together: give both or neither")
         if self.hybrid is not None and self.hybrid.r_min > min(self.detection.thresholds):

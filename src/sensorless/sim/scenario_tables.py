@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from sensorless.config import ALLOW_INF, ConfigError
-from sensorless.core.control import S_CLOCKS, HybridGains, HybridTask
+from sensorless.core.control import HYBRID_PHASE_AFTER, S_CLOCKS, HybridGains, HybridTask
 from sensorless.core.detection import CollisionBehavior
 from sensorless.core.monitor import ON_COLLISION
 from sensorless.core.planar2r import Planar2RParams
@@ -303,19 +303,26 @@ class DetectionConfig:
         )  # fmt: skip
 
 
+RENAMED_REACTIONS = {  # names of before the reactions, and what to write now
+    "continue": "is now 'none' (with a [hybrid] table, also hybrid.after = 'none')",
+    "stop": "is now 'stop2' (with a [hybrid] table, also hybrid.after = 'stop2')",
+    "hybrid": "is now 'stop2' with hybrid.after = 'stop2' in the [hybrid] table",
+}
+
+
 @dataclass(frozen=True)
 class FreeMotionConfig:
     """``[free_motion]``: computed-torque gains ``Kp`` (n,) [1/s²], ``Kd`` (n,) [1/s];
     ``on_collision``: the reaction to a latched collision (:mod:`sensorless.core.reactions`:
     ``none``, ``stop0``, ``stop1``, ``stop2``, ``floating``, ``torque_reflex``,
-    ``admittance``, ``reversal``, ``hybrid``; ``"continue"`` = ``none``, ``"stop"`` =
-    ``stop2``), with ``stop_time`` [s] (stops along the path), ``reflex_gain`` [-],
+    ``admittance``, ``reversal``; a ``[hybrid]`` phase follows ``none`` or ``stop2``, which
+    its ``after`` names), with ``stop_time`` [s] (stops along the path), ``reflex_gain`` [-],
     ``admittance_gain`` [rad/(N·m·s)], ``retract_speed`` [rad/s], ``reverse_time`` [s],
     ``reflex_damping`` [1/s] (floating and torque reflex)."""
 
     Kp: tuple[float, ...]
     Kd: tuple[float, ...]
-    on_collision: str = "continue"
+    on_collision: str = "none"
     stop_time: float = 0.1
     reflex_gain: float = 1.0  # K_R of the torque reflex [-]
     admittance_gain: float = 0.05  # K_R of the admittance reflex [rad/(N·m·s)]
@@ -324,6 +331,9 @@ class FreeMotionConfig:
     reflex_damping: float = 5.0  # K_v of floating and torque reflex [1/s]; 0: none
 
     def __post_init__(self) -> None:
+        renamed = RENAMED_REACTIONS.get(self.on_collision)
+        if renamed is not None:
+            raise ConfigError(f"free_motion.on_collision = {self.on_collision!r} {renamed}")
         _choice("free_motion.on_collision", self.on_collision, ON_COLLISION)
         _pos("free_motion.stop_time", self.stop_time)
         for name in ("reflex_gain", "admittance_gain", "retract_speed", "reverse_time"):
@@ -343,7 +353,9 @@ class HybridConfig:
     """``[hybrid]``: see :class:`~sensorless.core.control.HybridTask` (``f_d`` [N·m], eq. 17
     gains, direction floor ``r_min`` [N·m], ``s_d`` amplitude [rad/s] and frequency [Hz] in
     tangent component ``s_component``, ``force_filter`` [s], ``s_clock``: ``"run"`` (the
-    paper's ``s_d(t)`` on the run's clock) or ``"switch"`` (timed from the switch))."""
+    paper's ``s_d(t)`` on the run's clock) or ``"switch"`` (timed from the switch); ``after``:
+    the reaction the hybrid phase follows, ``"none"`` (the paper's) or ``"stop2"``, which
+    ``free_motion.on_collision`` must be)."""
 
     f_d: float
     K_Ps: float
@@ -351,6 +363,7 @@ class HybridConfig:
     K_Pf: float
     K_If: float
     r_min: float
+    after: str
     s_amplitude: float = 0.0
     s_frequency: float = 0.0
     s_component: int = 0
@@ -362,7 +375,7 @@ class HybridConfig:
         gains = HybridGains(self.K_Ps, self.K_Is, self.K_Pf, self.K_If, self.r_min)
         return HybridTask(
             gains, self.f_d, self.s_amplitude, self.s_frequency, self.s_component,
-            self.force_filter, self.s_clock,
+            self.force_filter, self.s_clock, self.after,
         )  # fmt: skip
 
     def __post_init__(self) -> None:
@@ -370,6 +383,12 @@ class HybridConfig:
             _pos(f"hybrid.{name}", getattr(self, name))
         for name in ("s_amplitude", "s_frequency", "force_filter"):
             _nonneg(f"hybrid.{name}", getattr(self, name))
+        if self.after not in HYBRID_PHASE_AFTER:
+            raise ConfigError(
+                f"hybrid.after must be one of {', '.join(map(repr, HYBRID_PHASE_AFTER))}: the"
+                " reaction the hybrid phase follows (free_motion.on_collision), got"
+                f" {self.after!r}"
+            )
         if self.s_clock not in S_CLOCKS:
             raise ConfigError(
                 f"hybrid.s_clock must be one of {', '.join(map(repr, S_CLOCKS))},"
