@@ -13,8 +13,8 @@ instants of the run; each fixes the gains of the joint it depends on:
 * Joint 2's gains shape only the contact phase, which the paper describes by ``t_sw = 4.133 s``.
   ``(ω₂, ζ₂)`` is the point of the grid below with the smallest worst-case ``|t_sw − 4.133|``
   over encoder seeds: first over seeds 0–7 on the whole grid, then over seeds 0–19 for the
-  best ``FINALISTS`` of it (the band of issue 15 is over 20 seeds), so a choice that hits the
-  paper in one seed only loses.
+  best ``FINALISTS`` of it (the timeline band of tests/sim/test_paper_run.py is over 20
+  seeds), so a choice that hits the paper in one seed only loses.
 """
 
 from __future__ import annotations

@@ -101,3 +101,21 @@ def test_no_module_imports_a_private_name_of_another() -> None:
                     if a.name.startswith("_") and not a.name.startswith("__")
                 ]
     assert found == [], found
+
+
+def test_no_issue_numbers_in_code_or_comments() -> None:
+    """A reader has the code, not the tracker: an issue's number tells them nothing."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    pattern = re.compile(r"\bissues? ?#?\d+", re.IGNORECASE)
+    found = [
+        f"{path.relative_to(root)}:{i}"
+        for folder in ("src", "tests", "benchmarks", "scenarios", "studies", "native")
+        for path in sorted((root / folder).rglob("*"))
+        if path.suffix in {".py", ".toml", ".cpp", ".hpp", ".txt"} and path.is_file()
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1)
+        if pattern.search(line)
+    ]
+    assert found == [], found

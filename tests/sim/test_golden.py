@@ -26,9 +26,9 @@ CASES = {
     "paper_2r_seed0": (ROOT / "scenarios" / "paper_2r.toml", 10),
     "panda_link7": (ROOT / "scenarios" / "panda" / "panda_link7.toml", 5),
 }
-# The paper scenario's own choices changed on purpose after the freeze (issue 15: gains by a
-# stated criterion, s_d on the run's clock); the frozen run is the runner's safety net, so it
-# is held with the choices it was frozen with, set here.
+# The paper scenario's own choices changed on purpose after the freeze (gains by a stated
+# criterion, scenarios/paper_2r_gains.py; s_d on the run's clock); the frozen run is the
+# runner's safety net, so it is held with the choices it was frozen with, set here.
 FROZEN_CHOICES = {
     "paper_2r_seed0": {
         "free_motion": {"Kp": (9.0, 64.0), "Kd": (6.0, 5.0)},

@@ -76,7 +76,7 @@ def held_out() -> list[dict]:
 
 
 def test_twenty_encoder_offset_seeds_hold_the_paper_timeline(held_out: list[dict]) -> None:
-    """Issue 15's bands over 20 encoder seeds held out from the gain criterion: the paper's
+    """The reproduction's bands over 20 encoder seeds held out from the gain criterion: the paper's
     instants (detection 0.795 s, switch 4.133 s), an excursion of at least 10° within the
     geometric limit, and every band of the reproduction."""
     for seed, r in zip(HELD_OUT, held_out, strict=True):
