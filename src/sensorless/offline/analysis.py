@@ -18,7 +18,7 @@ import numpy as np
 
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.batch import ResidualOverflow, residual_batch
-from sensorless.core.events import MERGE_GAP, CollisionEvent
+from sensorless.core.events import MERGE_GAP, EventTracker
 from sensorless.core.faults import MIN_STEP, SensorLimits, log_faults
 from sensorless.core.model import FloatArray
 from sensorless.core.observer import MAX_K_STEP
@@ -616,34 +616,37 @@ def check_levels(
 def find_events(
     run: Signals, level: FloatArray, collision_factor: float, merge_gap: float = MERGE_GAP
 ) -> list[dict[str, Any]]:
-    """Intervals where some residual is over its lower ``level`` ((N, n) or (n,) [N·m]),
-    gaps shorter than ``merge_gap`` [s] merged: start/end [s], per-joint peak residual [N·m]
-    (signed, largest magnitude), isolated link (eq. 8: the last joint over its level during
-    the event), and whether the upper level ``collision_factor × level`` was crossed."""
+    """The contact events of a log (:class:`~sensorless.core.events.EventTracker`, the
+    monitor's own finder, so that ``analyze`` and ``monitor`` cannot disagree): where some
+    residual is over its lower ``level`` ((N, n) or (n,) [N·m]), gaps of at most ``merge_gap``
+    [s] merged, with the upper level ``collision_factor × level``. The tracker is fed the
+    flagged samples and, for each gap between two of them, one sample that holds the gap's
+    signed peak and whether it crossed the upper level: what its per-sample update keeps of
+    them (a faulty sample, r = nan, is no peak)."""
     level = np.broadcast_to(level, run.r.shape)
-    over = np.abs(run.r) > level
-    flagged = np.flatnonzero(np.any(over, axis=1))
-    events: list[dict[str, Any]] = []
-    if flagged.size == 0:
-        return events
-    breaks = np.flatnonzero(np.diff(run.t[flagged]) > merge_gap + 1e-9)
-    starts = np.concatenate([[0], breaks + 1])
-    ends = np.concatenate([breaks, [flagged.size - 1]])
-    for s, e in zip(starts, ends, strict=True):
-        k0, k1 = int(flagged[s]), int(flagged[e])
-        seg = np.nan_to_num(run.r[k0 : k1 + 1])  # a faulty sample inside: not a peak
-        peak = seg[np.argmax(np.abs(seg), axis=0), np.arange(seg.shape[1])]
-        joints_over = np.flatnonzero(np.any(over[k0 : k1 + 1], axis=0))
-        collided = bool(np.any(np.abs(seg) > collision_factor * level[k0 : k1 + 1]))
-        events.append(
-            CollisionEvent(
-                start_s=float(run.t[k0]),
-                end_s=float(run.t[k1]),
-                peak_residual=tuple(float(v) for v in peak),
-                link=int(joints_over[-1]) + 1,
-                collision=collided,
-            ).to_dict()
-        )
+    r = np.nan_to_num(run.r)
+    with np.errstate(invalid="ignore"):
+        over: np.ndarray = np.abs(run.r) > level
+        upper: np.ndarray = np.any(np.abs(run.r) > collision_factor * level, axis=1)
+    flagged = np.flatnonzero(over.any(axis=1))
+    tracker = EventTracker(r.shape[1], merge_gap)
+    events = []
+    none = np.zeros(r.shape[1], dtype=bool)
+    for i, k in enumerate(flagged):
+        k_prev = int(flagged[i - 1]) if i else k
+        if k - k_prev > 1:  # the gap's samples, as one
+            gap = r[k_prev + 1 : k]
+            peak = gap[np.argmax(np.abs(gap), axis=0), np.arange(gap.shape[1])]
+            crossed = bool(upper[k_prev + 1 : k].any())
+            closed = tracker.update(float(run.t[k - 1]), peak, none, False, crossed)
+            if closed is not None:
+                events.append(closed.to_dict())
+        closed = tracker.update(float(run.t[k]), r[k], over[k], True, bool(upper[k]))
+        if closed is not None:
+            events.append(closed.to_dict())
+    last = tracker.flush()
+    if last is not None:
+        events.append(last.to_dict())
     return events
 
 
