@@ -222,14 +222,13 @@ class CalibrationSettings:
     """Choices of :func:`calibrate` (defaults in parentheses): stiction-band weight ``beta``
     (1.2: static friction above the Coulomb level, as a Stribeck curve has it; with 1.0 a
     joint at rest in a held-out moving log exceeded the band by 0.1 N·m), its width
-    ``v_band`` [rad/s] (0.05), peak hold ``hold`` [s] (3/K), ``margin`` (2.0: the smallest
+    ``v_band`` [rad/s] (0.05), ``margin`` (2.0: the smallest
     with no event on the held-out logs of both cross-validation folds), ``collision_factor``
     (2.0), ``load_term`` (True: the level grows with the joint's gravity load ``|g_i(q)|``,
     :mod:`sensorless.core.thresholds`)."""
 
     beta: float = 1.2
     v_band: float = 0.05
-    hold: float | None = None
     margin: float = 2.0
     collision_factor: float = 2.0
     load_term: bool = True
@@ -289,7 +288,7 @@ def calibrate(
                 " observer.K in the robot file, or calibrate on logs of one rate"
             )
     steps = np.concatenate([np.diff(s.t) for s in runs])
-    hold_s = settings.hold if settings.hold is not None else 3.0 / K
+    hold_s = 3.0 / K  # the peak hold: three observer time constants
     hold_samples = max(1, round(hold_s / float(np.median(steps))))
     total = sum(len(s.t) for s in runs)
     if total < MIN_CALIBRATION_HOLDS * hold_samples:

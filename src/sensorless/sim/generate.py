@@ -43,6 +43,7 @@ from sensorless.sim.scenario import Scenario, scenario_from_dict
 
 RADIUS, STIFFNESS, DAMPING, MASS = 0.05, 1000.0, 20.0, 0.5  # m, N/m, N·s/m, kg
 MIN_NORMAL_SPEED = 0.1  # m/s: a collision, not a touch
+ATTEMPTS = 6  # motions drawn from the seed before giving up
 FRACTIONS = (0.5, 0.35, 0.65, 0.2, 0.8)  # of the move: when the hit is sought
 GAP = 0.001  # m, the sphere sits this far ahead of the point
 MAX_TRIALS = 4  # simulated checks per hit time before the next one is tried
@@ -290,8 +291,6 @@ def new_scenario(
     link: str | None = None,
     speed: float = 0.5,
     seed: int = 0,
-    attempts: int = 6,
-    name: str | None = None,
     written_to: Path | None = None,
 ) -> Generated:
     """A collision scenario for the arm of ``urdf_spec`` (a path relative to ``base``, or
@@ -321,7 +320,7 @@ def new_scenario(
     if joint not in moving:
         raise ConfigError(f"--link {link!r} carries no collision geometry in {urdf.name}")
     link_name = link or _link_of_joint(model, joint)
-    title = name or f"{urdf.stem}_{link_name}"
+    title = f"{urdf.stem}_{link_name}"
     n = model.n
     lo, hi = model.position_limits
     lo = np.where(np.isfinite(lo), lo, -math.pi)
@@ -332,7 +331,7 @@ def new_scenario(
     surfaces = {j: surface_candidates(model, None, j, spacing=0.02) for j in moving}
     rng = np.random.default_rng(seed)
     big = np.full(n, 1e6)  # no detection in the free runs: the stop would change the path
-    for attempt in range(1, attempts + 1):
+    for attempt in range(1, ATTEMPTS + 1):
         q0 = rng.uniform(inner_lo, inner_hi)
         q_goal = np.clip(q0 + rng.uniform(-MAX_STEP, MAX_STEP), inner_lo, inner_hi)
 
@@ -374,7 +373,7 @@ def new_scenario(
                 T, sc, log, text, placed = T_next, sc2, log2, text2, again
             return Generated(with_obstacle(text, placed), placed, link_name, attempt)
     raise ConfigError(
-        f"no clean hit of link {link_name!r} in {attempts} motions drawn from seed {seed}: its"
+        f"no clean hit of link {link_name!r} in {ATTEMPTS} motions drawn from seed {seed}: its"
         f" surface never ran at >= {MIN_NORMAL_SPEED} m/s along its normal into a place no"
         " other link sweeps (try another --seed or --link)"
     )
