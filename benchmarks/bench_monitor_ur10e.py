@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from sensorless.offline.analysis import CalibrationSettings, calibrate, signals
+from sensorless.offline.calibration import CalibrationSettings, calibrate
 from sensorless.offline.logfile import read_log
 from sensorless.offline.replay import monitor_for
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 
 EX = Path(__file__).resolve().parents[1] / "examples" / "ur10e"
 CAL = ["static_pose_p1.csv", "moving_20_02_05-20sec_12harm.csv"]

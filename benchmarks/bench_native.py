@@ -36,8 +36,10 @@ from sensorless.core.observer import MomentumObserver
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.planar2r import Planar2R
 from sensorless.files import write_file_atomic
-from sensorless.offline.analysis import CalibrationSettings, calibrate, find_events, signals
+from sensorless.offline.analysis import find_events
+from sensorless.offline.calibration import CalibrationSettings, calibrate
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 from sensorless.robots import example_robot_data_urdf
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -123,15 +123,11 @@ def _print_warnings(summary: dict) -> None:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from sensorless.files import check_output_folder
-    from sensorless.offline.analysis import (
-        CalibrationSettings,
-        calibrate,
-        calibration_notes,
-        roc,
-        signals,
-        write_thresholds,
-    )
+    from sensorless.offline.analysis import roc
+    from sensorless.offline.calibration import CalibrationSettings, calibrate, calibration_notes
     from sensorless.offline.robot import load_robot
+    from sensorless.offline.signals import signals
+    from sensorless.offline.thresholds_file import write_thresholds
 
     cfg = load_robot(args.robot)
     inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *args.contact)
@@ -240,17 +236,13 @@ def _write_report(
 
 def _analyze(args: argparse.Namespace) -> int:
     from sensorless.files import staged_folder, write_columns_csv, write_summary
-    from sensorless.offline.analysis import (
-        check_gains,
-        coverage_warning,
-        find_events,
-        read_thresholds,
-        signals,
-        summarize_log,
-    )
+    from sensorless.offline.analysis import find_events, summarize_log
+    from sensorless.offline.calibration import coverage_warning
     from sensorless.offline.figures import analysis_figures
     from sensorless.offline.labels import score
     from sensorless.offline.robot import load_robot
+    from sensorless.offline.signals import signals
+    from sensorless.offline.thresholds_file import check_gains, read_thresholds
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix
@@ -299,9 +291,9 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _monitor(args: argparse.Namespace) -> int:
-    from sensorless.offline.analysis import read_thresholds
     from sensorless.offline.replay import cost_of, replay
     from sensorless.offline.robot import load_robot
+    from sensorless.offline.thresholds_file import read_thresholds
 
     cfg = load_robot(args.robot)
     model = cfg.build_model()  # the robot file first: its errors are the ones to fix

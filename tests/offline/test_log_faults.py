@@ -11,15 +11,11 @@ import pytest
 
 from sensorless.config import InputError
 from sensorless.core.faults import SensorLimits, log_faults
-from sensorless.offline.analysis import (
-    CalibrationSettings,
-    calibrate,
-    find_events,
-    signals,
-    summarize_log,
-)
+from sensorless.offline.analysis import find_events, summarize_log
+from sensorless.offline.calibration import CalibrationSettings, calibrate
 from sensorless.offline.replay import replay
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 
 EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
 DATA = EX / "data"
@@ -127,7 +123,7 @@ def test_after_a_block_of_faults_analyze_has_the_live_monitors_levels(tmp_path: 
 
 
 def test_a_thresholds_file_round_trips_exactly_and_names_its_friction(tmp_path: Path) -> None:
-    from sensorless.offline.analysis import load_thresholds, write_thresholds
+    from sensorless.offline.thresholds_file import load_thresholds, write_thresholds
 
     runs = [signals(CFG, MODEL, DATA / "static_pose_p1.csv")]
     th = calibrate(CFG, MODEL, runs, CalibrationSettings())

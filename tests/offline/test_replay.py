@@ -13,17 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.offline.analysis import (
-    CalibrationSettings,
-    calibrate,
-    find_events,
-    signals,
-    summarize_log,
-    write_thresholds,
-)
+from sensorless.offline.analysis import find_events, summarize_log
+from sensorless.offline.calibration import CalibrationSettings, calibrate
 from sensorless.offline.logfile import read_log
 from sensorless.offline.replay import monitor_for, replay
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
+from sensorless.offline.thresholds_file import write_thresholds
 
 EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
 DATA = EX / "data"

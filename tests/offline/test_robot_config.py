@@ -100,7 +100,7 @@ def _variant(tmp_path: Path, edits: list[tuple[str, str]], log_edit=None) -> Pat
 
 
 def test_a_negative_drive_gain_reads_a_current_of_the_opposite_sign(tmp_path: Path) -> None:
-    from sensorless.offline.analysis import signals
+    from sensorless.offline.signals import signals
 
     log = ROBOT.parent / "data" / "static_pose_p2.csv"
     lines = []
@@ -119,7 +119,7 @@ def test_a_negative_drive_gain_reads_a_current_of_the_opposite_sign(tmp_path: Pa
 
 
 def test_without_observer_gains_the_rule_of_the_sample_rate_applies(tmp_path: Path) -> None:
-    from sensorless.offline.analysis import signals
+    from sensorless.offline.signals import signals
 
     cfg = load_robot(ROBOT)  # K = 10/s, stated for the 10 ms period
     rule = load_robot(

@@ -399,8 +399,8 @@ def test_without_rosbags_the_import_error_names_it(
 def test_a_robot_file_reads_a_bag_as_its_csv(tmp_path: Path) -> None:
     """The UR10e push log written as a ROS 2 mcap bag (joints by name, shuffled, currents as
     effort): the robot file with ``format = "rosbag"`` gives the CSV's residual."""
-    from sensorless.offline.analysis import signals
     from sensorless.offline.robot import load_robot
+    from sensorless.offline.signals import signals
 
     ex = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
     cfg = load_robot(ex / "robot.toml")

@@ -14,15 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.offline.analysis import (
-    CalibrationSettings,
-    calibrate,
-    false_alarm_time,
-    find_events,
-    signals,
-    torque_prediction_rms,
-)
+from sensorless.offline.analysis import find_events, torque_prediction_rms
+from sensorless.offline.calibration import CalibrationSettings, calibrate, false_alarm_time
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 
 EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"
 DATA = EX / "data"

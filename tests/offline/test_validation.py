@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorless.offline.analysis import (
+from sensorless.offline.calibration import (
     CalibrationSettings,
     calibrate,
     coverage,
     coverage_warning,
-    signals,
 )
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 from sensorless.offline.validation import cross_validate, folds, read_meta
 
 EX = Path(__file__).resolve().parents[2] / "examples" / "ur10e"

@@ -12,17 +12,17 @@ import pytest
 pytest.importorskip("mujoco")
 
 from sensorless.core.pinocchio_model import JointFriction
-from sensorless.offline.analysis import (
+from sensorless.offline.analysis import find_events
+from sensorless.offline.calibration import (
     CalibrationSettings,
     calibrate,
     constant_thresholds,
     coverage,
     coverage_warning,
-    find_events,
-    signals,
 )
 from sensorless.offline.labels import Label, score
 from sensorless.offline.robot import load_robot
+from sensorless.offline.signals import signals
 from sensorless.robots import example_robot_data_urdf
 from sensorless.sim.joint_logs import Motion, Pulse, simulate_log, write_log
 

@@ -228,7 +228,7 @@ class TwoLevelDetector:
     ``level(t, qd, q)`` takes the time [s], measured velocity ``qd`` (n,) [rad/s] and position
     ``q`` (n,) [rad] (used only by a load term, through ``model.g(q)``: then give ``model``);
     ``q̈`` is the backward difference of ``q̇`` over the actual step (0 at the first sample),
-    as :func:`sensorless.offline.analysis.signals` has it over a log, and the peak hold ``H``
+    as :func:`sensorless.offline.signals.signals` has it over a log, and the peak hold ``H``
     is a :class:`~sensorless.core.filters.SlidingMax` of ``hold_samples`` (constant work per
     sample). The upper (collision) level is ``collision_factor`` times the returned one;
     :class:`~sensorless.core.monitor.CollisionMonitor` compares, latches and isolates.

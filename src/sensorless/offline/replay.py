@@ -22,14 +22,9 @@ import numpy as np
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.analysis import (
-    ThresholdsFile,
-    check_gains,
-    check_log,
-    sensor_limits,
-    time_gap,
-)
 from sensorless.offline.robot import RobotConfig
+from sensorless.offline.signals import check_log, sensor_limits, time_gap
+from sensorless.offline.thresholds_file import ThresholdsFile, check_gains
 
 
 @dataclass(frozen=True)

@@ -23,16 +23,16 @@ from typing import Any
 from sensorless.config import ConfigError, read_text
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
-from sensorless.offline.analysis import (
+from sensorless.offline.analysis import find_events
+from sensorless.offline.calibration import (
     CalibrationSettings,
-    Signals,
     calibrate,
     constant_thresholds,
     false_alarm_time,
-    find_events,
 )
 from sensorless.offline.labels import Label, combine, score
 from sensorless.offline.robot import RobotConfig
+from sensorless.offline.signals import Signals
 
 GRID = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 FOLD_KINDS = ("file", "day", "motion")

@@ -1,0 +1,172 @@
+"""Thresholds from contact-free logs: the envelope fit (:func:`calibrate`), the constant
+baseline, the false-alarm time, and the state region the logs cover (:func:`coverage`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sensorless.config import ConfigError
+from sensorless.core.model import FloatArray
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
+from sensorless.offline.jointlog import LogError
+from sensorless.offline.robot import RobotConfig
+from sensorless.offline.signals import Signals, refuse_faults, time_gap
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """Choices of :func:`calibrate` (defaults in parentheses): stiction-band weight ``beta``
+    (1.2: static friction above the Coulomb level, as a Stribeck curve has it; with 1.0 a
+    joint at rest in a held-out moving log exceeded the band by 0.1 N·m), its width
+    ``v_band`` [rad/s] (0.05), ``margin`` (2.0: the smallest
+    with no event on the held-out logs of both cross-validation folds), ``collision_factor``
+    (2.0), ``load_term`` (True: the level grows with the joint's gravity load ``|g_i(q)|``,
+    :mod:`sensorless.core.thresholds`)."""
+
+    beta: float = 1.2
+    v_band: float = 0.05
+    margin: float = 2.0
+    collision_factor: float = 2.0
+    load_term: bool = True
+
+
+MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold windows
+
+
+def calibration_notes(runs: list[Signals]) -> list[str]:
+    """What the user must know of the calibration logs: no motion at all (the speed terms
+    come out 0 and any motion will read as contact)."""
+    notes = []
+    speed = max(float(np.linalg.norm(s.qd, axis=1).max()) for s in runs)
+    if speed < 0.05:
+        notes.append(
+            f"the calibration logs hold no motion (‖q̇‖ <= {speed:.3g} rad/s): the speed terms"
+            " are 0, so analyzing a moving log will read its model error as contact; add"
+            " free-motion logs"
+        )
+    return notes
+
+
+def calibrate(
+    cfg: RobotConfig, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
+) -> StateThresholds:
+    """Thresholds from contact-free logs (their envelope times the margin)."""
+    if not runs:
+        raise ValueError("calibrate needs at least one contact-free log")
+    for run in runs:
+        refuse_faults(run, "calibration")
+        gap = time_gap(run.log)
+        if gap is not None:
+            raise LogError(f"{gap}: a calibration log must not jump; split it at the gap")
+    K = float(np.max(runs[0].K))
+    for run in runs[1:]:
+        if not np.allclose(run.K, runs[0].K, rtol=1e-6):
+            raise ConfigError(
+                f"{run.log.path.name}: its observer gains {run.K.tolist()} differ from"
+                f" {runs[0].K.tolist()} of {runs[0].log.path.name} (logs at other rates): give"
+                " observer.K in the robot file, or calibrate on logs of one rate"
+            )
+    steps = np.concatenate([np.diff(s.t) for s in runs])
+    hold_s = 3.0 / K  # the peak hold: three observer time constants
+    hold_samples = max(1, round(hold_s / float(np.median(steps))))
+    total = sum(len(s.t) for s in runs)
+    if total < MIN_CALIBRATION_HOLDS * hold_samples:
+        raise LogError(
+            f"calibration needs at least {MIN_CALIBRATION_HOLDS * hold_samples} samples"
+            f" ({MIN_CALIBRATION_HOLDS} peak holds of {hold_samples}); the logs have {total}:"
+            " an envelope over fewer says nothing about the next motion"
+        )
+    if cfg.friction is None or model.friction is None:
+        raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
+    coulomb = model.friction.coulomb_level  # scaled, as modelled
+    proto = StateThresholds(
+        a=(0.0,) * model.n,
+        b=(0.0,) * model.n,
+        c=(0.0,) * model.n,
+        coulomb=tuple(coulomb),
+        beta=settings.beta,
+        v_band=settings.v_band,
+        hold_samples=hold_samples,
+        margin=settings.margin,
+        collision_factor=settings.collision_factor,
+    )
+    held = np.concatenate(
+        [running_max(proto.features(s.qd, s.qdd, s.load), hold_samples) for s in runs]
+    )
+    r = np.concatenate([s.r for s in runs])
+    a, b, c, d = fit_envelope(r, held, coulomb, settings.beta, settings.load_term)
+    return replace(
+        proto, a=tuple(a), b=tuple(b), c=tuple(c), d=tuple(d) if settings.load_term else ()
+    )
+
+
+def constant_thresholds(runs: list[Signals], margin: float) -> FloatArray:
+    """The baseline: one constant per joint, ``margin × max |r|`` over the logs (n,)."""
+    return margin * np.max(np.abs(np.concatenate([s.r for s in runs])), axis=0)
+
+
+def false_alarm_time(run: Signals, level: FloatArray) -> float:
+    """Time [s] during which some ``|r_i|`` exceeds its level (``(N, n)`` or ``(n,)``) in a
+    contact-free log: each flagged sample counts for the step that follows it."""
+    over = np.any(np.abs(run.r) > level, axis=1)
+    dt = np.append(np.diff(run.t), 0.0)
+    return float(np.sum(dt[over]))
+
+
+# -------------------------------------------------------------- thresholds TOML file
+def coverage(runs: list[Signals]) -> dict[str, list[float]]:
+    """The state region the calibration logs cover, in what the thresholds depend on:
+    largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest gravity load
+    ``|g_i|`` [N·m] and the largest residual ``|r_i|`` [N·m] (what the levels are checked
+    against, :func:`check_levels`). A log beyond it is analyzed with thresholds extrapolated
+    past their data."""
+    qd = np.concatenate([s.qd for s in runs])
+    qdd = np.concatenate([s.qdd for s in runs])
+    load = np.concatenate([np.abs(s.load) for s in runs])
+    return {
+        "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
+        "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
+        "load_max": [float(v) for v in load.max(axis=0)],
+        "r_max": [float(v) for v in np.nanmax(np.abs(np.concatenate([s.r for s in runs])), axis=0)],
+    }
+
+
+COVERAGE_SLACK = 0.1  # relative (speeds, load) and rad (positions) beyond the covered region
+
+
+def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str] | None:
+    """A ``leaves_calibrated_region`` warning if samples of ``run`` lie beyond ``cov`` (by
+    :data:`COVERAGE_SLACK`) in a feature the thresholds depend on — speed, acceleration,
+    a joint's gravity load (a pose matters through its load) —: how many, and which."""
+    s = 1.0 + COVERAGE_SLACK
+
+    def bound(key: str, floor: float) -> FloatArray:  # a floor: a zero load is no range
+        return np.maximum(s * np.array(cov[key]), np.array(cov[key]) + floor)
+
+    checks = {
+        "‖q̇‖": (np.linalg.norm(run.qd, axis=1)[:, None], bound("qd_norm_max", 0.01)),
+        "‖q̈‖": (np.linalg.norm(run.qdd, axis=1)[:, None], bound("qdd_norm_max", 0.1)),
+        "|g|": (np.abs(run.load), bound("load_max", 0.1)),
+    }
+    outside = np.zeros(len(run.t), dtype=bool)
+    worst: list[str] = []
+    for name, (value, cap) in checks.items():
+        over = value > cap
+        if over.any():
+            outside |= over.any(axis=1)
+            j = int(np.argmax((value / cap).max(axis=0)))
+            worst.append(
+                f"{name}{'' if value.shape[1] == 1 else f'[{j + 1}]'} up to"
+                f" {value[:, j].max():.3g} (calibrated up to {cap[j] / s:.3g})"
+            )
+    if not outside.any():
+        return None
+    share = float(outside.mean())
+    return {
+        "code": "leaves_calibrated_region",
+        "message": f"{share:.0%} of the samples lie beyond the state region of the calibration"
+        f" logs: {'; '.join(worst)}; the thresholds are extrapolated there",
+    }
