@@ -595,3 +595,19 @@ def test_a_failed_construction_does_not_claim_the_detector() -> None:
     with pytest.raises(ValueError, match="serves another CollisionMonitor"):
         CollisionMonitor(Planar2R(), K, det, DT)  # while the first one lives
     assert first.detector is det
+
+
+def test_history_is_a_ring_buffer_with_every_one_counted() -> None:
+    """A session of any length runs in bounded memory: the monitor keeps the last
+    ``history`` faults and collisions, and counts all of them."""
+    model = Planar2R()
+    mon = CollisionMonitor(model, 50.0, ThresholdDetector(0.1, 2), 1e-3, history=3)
+    z = np.zeros(2)
+    for k in range(7):  # a nan torque: a sensor fault, latched once until recovered
+        mon.step(k * 1e-3, z, z, np.array([math.nan, 0.0]))
+        mon.recover(k * 1e-3, "test")
+    assert len(mon.faults) == 3 and mon.faults[-1].t_s == pytest.approx(6e-3)
+    assert len(mon.collisions) == 3 and mon.last_collision is mon.collisions[-1]
+    assert mon.counts == {"events": 0, "collisions": 7, "faults": 7}
+    with pytest.raises(ValueError, match=r"history must be an integer >= 1"):
+        CollisionMonitor(model, 50.0, ThresholdDetector(0.1, 2), 1e-3, history=0)

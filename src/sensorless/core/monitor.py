@@ -19,6 +19,7 @@ copies, never the monitor's own state.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -39,6 +40,7 @@ from sensorless.core.supervisor import Phase, Supervisor
 from sensorless.core.trajectory import JointReference, StraightPath
 
 ON_COLLISION = REACTIONS  # what the task controller may do on a latched collision
+HISTORY = 10_000  # events, collisions and faults a monitor keeps (ring buffers)
 
 
 @dataclass(frozen=True)
@@ -254,6 +256,8 @@ class CollisionMonitor:
     limits : SensorLimits, optional — bounds of a physically possible sample (e.g.
         ``SensorLimits.from_urdf_limits`` of the model's limits); without them only
         non-finite values and time stamps that do not increase are sensor faults
+    history : int — the most recent events, collisions and faults kept (ring buffers: a
+        session of any length runs in bounded memory); :attr:`counts` has every one counted
 
     A sample that is a sensor fault (:mod:`sensorless.core.faults`) is not integrated: the
     observer, detector and supervisor skip it, the collision latches (a reaction such as a
@@ -273,8 +277,11 @@ class CollisionMonitor:
         controller: TaskController | None = None,
         merge_gap: float = MERGE_GAP,
         limits: SensorLimits | None = None,
+        history: int = HISTORY,
     ) -> None:
         n = model.n
+        if isinstance(history, bool) or not isinstance(history, int) or history < 1:
+            raise ValueError(f"history must be an integer >= 1, got {history!r}")
         if limits is not None and limits.n != n:
             raise ValueError(f"limits have {limits.n} joints, the model {n}")
         period = check_scalar("period", period, "s")
@@ -303,11 +310,12 @@ class CollisionMonitor:
         self.supervisor = supervisor
         self.controller = controller
         self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))
-        self._events: list[CollisionEvent] = []
-        self._collisions: list[CollisionRecord] = []
+        self._events: deque[CollisionEvent] = deque(maxlen=history)
+        self._collisions: deque[CollisionRecord] = deque(maxlen=history)
         self.limits = limits
         self._check = FaultCheck(n, limits)
-        self._faults: list[FaultRecord] = []
+        self._faults: deque[FaultRecord] = deque(maxlen=history)
+        self._counts = {"events": 0, "collisions": 0, "faults": 0}
         self._t0: float | None = None
         self._t_last: float | None = None  # the last valid sample
         self._last_control: ControlOutput | None = None
@@ -316,6 +324,9 @@ class CollisionMonitor:
         self._zeros = np.zeros(n)
         self._nan = np.full(n, math.nan)
         self._false = np.zeros(n, dtype=bool)
+        self._abs_r = np.zeros(n)  # work buffers of step: nothing allocated that is not returned
+        self._upper = np.zeros(n)
+        self._over = np.zeros(n, dtype=bool)
         self._reaction_pending = False  # a fault latched before any valid sample
         claim = getattr(detector, "claim", None)  # only now: every argument is valid
         if claim is not None:  # a stateful detector serves one monitor
@@ -325,18 +336,30 @@ class CollisionMonitor:
     # ---------------------------------------------------------------- history
     @property
     def events(self) -> tuple[CollisionEvent, ...]:
-        """Every contact event closed so far, in order."""
+        """The contact events closed so far (the last ``history``), in order."""
         return tuple(self._events)
 
     @property
     def collisions(self) -> tuple[CollisionRecord, ...]:
-        """Every latched collision so far, with its recovery (None while latched)."""
+        """The latched collisions so far (the last ``history``), with their recovery (None
+        while latched)."""
         return tuple(self._collisions)
 
     @property
+    def last_collision(self) -> CollisionRecord | None:
+        """The latest latched collision (None before any): no copy of the history."""
+        return self._collisions[-1] if self._collisions else None
+
+    @property
     def faults(self) -> tuple[FaultRecord, ...]:
-        """Every faulty sample so far, in order."""
+        """The faulty samples so far (the last ``history``), in order."""
         return tuple(self._faults)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """How many events, collisions and faults there were in all (the history keeps the
+        last ``history`` of each)."""
+        return dict(self._counts)
 
     # ------------------------------------------------------------------ latch
     @property
@@ -370,74 +393,107 @@ class CollisionMonitor:
         """One sample at time ``t`` [s]: measured ``q`` (n,) [rad], ``qd`` (n,) [rad/s] and
         the torque ``tau_applied`` (n,) [N·m] applied since the previous sample (checked but
         not used at the first sample, which starts the observer with ``r = 0``)."""
-        n = self.n
         if isinstance(t, bool) or not isinstance(t, int | float | np.floating | np.integer):
             raise ValueError(f"t must be a number [s], got {t!r}")
-        q, qd = as_shaped("q", q, n), as_shaped("qd", qd, n)
-        tau_applied = as_shaped("tau_applied", tau_applied, n)
+        q, qd = as_shaped("q", q, self.n), as_shaped("qd", qd, self.n)
+        tau_applied = as_shaped("tau_applied", tau_applied, self.n)
         fault = self._check(t, self._t_last, q, qd, tau_applied)
         if fault is not None:
             return self._on_fault(float(t), fault)
         self._t_last = float(t)
-        if self._reaction_pending:  # the fault's reaction waits for a time and a state
-            self._reaction_pending = False
-            if self.controller is not None and self._latched:
-                self.controller.collided(t)
-        if self._t0 is None:
-            self._t0 = float(t)
-            self.observer.reset(t, q, qd)
-            self._residual_lp.reset(self._zeros)
-            r = self._zeros.copy()
-        else:
-            r = self._residual_lp.update(self.observer.step(t, q, qd, tau_applied)).copy()
+        self._start_pending_reaction(t)
+        r = self._residual(t, q, qd, tau_applied)  # eq. (5), filtered: a new array
         level = self.detector.step(t, qd, q)
-        abs_r = np.abs(r)
-        if t - self._t0 >= self.arming_delay:
-            contact = abs_r > level
-            if self._collision_level is not None:  # its own upper level (CollisionBehavior)
-                over = abs_r > self._collision_level(level)
-            else:
-                factor = self.detector.collision_factor
-                over = contact if factor == 1.0 else abs_r > factor * level
-        else:
-            contact = over = np.zeros(n, dtype=bool)
-        # np.count_nonzero: a fifth of the cost of ndarray.any() on a few joints
-        any_contact, any_over = bool(np.count_nonzero(contact)), bool(np.count_nonzero(over))
-        if any_over and not self._latched:
-            self._latched = True
-            joints = tuple(int(j) + 1 for j in np.flatnonzero(over))
-            self._link = 0
-            self._collisions.append(CollisionRecord(float(t), joints, joints[-1]))
-            if self.controller is not None:
-                self.controller.collided(t)
-        if self._latched and any_contact:
-            last = n - int(contact[::-1].argmax())  # eq. (8): the last joint over its level
-            if last > self._link:
-                self._link = last
-        event = self.tracker.update(t, r, contact, any_contact, any_over)
-        if event is not None:
-            self._events.append(event)
-        if self.supervisor is not None:
-            phase = self.supervisor.update(t, q, qd, self._latched, any_contact)
-            if self.supervisor.cleared:
-                self.recover(t, "supervisor: quasi-static with no residual over its level")
-        else:
-            phase = Phase.COLLISION if self._latched else Phase.FREE
-        control = (
-            self.controller.update(t, q, qd, r, phase) if self.controller is not None else None
-        )
+        contact = self._flag(t, r, level)  # over the contact level; self._over: collision
+        any_contact, any_over = bool(np.count_nonzero(contact)), bool(np.count_nonzero(self._over))
+        self._latch(t, any_over)
+        self._isolate(contact, any_contact)  # eq. (8), while latched
+        event = self._close_event(t, r, contact, any_contact, any_over)
+        phase = self._phase(t, q, qd, any_contact)
+        control = None if self.controller is None else self.controller.update(t, q, qd, r, phase)
         self._last_control = control
         return MonitorRecord(
             float(t), r, level.copy(), contact, self._latched, self._link, phase, event, control
         )
 
+    def _start_pending_reaction(self, t: float) -> None:
+        """A fault latched before any valid sample: its reaction starts now, with a state."""
+        if self._reaction_pending:
+            self._reaction_pending = False
+            if self.controller is not None and self._latched:
+                self.controller.collided(t)
+
+    def _residual(self, t: float, q: FloatArray, qd: FloatArray, tau: FloatArray) -> FloatArray:
+        """The filtered residual of this sample (zero at the first, which starts the observer)."""
+        if self._t0 is None:
+            self._t0 = float(t)
+            self.observer.reset(t, q, qd)
+            self._residual_lp.reset(self._zeros)
+            return self._zeros.copy()
+        return self._residual_lp.update(self.observer.step(t, q, qd, tau)).copy()
+
+    def _flag(self, t: float, r: FloatArray, level: FloatArray) -> np.ndarray:
+        """``|r| > level`` (n,) bool, a new array (returned in the record); the collision
+        flags go to ``self._over``. Nothing is flagged during the arming delay."""
+        assert self._t0 is not None
+        if t - self._t0 < self.arming_delay:
+            self._over[:] = False
+            return np.zeros(self.n, dtype=bool)
+        abs_r = np.abs(r, out=self._abs_r)
+        contact = abs_r > level
+        if self._collision_level is not None:  # its own upper level (CollisionBehavior)
+            np.greater(abs_r, self._collision_level(level), out=self._over)
+        elif self.detector.collision_factor == 1.0:
+            self._over[:] = contact
+        else:
+            np.multiply(level, self.detector.collision_factor, out=self._upper)
+            np.greater(abs_r, self._upper, out=self._over)
+        return contact
+
+    def _latch(self, t: float, any_over: bool) -> None:
+        """A collision latches at the first sample over the collision level."""
+        if any_over and not self._latched:
+            self._latched = True
+            joints = tuple(int(j) + 1 for j in np.flatnonzero(self._over))
+            self._link = 0
+            self._collisions.append(CollisionRecord(float(t), joints, joints[-1]))
+            self._counts["collisions"] += 1
+            if self.controller is not None:
+                self.controller.collided(t)
+
+    def _isolate(self, contact: np.ndarray, any_contact: bool) -> None:
+        """Eq. (8) while latched: the last joint over its contact level, the largest seen."""
+        if self._latched and any_contact:
+            last = self.n - int(contact[::-1].argmax())
+            if last > self._link:
+                self._link = last
+
+    def _close_event(
+        self, t: float, r: FloatArray, contact: np.ndarray, any_contact: bool, any_over: bool
+    ) -> CollisionEvent | None:
+        event = self.tracker.update(t, r, contact, any_contact, any_over)
+        if event is not None:
+            self._events.append(event)
+            self._counts["events"] += 1
+        return event
+
+    def _phase(self, t: float, q: FloatArray, qd: FloatArray, any_contact: bool) -> Phase:
+        if self.supervisor is None:
+            return Phase.COLLISION if self._latched else Phase.FREE
+        phase = self.supervisor.update(t, q, qd, self._latched, any_contact)
+        if self.supervisor.cleared:
+            self.recover(t, "supervisor: quasi-static with no residual over its level")
+        return phase
+
     def _on_fault(self, t: float, message: str) -> MonitorRecord:
         """A faulty sample: kept, latched, nothing estimated (see :class:`MonitorRecord`)."""
         self._faults.append(FaultRecord(t, message))
+        self._counts["faults"] += 1
         if not self._latched:
             self._latched = True
             self._link = 0
             self._collisions.append(CollisionRecord(t, (), 0, fault=message))
+            self._counts["collisions"] += 1
             if self.controller is not None and self._t_last is not None:
                 t_react = t if math.isfinite(t) and t > self._t_last else self._t_last
                 self.controller.collided(t_react)
@@ -462,4 +518,5 @@ class CollisionMonitor:
         event = self.tracker.flush()
         if event is not None:
             self._events.append(event)
+            self._counts["events"] += 1
         return event

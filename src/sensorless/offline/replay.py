@@ -104,7 +104,8 @@ def replay(
             continue
         tau_prev = tau[k]
         if rec.collision and not latched:  # the latch of this sample
-            c = mon.collisions[-1]
+            c = mon.last_collision
+            assert c is not None  # this sample latched it
             yield {
                 "type": "collision",
                 "t_s": round(c.t_s, 4),
