@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sensorless.core.pinocchio_model import PinocchioModel, surface_candidates
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.surfaces import surface_candidates
 from sensorless.sim.generate import (
     DAMPING,
     FRACTIONS,

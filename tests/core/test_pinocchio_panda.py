@@ -6,11 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sensorless.core.pinocchio_model import (
-    PinocchioModel,
-    candidate_jacobians,
-    surface_candidates,
-)
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.surfaces import candidate_jacobians, surface_candidates
 from sensorless.robots import example_robot_data_urdf
 
 FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}

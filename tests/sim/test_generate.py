@@ -6,12 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sensorless.core.pinocchio_model import (
-    PinocchioModel,
-    candidate_jacobians,
-    joint_placements,
-    surface_candidates,
-)
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.surfaces import candidate_jacobians, joint_placements, surface_candidates
 from sensorless.robots import example_robot_data_urdf
 from sensorless.sim.generate import _Sweep
 

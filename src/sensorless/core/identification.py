@@ -247,7 +247,7 @@ def isolate_by_location(
     normal ``n``, the pushing force ``f ≥ 0`` of least ``‖f Jᵀn − r‖`` leaves that much
     unexplained; a link's fit is its best candidate's. At an edge or a vertex of a shape the
     contact normal is any direction of the cone of the faces that meet there: the candidates
-    (:func:`~sensorless.core.pinocchio_model.surface_candidates`) repeat such points once per
+    (:func:`~sensorless.core.surfaces.surface_candidates`) repeat such points once per
     face normal. (A free contact force, friction allowed, was tried too: it lets a distal link
     explain almost any residual through its joints' axes, and chose the wrong link on 4 of 10
     test hits against 1 of 10 for the normal force.)

@@ -69,11 +69,8 @@ def identify_urdf(
     scenario: Scenario, model: RobotModel, L: RunLog, w: np.ndarray, link: int
 ) -> dict[str, Any]:
     """Point force at the true point and location over the link's surface, window ``w``."""
-    from sensorless.core.pinocchio_model import (
-        PinocchioModel,
-        candidate_jacobians,
-        surface_candidates,
-    )
+    from sensorless.core.pinocchio_model import PinocchioModel
+    from sensorless.core.surfaces import candidate_jacobians, surface_candidates
 
     if not isinstance(model, PinocchioModel) or scenario.urdf is None:
         raise TypeError("URDF identification needs a PinocchioModel and the scenario's URDF")
@@ -119,11 +116,8 @@ def isolate_urdf(scenario: Scenario, model: RobotModel, L: RunLog, w: np.ndarray
     """Isolation by contact location over every link's surface (beside eq. 8): the mean
     residual and measured ``q`` over window ``w``; candidates every ``location_spacing``."""
     from sensorless.core.identification import isolate_by_location
-    from sensorless.core.pinocchio_model import (
-        PinocchioModel,
-        candidate_jacobians,
-        surface_candidates,
-    )
+    from sensorless.core.pinocchio_model import PinocchioModel
+    from sensorless.core.surfaces import candidate_jacobians, surface_candidates
 
     if not isinstance(model, PinocchioModel):
         raise TypeError("location isolation needs a PinocchioModel")

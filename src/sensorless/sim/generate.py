@@ -30,8 +30,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from sensorless.config import ConfigError
-from sensorless.core.pinocchio_model import (
-    PinocchioModel,
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.surfaces import (
     SurfaceCandidates,
     candidate_jacobians,
     joint_placements,

@@ -10,7 +10,7 @@ the move does not depend on the move time ``T``, and every point's velocity scal
 
 1. at ``u = hit.time``: ``q = q0 + s(u) Δq`` and, for the scenario's ``T``,
    ``q̇ = ṡ(u) Δq``;
-2. the link's collision surface (:func:`~sensorless.core.pinocchio_model.surface_candidates`,
+2. the link's collision surface (:func:`~sensorless.core.surfaces.surface_candidates`,
    every 5 mm) gives each point's outward-normal speed ``v = −n · J q̇``; the points whose
    velocity is within 60° of the outward normal (``v >= ‖J q̇‖ / 2``: a hit, not a graze) are
    ranked by ``v``, fastest first; ``hit.point`` picks one
@@ -44,12 +44,8 @@ import numpy as np
 import pinocchio as pin
 
 from sensorless.config import ConfigError
-from sensorless.core.pinocchio_model import (
-    PinocchioModel,
-    SurfaceCandidates,
-    candidate_jacobians,
-    surface_candidates,
-)
+from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.surfaces import SurfaceCandidates, candidate_jacobians, surface_candidates
 from sensorless.core.trajectory import StraightPath
 from sensorless.sim.obstacles import SphereObstacle
 

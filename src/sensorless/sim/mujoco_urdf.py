@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from sensorless.core.pinocchio_model import collision_library, mesh_arrays
+from sensorless.core.surfaces import collision_library, mesh_arrays
 from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 
