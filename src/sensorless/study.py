@@ -581,7 +581,7 @@ def failures(out: Path) -> tuple[int, int, dict[str, list[tuple[int, str]]]]:
 def report(study: Study, out: Path) -> Path:
     """``out/report.html`` (with its figures and ``report.json``) from ``out/results.parquet``
     (:mod:`sensorless.report.study`); its path."""
-    from sensorless.report.study import report_study
+    from sensorless.report.study_page import report_study
 
     varied = [*study.grid, *study.random]
     return report_study(
