@@ -43,9 +43,12 @@ def ur10e() -> PinocchioModel:
     model = load_robot(ROOT / "examples" / "ur10e" / "robot.toml").build_model()
     assert model.friction is not None  # identified: viscous, Coulomb, offset
     # with a load term and a scale as well, the friction model's every part
-    model.friction = dataclasses.replace(model.friction, load=(0.02,) * 6, scale=(1.1,) * 6)
-    model.add_payload("wrist_3_link", 2.5, [0.01, -0.02, 0.08], [0.01, 0, 0, 0.012, 0, 0.008])
-    return model
+    model = model.with_friction(
+        dataclasses.replace(model.friction, load=(0.02,) * 6, scale=(1.1,) * 6)
+    )
+    return model.with_payload(
+        "wrist_3_link", 2.5, [0.01, -0.02, 0.08], [0.01, 0, 0, 0.012, 0, 0.008]
+    )
 
 
 def tree() -> pin.Model:
@@ -221,14 +224,18 @@ def test_observer_and_batch_equal_the_python_reference(name, model, monkeypatch)
         np.testing.assert_allclose(state.alpha, arm.alpha(q[-1], qd[-1]), rtol=0, atol=1e-12)
 
 
-def test_a_new_payload_reaches_the_native_terms() -> None:
+def test_a_payload_is_a_new_model_with_its_own_native_terms() -> None:
+    """``with_payload`` returns a new model; the original, and its native twin, stay as
+    they were (an observer built on it never has to follow it)."""
     arm = panda()
     q, qd = np.full(7, 0.3), np.full(7, 0.5)
     before = arm.native().terms(q, qd)[2]
-    arm.add_payload("panda_link7", 1.5, [0.0, 0.0, 0.1])
-    after = arm.native().terms(q, qd)[2]
-    np.testing.assert_allclose(after, arm.g(q), rtol=0, atol=1e-12 * 100)
+    loaded = arm.with_payload("panda_link7", 1.5, [0.0, 0.0, 0.1])
+    after = loaded.native().terms(q, qd)[2]
+    np.testing.assert_allclose(after, loaded.g(q), rtol=0, atol=1e-12 * 100)
     assert np.abs(after - before).max() > 0.5  # 1.5 kg at the flange moves g by newton-metres
+    np.testing.assert_array_equal(arm.native().terms(q, qd)[2], before)
+    np.testing.assert_array_equal(arm.g(q), before)
 
 
 def test_inputs_the_fast_path_cannot_take_go_through_the_python_checks(model) -> None:
@@ -384,7 +391,9 @@ def test_models_observers_and_detectors_copy_and_pickle_after_native_use(model) 
     np.testing.assert_array_equal(again.level(0.0, qd[3]), fresh.level(0.0, qd[3]))
 
 
-def test_a_payload_added_mid_run_reaches_observer_and_detector(monkeypatch) -> None:
+def test_an_observer_on_a_loaded_model_equals_the_python_reference(monkeypatch) -> None:
+    """The model with a payload (a new model) runs its own observer and detector, native and
+    Python alike; the unloaded model's levels differ by the payload's load term."""
     from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
 
     th = StateThresholds(
@@ -392,26 +401,27 @@ def test_a_payload_added_mid_run_reaches_observer_and_detector(monkeypatch) -> N
     )
     t, q, qd, tau = logs(7, N=300, seed=13)
 
-    def run() -> tuple[np.ndarray, np.ndarray]:
+    def run(payload: bool) -> tuple[np.ndarray, np.ndarray]:
         arm = panda()
+        if payload:
+            arm = arm.with_payload("panda_link7", 3.0, [0.0, 0.0, 0.1])
         obs, det = MomentumObserver(arm, 40.0), TwoLevelDetector(th, arm)
         obs.reset(t[0], q[0], qd[0])
         det.level(t[0], qd[0], q[0])
         rs, levels = [], []
         for k in range(1, len(t)):
-            if k == 150:
-                arm.add_payload("panda_link7", 3.0, [0.0, 0.0, 0.1])
             rs.append(obs.update(t[k], q[k], qd[k], tau[k - 1]))
             levels.append(det.level(t[k], qd[k], q[k]).copy())
         return np.array(rs), np.array(levels)
 
-    r_native, lv_native = run()
+    r_native, lv_native = run(True)
     with monkeypatch.context() as mp:
         mp.setenv("SENSORLESS_NATIVE", "0")
-        r_ref, lv_ref = run()
+        r_ref, lv_ref = run(True)
     np.testing.assert_allclose(r_native, r_ref, rtol=0, atol=1e-11)
     np.testing.assert_allclose(lv_native, lv_ref, rtol=1e-13, atol=1e-13)
-    assert np.abs(lv_ref[-1] - lv_ref[140]).max() > 0.05  # the payload moved the load term
+    _, lv_bare = run(False)
+    assert np.abs(lv_ref[-1] - lv_bare[-1]).max() > 0.05  # the payload's load term
 
 
 def test_a_detector_without_load_term_ignores_q_as_the_python_one_does() -> None:

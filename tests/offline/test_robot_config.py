@@ -173,4 +173,4 @@ def test_a_payload_adds_its_gravity_torque(tmp_path: Path) -> None:
     extra = -J.T @ (5.0 * np.array([0.0, 0.0, -9.81]))
     np.testing.assert_allclose(loaded.g(q) - base.g(q), extra, atol=1e-9)
     with pytest.raises(ValueError, match="fixed to the base"):
-        base.add_payload("base_link", 1.0, (0.0, 0.0, 0.0))
+        base.with_payload("base_link", 1.0, (0.0, 0.0, 0.0))

@@ -111,12 +111,6 @@ def native_dynamics(model: RobotModel) -> Any | None:
     return get() if callable(get) else None
 
 
-def native_is_current(model: RobotModel, dyn: Any) -> bool:
-    """Whether ``dyn`` is still ``model``'s native dynamics: a model drops its cached one
-    when its parameters change (friction, inertias, a payload). One attribute read."""
-    return getattr(model, "_native", dyn) is dyn
-
-
 class MomentumObserver:
     """Per-sample momentum observer (eq. 5): ``reset(t, q, qd)``, then ``update(...) -> r``.
 
@@ -127,9 +121,9 @@ class MomentumObserver:
 
     With the native core built and a model it covers (:meth:`PinocchioModel.native`,
     :meth:`Planar2R.native`), each sample runs in C++ with this arithmetic (the functions
-    above stay the reference). A change of the model's parameters reaches it at the next
-    sample, as it reaches the Python path. A copy or pickle of an observer goes on, from the
-    same state, on the Python path until its next :meth:`reset`.
+    above stay the reference). A model never changes (a payload is a new model, with its own
+    observer), so the engine chosen at :meth:`reset` stays. A copy or pickle of an observer
+    goes on, from the same state, on the Python path until its next :meth:`reset`.
     """
 
     def __init__(self, model: RobotModel, K: float | FloatArray) -> None:
@@ -165,22 +159,6 @@ class MomentumObserver:
         state["_phi_dt"] = math.nan
         return state
 
-    def _follow_model(self) -> Any:
-        """The native observer on the model's current dynamics, the state carried over
-        (``None``: the model has no native dynamics any more; the Python path goes on)."""
-        state = self.state
-        dyn = native_dynamics(self.model)
-        if state is None or dyn is None:
-            self._native = self._native_dyn = None
-            self._state = state
-            return None
-        ext = native.module()
-        assert ext is not None
-        nat = ext.MomentumObserver(dyn, np.ascontiguousarray(self.K))
-        nat.restore(state.t, state.p, state.alpha, state.r)
-        self._native, self._native_dyn, self._state = nat, dyn, None
-        return nat
-
     def reset(self, t: float, q: FloatArray, qd: FloatArray) -> None:
         """Start at time ``t`` [s] with ``r = 0``; ``q`` (n,) [rad], ``qd`` (n,) [rad/s]."""
         n = self.model.n
@@ -204,8 +182,6 @@ class MomentumObserver:
         ``tau_prev`` (n,) [N·m] is the torque applied since the previous sample.
         """
         nat = self._native
-        if nat is not None and not native_is_current(self.model, self._native_dyn):
-            nat = self._follow_model()
         if nat is not None:
             try:  # float64 arrays of the right shape, finite, t increasing: straight through
                 return nat.update(t, q, qd, tau_prev)
@@ -225,8 +201,6 @@ class MomentumObserver:
         shape ``(n,)``), as :class:`~sensorless.core.monitor.CollisionMonitor` does once.
         Returns the state's residual array itself: the caller must not modify it."""
         nat = self._native
-        if nat is not None and not native_is_current(self.model, self._native_dyn):
-            nat = self._follow_model()
         if nat is not None:
             try:
                 return nat.update(t, q, qd, tau_prev)

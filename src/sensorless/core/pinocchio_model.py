@@ -19,6 +19,7 @@ Units: SI (rad, m, kg, N·m).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -145,6 +146,11 @@ class PinocchioModel:
     armature : (n,) rotor inertia reflected to each unlocked joint [kg·m²], or None
     friction : JointFriction or None — folded into :meth:`alpha`
     gravity : (3,) gravity in the base frame [m/s²]
+
+    A model does not change after construction: :meth:`with_friction`,
+    :meth:`with_link_inertias` and :meth:`with_payload` return new ones. So the native
+    dynamics it hands out (:meth:`native`) stay its own, and an observer or detector built on
+    it never has to follow it.
     """
 
     def __init__(
@@ -201,7 +207,7 @@ class PinocchioModel:
                 raise ValueError(f"armature must be {n} values >= 0 kg·m², got {arm.tolist()}")
             self.model.armature = arm
         self._native: Any = None
-        self.friction = friction
+        self._friction = self._checked_friction(friction)
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity must be 3 finite numbers [m/s²], got {gravity!r}")
@@ -232,15 +238,54 @@ class PinocchioModel:
         """The joint friction folded into :meth:`alpha` (``None``: none)."""
         return self._friction
 
-    @friction.setter
-    def friction(self, friction: JointFriction | None) -> None:
+    def _checked_friction(self, friction: JointFriction | None) -> JointFriction | None:
         n = self.model.nv
         if friction is not None and len(friction.viscous) != n:
             raise ValueError(
                 f"friction must have {n} entries (unlocked joints), got {len(friction.viscous)}"
             )
-        self._friction = friction
-        self._native = None  # the native terms carry the friction: rebuild them
+        return friction
+
+    # ------------------------------------------- new models (a model never changes)
+    def _copy(self) -> PinocchioModel:
+        """A model with its own Pinocchio model and data (and no native twin yet)."""
+        new = copy.copy(self)
+        new.model = pin.Model(self.model)
+        new.data = new.model.createData()
+        new._m0 = None
+        new._native = None
+        new._geometry = None
+        return new
+
+    def with_friction(self, friction: JointFriction | None) -> PinocchioModel:
+        """This model with another joint friction (``None``: none)."""
+        new = self._copy()
+        new._friction = new._checked_friction(friction)
+        return new
+
+    def with_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> PinocchioModel:
+        """This model with the inertia of the bodies moved by the named joints replaced (e.g.
+        identified parameters instead of the URDF's); ``ValueError`` naming an unknown joint
+        or an unphysical inertia."""
+        new = self._copy()
+        new._set_link_inertias(inertias)
+        return new
+
+    def with_payload(
+        self,
+        link: str,
+        mass: float,
+        com: Sequence[float],
+        inertia: Sequence[float] | None = None,
+    ) -> PinocchioModel:
+        """This model with a rigid payload (a tool, a gripped part) on URDF ``link``: ``mass``
+        [kg] > 0, centre of mass ``com`` (3,) [m] in the link's frame, rotational inertia about
+        it ``inertia`` = ``[I_xx, I_xy, I_xz, I_yy, I_yz, I_zz]`` [kg·m²] in the link's axes
+        (default: a point mass). It adds to the body of the joint that moves the link, moved
+        there through the link's placement; ``ValueError`` naming what is wrong."""
+        new = self._copy()
+        new._add_payload(link, mass, com, inertia)
+        return new
 
     def M(self, q: FloatArray) -> FloatArray:
         """Inertia matrix ``(n, n)`` [kg·m²] (crba, armature included)."""
@@ -291,9 +336,8 @@ class PinocchioModel:
             a = a + self.friction.torque(qd, g)
         return a
 
-    def set_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> None:
-        """Replace the inertia of the bodies moved by the named joints (e.g. identified
-        parameters instead of the URDF's); ``ValueError`` naming an unknown joint."""
+    def _set_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> None:
+        """:meth:`with_link_inertias` on this (new) model."""
         for name, inertia in inertias.items():
             if name not in self.joint_names:
                 raise ValueError(f"joint {name!r} is not an unlocked joint of the model")
@@ -320,18 +364,14 @@ class PinocchioModel:
             self.data = self.model.createData()
             raise ValueError(problem)
 
-    def add_payload(
+    def _add_payload(
         self,
         link: str,
         mass: float,
         com: Sequence[float],
         inertia: Sequence[float] | None = None,
     ) -> None:
-        """Attach a rigid payload (a tool, a gripped part) to URDF ``link``: ``mass`` [kg] > 0,
-        centre of mass ``com`` (3,) [m] in the link's frame, rotational inertia about it
-        ``inertia`` = ``[I_xx, I_xy, I_xz, I_yy, I_yz, I_zz]`` [kg·m²] in the link's axes
-        (default: a point mass). It adds to the body of the joint that moves the link, moved
-        there through the link's placement; ``ValueError`` naming what is wrong."""
+        """:meth:`with_payload` on this (new) model."""
         fid = self.frame_id(link)
         frame = self.model.frames[fid]
         jid = int(frame.parentJoint)
@@ -388,7 +428,7 @@ class PinocchioModel:
     def native(self) -> Any | None:
         """The native core's dynamics of this model (``sensorless._native.ArmDynamics``:
         ``terms(q, qd) -> (p, α, g)`` with friction, and the batch calls), built once per
-        model state (a new inertia or payload rebuilds it); ``None`` when the native core is
+        model (a model never changes: a payload is a new model); ``None`` when the native core is
         not available (:func:`sensorless.core.native.unavailable_reason`), was built
         against another Pinocchio than the one loaded, or does not cover a joint of the model
         (only revolute and prismatic joints; then ``native_problem`` says which)."""

@@ -38,7 +38,7 @@ from sensorless.core import native
 from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, RobotModel, as_shaped
-from sensorless.core.observer import native_dynamics, native_is_current
+from sensorless.core.observer import native_dynamics
 
 MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
 
@@ -291,7 +291,7 @@ class TwoLevelDetector:
         """Forget the peak-hold history and the previous sample."""
         self._hold.reset()
         self._prev = None
-        self._native = self._native_twin(self.model)  # the model as it is now
+        self._native = self._native_twin(self.model)
 
     def _t_prev(self) -> float | None:
         """Time of the previous sample [s] (``None`` before the first)."""
@@ -332,18 +332,6 @@ class TwoLevelDetector:
 
     def step(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """:meth:`level` for a sample the caller has checked (float64 ``(n,)``, no fault)."""
-        model = self.model
-        if (
-            self._native is not None
-            and model is not None
-            and not native_is_current(model, self._dyn)
-        ):
-            dyn = native_dynamics(model)  # new parameters (a payload): same peak hold
-            if dyn is None:
-                self._native = None
-                return self.step(t, qd, q)
-            self._native.set_model(dyn)
-            self._dyn = dyn
         if self._native is not None:
             try:
                 return self._native.level(t, qd, q)

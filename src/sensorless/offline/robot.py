@@ -179,12 +179,12 @@ class RobotConfig:
                 except ValueError as exc:
                     raise ConfigError(f"links[{i}].standard: {exc}") from exc
             try:
-                model.set_link_inertias(inertias)
+                model = model.with_link_inertias(inertias)
             except ValueError as exc:
                 raise ConfigError(f"links: {exc}") from exc
         for i, pl in enumerate(self.payloads):  # the payload is part of the setup: always
             try:
-                model.add_payload(pl.link, pl.mass, pl.com, pl.inertia)
+                model = model.with_payload(pl.link, pl.mass, pl.com, pl.inertia)
             except ValueError as exc:
                 raise ConfigError(f"payloads[{i}]: {exc}") from exc
         return model
