@@ -53,7 +53,9 @@ if TYPE_CHECKING:  # scenario imports this module to place its hit
     from sensorless.sim.scenario import Scenario
 
 HEAD_ON = 0.5  # cos 60°: a point's velocity within 60° of its outward normal (a hit, not a graze)
-MIN_NORMAL_SPEED = 1e-3  # m/s at the scenario's move time: the point moves at all
+MOVES_ALONG_NORMAL = 1e-3  # m/s at the scenario's move time: the point moves at all (the
+# requested hit speed is reached by rescaling the move time; generate.MIN_NORMAL_SPEED is
+# the speed a generated hit must reach)
 SPACING = 0.005  # m, candidate points on the hit link
 SWEEP_MARGIN = 0.005  # m
 SWEEP_FRACTION = 0.05  # of the move after the hit, checked for the other links
@@ -105,7 +107,7 @@ def resolve_hit(scenario: Scenario) -> Scenario:
     P, N, J = candidate_jacobians(model, q, cand)
     v = np.einsum("kij,j->ki", J, qd)  # point velocities [m/s]
     v_out = -np.einsum("ki,ki->k", v, N)  # along the outward normal [m/s]
-    head_on = (v_out >= HEAD_ON * np.linalg.norm(v, axis=1)) & (v_out > MIN_NORMAL_SPEED)
+    head_on = (v_out >= HEAD_ON * np.linalg.norm(v, axis=1)) & (v_out > MOVES_ALONG_NORMAL)
     order = [int(i) for i in np.argsort(-v_out, kind="stable") if head_on[i]]
     if not order:
         raise ConfigError(
