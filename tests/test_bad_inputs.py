@@ -600,15 +600,22 @@ def cli_case(
 
 
 CAL = ("calibrate", "--robot", "{tmp}/r.toml", "{tmp}/log.csv")
-LABELLED = (*CAL, "--contact", "{tmp}/push.csv", "--labels", "{tmp}/L.csv", "--out",
+
+
+def labels_case(id: str, row: str, expect: str) -> Case:
+    """``calibrate`` with the push log as contact log and a labels file of one ``row``:
+    refused before the thresholds or the report are written."""
+    argv = (*CAL, "--contact", "{tmp}/push.csv", "--labels", "{tmp}/L.csv", "--out",
             "{tmp}/th.toml", "--report", "{tmp}/out")  # fmt: skip
-LABEL_FILES = {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "push.csv": PUSH}
+    files = {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "push.csv": PUSH,
+             "L.csv": f"file,start_s,end_s\n{row}\n"}  # fmt: skip
+    return cli_case(id, argv, expect, files, outputs=("out", "th.toml"))
 
 
-def _ms(text: str) -> str:
-    """The log with its time column (the first) in ms, as if log.time_unit were wrong."""
+def _times(text: str, factor: float) -> str:
+    """The log with its time column (the first) times ``factor``."""
     rows = [line.split(",") for line in text.splitlines()]
-    return "\n".join(",".join([repr(float(r[0]) * 1000), *r[1:]]) for r in rows) + "\n"
+    return "\n".join(",".join([repr(float(r[0]) * factor), *r[1:]]) for r in rows) + "\n"
 
 
 def _blocked(tmp: Path) -> None:
@@ -879,19 +886,15 @@ CLI_CASES = [
         r"--meta .*meta\.csv: the day and motion of each log are read by --folds day",
         {"r.toml": ROBOT_TEXT, "log.csv": STATIC, "meta.csv": "file,day,motion\nlog.csv,d,s\n"},
     ),
-    cli_case(
+    labels_case(
         "labels outside their log",
-        LABELLED,
+        "push.csv,1000,1001",
         r"L\.csv: the label of push\.csv at 1000–1001 s lies beyond the log's end \(18\.406 s\)",
-        {**LABEL_FILES, "L.csv": "file,start_s,end_s\npush.csv,1000,1001\n"},
-        outputs=("out", "th.toml"),
     ),
-    cli_case(
+    labels_case(
         "labels of another log only",
-        LABELLED,
+        "other.csv,1,2",
         r"L\.csv: names none of the logs it would score \(push\.csv\), only other\.csv",
-        {**LABEL_FILES, "L.csv": "file,start_s,end_s\nother.csv,1,2\n"},
-        outputs=("out", "th.toml"),
     ),
     cli_case(
         "analyze out empty",
@@ -951,7 +954,7 @@ CLI_CASES = [
         "monitor time in ms",
         ("monitor", "--robot", "{tmp}/r.toml", "--thresholds", "{tmp}/th.toml", "{tmp}/log.csv"),
         r"log\.csv: the measured velocity \(log\.qd\) is 1e\+03 times the derivative",
-        {"r.toml": ROBOT_TEXT, "log.csv": _ms(MOVING)},
+        {"r.toml": ROBOT_TEXT, "log.csv": _times(MOVING, 1000.0)},
         setup=lambda tmp: (tmp / "th.toml").write_text(TH_GOOD["text"]),
     ),
     cli_case(
@@ -968,12 +971,6 @@ def study(id: str, body: str, expect: str, base: str | bytes = SHORT_PAPER) -> C
     text = '[study]\nname = "s"\nbase = "b.toml"\n' + body
     return Case(id, {"st.toml": text, "b.toml": base}, ("study", "{tmp}/st.toml", "--out",
                 "{tmp}/out", "--workers", "1"), expect)  # fmt: skip
-
-
-def _times(text: str, factor: float) -> str:
-    """The log with its time column (the first) times ``factor``."""
-    rows = [line.split(",") for line in text.splitlines()]
-    return "\n".join(",".join([repr(float(r[0]) * factor), *r[1:]]) for r in rows) + "\n"
 
 
 def _gap(text: str) -> str:
@@ -1055,6 +1052,7 @@ STUDY_CASES = [
     ),
     study("study random key", '[grid]\n"sensors.sed" = [1, 2]', r"2 of 2 runs .*sensors\.sed"),
     study("study value text", '[grid]\n"simulation.duration" = ["one second"]', r"must be a num"),
+    study("study varies the name", '[grid]\n"name" = [false, 0]', r"study key 'name': each run"),
     study("study key is a table", '[grid]\n"simulation" = [1.0]', r"'simulation' names a table"),
     study(
         "study base negative friction",

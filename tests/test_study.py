@@ -414,7 +414,8 @@ def test_any_study_file_is_rows_or_a_message_never_an_internal_error() -> None:
 
     codes: list[int] = []
 
-    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=60, deadline=None, derandomize=True,  # CI: the same 60 each run
+              suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
     @given(_study_files())
     def check(doc: dict) -> None:
         text = f'[study]\nname = "h"\nbase = "b.toml"\nruns = {doc["runs"]}\n'

@@ -23,12 +23,15 @@ import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sensorless import __version__
 from sensorless.config import ConfigError, InputError
+
+if TYPE_CHECKING:  # the offline analysis is imported by the commands that use it
+    from sensorless.offline.signals import Signals
 
 RUN_OUTPUTS = (
     "summary.json", "log.csv", "residuals.png", "joint_velocities.png", "torques.png",
@@ -318,7 +321,7 @@ def _monitor(args: argparse.Namespace) -> int:
     return 0
 
 
-def _labels(path: str | None, logs: list[Any]) -> dict | None:
+def _labels(path: str | None, logs: list[Signals]) -> dict | None:
     """The labels file (or None), checked against the ``logs`` (:class:`Signals`) it scores;
     a log it does not name is scored as contact-free, which is said on stderr (a misspelled
     name would make every event a false alarm)."""

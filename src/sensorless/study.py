@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -80,12 +79,12 @@ GATHER_EVERY = 30.0  # s: results.parquet is rewritten (whole) this often while 
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study file: ``base`` scenario document, its folder, what varies."""
+    """A validated study file: ``base`` scenario document and its file, what varies."""
 
     name: str
     path: Path
     base: dict[str, Any]
-    base_dir: Path
+    base_path: Path
     seed: int
     runs: int
     grid: dict[str, list[Any]]
@@ -95,8 +94,11 @@ class Study:
     """The share of runs that may fail (an error row) with the study still a success."""
     source: dict[str, Any] = field(default_factory=dict, compare=False)
     """The parsed study file, as :data:`MANIFEST` records it."""
-    base_path: Path | None = None
-    """The base scenario's file."""
+
+    @property
+    def base_dir(self) -> Path:
+        """The folder the base scenario's paths resolve against."""
+        return self.base_path.parent
 
     @property
     def size(self) -> int:
@@ -107,8 +109,11 @@ class Study:
         """The varied keys of run ``index`` (grid point, then the run's own draws)."""
         if not 0 <= index < self.size:
             raise IndexError(f"run {index} is not in 0..{self.size - 1}")
-        point = list(itertools.product(*self.grid.values()))[index // self.runs]
-        params = dict(zip(self.grid, point, strict=True))
+        point, rest = [], index // self.runs  # the grid point, in itertools.product's order
+        for values in reversed(list(self.grid.values())):  # the last key varies fastest
+            rest, k = divmod(rest, len(values))
+            point.append(values[k])
+        params = dict(zip(self.grid, reversed(point), strict=True))
         rng = np.random.default_rng([self.seed, index])
         for key, spec in self.random.items():
             params[key] = draw(rng, spec)
@@ -284,9 +289,13 @@ def load_study(path: str | Path) -> Study:
             " split it into studies"
         )
     analysis = analysis_config(data.get("analysis", {}), [*grid, *random])  # names analysis.*
-    study = Study(name, path, base, base_path.parent, int(st.get("seed", 0)),
+    study = Study(name, path, base, base_path, int(st.get("seed", 0)),
                   int(st.get("runs", 1)) if random else 1, grid, random, analysis,
-                  float(allow), {"study": data, "base": base}, base_path)  # fmt: skip
+                  float(allow), data)  # fmt: skip
+    if "name" in grid or "name" in random:
+        raise ConfigError(
+            "study key 'name': each run is named by the study (<study.name>_<run>): it cannot vary"
+        )
     for key in [*grid, *random]:  # every key names something in the base scenario
         set_key(copy.deepcopy(base), key, 0 if key in random else grid[key][0])
     check_runs(study)
@@ -333,10 +342,10 @@ def manifest(study: Study) -> dict[str, Any]:
     return {
         "name": study.name,
         "runs": study.size,
-        "study_sha256": _digest(study.source["study"]),
-        "base_sha256": _digest(study.source["base"]),
-        "study": study.source["study"],
-        "base": study.source["base"],
+        "study_sha256": _digest(study.source),
+        "base_sha256": _digest(study.base),
+        "study": study.source,
+        "base": study.base,
         "sensorless": __version__,
     }
 
@@ -451,11 +460,6 @@ def _number(value: Any) -> bool:
 
 def _task(args: tuple[Study, int]) -> dict[str, Any]:
     return run_one(*args)
-
-
-def missing(study: Study, out: Path) -> list[int]:
-    """Runs of ``study`` without a result in ``out/runs`` (:func:`check_folder`)."""
-    return check_folder(study, out)
 
 
 def _write_row(out: Path, row: dict[str, Any]) -> None:

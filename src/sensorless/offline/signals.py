@@ -214,12 +214,11 @@ GAP_STEPS = 10  # a step longer than this many median steps is a gap in the log
 def time_gap(log: JointLog) -> str | None:
     """The longest step of a log if it is a gap (over :data:`GAP_STEPS` median steps), as
     "<log>: <step> s between rows <a> and <b> (median step <m> s)", else None."""
-    run = log
     steps = np.diff(log.t)
     k, median = int(np.argmax(steps)), float(np.median(steps))
     if not steps[k] > GAP_STEPS * median:
         return None
     return (
-        f"{run.path.name}: {steps[k]:.4g} s between rows {run.row(k)} and"
-        f" {run.row(k + 1)} (median step {median:.3g} s)"
+        f"{log.path.name}: {steps[k]:.4g} s between rows {log.row(k)} and"
+        f" {log.row(k + 1)} (median step {median:.3g} s)"
     )
