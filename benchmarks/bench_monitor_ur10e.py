@@ -31,7 +31,7 @@ def main() -> None:
         cfg, model, [signals(cfg, model, EX / "data" / f) for f in CAL], CalibrationSettings()
     )
     log = read_log(LOG, cfg.log)
-    tau = cfg.torque_from(log.effort)
+    tau = cfg.spec.torque_from(log.effort)
     costs = []
     for _ in range(3):
         mon = monitor_for(cfg, th, float(np.median(np.diff(log.t))))

@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorless.core.planar2r import Planar2R
 from sensorless.sim.obstacles import CircleObstacle
-from sensorless.sim.plant import Planar2RPlant
+from sensorless.sim.plant import Planar2RPlant, closed_loop
 
 
 @dataclass
@@ -33,18 +33,21 @@ def simulate(
     Ts: float = 1e-3,
     substeps: int = 4,
 ) -> Trace:
-    """Run ``tau_k = law(t_k, q_k, qd_k)`` on the true state; log every control sample."""
+    """Run ``tau_k = law(t_k, q_k, qd_k)`` on the true state through the simulator's one loop;
+    log every control sample."""
     plant = Planar2RPlant(model, obstacles, q0, np.zeros(2), Ts / substeps)
     N = round(duration / Ts) + 1
     out = {k: np.zeros((N, 2)) for k in ("q", "qd", "tau", "tau_c")}
     link, d, fn = np.zeros(N, int), np.full(N, np.nan), np.zeros(N)
-    for k in range(N):
-        t = k * Ts
+
+    def control(k: int, t: float) -> np.ndarray:
         c = plant.contact()
         tau = law(t, plant.q, plant.qd)
         out["q"][k], out["qd"][k], out["tau"][k], out["tau_c"][k] = plant.q, plant.qd, tau, c.tau_c
         link[k], d[k], fn[k] = c.link, c.d, c.normal_force
-        plant.step(tau, Ts)
+        return tau
+
+    closed_loop(plant, control, N, Ts)
     return Trace(np.arange(N) * Ts, out["q"], out["qd"], out["tau"], out["tau_c"], link, d, fn)
 
 

@@ -1057,8 +1057,14 @@ STUDY_CASES = [
     study(
         "study base negative friction",
         '[grid]\n"sensors.seed" = [1]',
-        r"study\.base .*plant\.viscous_friction",
-        SHORT_PAPER.replace("[plant]", "[plant]\nviscous_friction = [-1.0, 0.0]"),
+        r"study\.base .*plant\.friction\.viscous, \.coulomb and \.load must be >= 0",
+        SHORT_PAPER + "\n[plant.friction]\nviscous = [-1.0, 0.0]\ncoulomb = [0.0, 0.0]\n",
+    ),
+    study(
+        "study base with the plant's old friction key",
+        '[grid]\n"sensors.seed" = [1]',
+        r"plant\.viscous_friction is now plant\.friction\.viscous",
+        SHORT_PAPER.replace("[plant]", "[plant]\nviscous_friction = [0.0, 0.0]"),
     ),
     study(
         "study K of 3 for 2 joints",
@@ -1072,13 +1078,13 @@ STUDY_CASES = [
     ),
     study(
         "study std negative",
-        '[random]\n"plant.payload_mass" = { dist = "normal", mean = 0.1, std = -5 }',
-        r"random\.plant\.payload_mass\.std must be >= 0, got -5",
+        '[random]\n"plant.payload.mass" = { dist = "normal", mean = 0.1, std = -5 }',
+        r"random\.plant\.payload\.mass\.std must be >= 0, got -5",
     ),
     study(
         "study uniform of strings",
-        '[random]\n"plant.payload_mass" = { dist = "uniform", low = "a", high = "b" }',
-        r"random\.plant\.payload_mass\.low must be a finite number, got 'a'",
+        '[random]\n"plant.payload.mass" = { dist = "uniform", low = "a", high = "b" }',
+        r"random\.plant\.payload\.mass\.low must be a finite number, got 'a'",
     ),
     Case(
         "study file not UTF-8",
@@ -1088,7 +1094,7 @@ STUDY_CASES = [
     ),
     study(
         "study of 1e12 runs",
-        'runs = 1000000000000\n[grid]\n"sensors.seed" = [1]\n[random]\n"plant.payload_mass" = '
+        'runs = 1000000000000\n[grid]\n"sensors.seed" = [1]\n[random]\n"plant.payload.mass" = '
         '{ dist = "uniform", low = 0, high = 1 }',
         r"1e\+12 runs .*at most 1,000,000",
     ),

@@ -120,11 +120,11 @@ def test_a_study_no_run_of_which_can_be_built_is_refused_before_any_run(
 def test_a_base_scenario_that_does_not_validate_is_refused(tmp_path) -> None:
     base = (ROOT / "scenarios" / "paper_2r.toml").read_text()
     (tmp_path / "b.toml").write_text(
-        base.replace("[plant]", "[plant]\nviscous_friction = [-1.0, 0.0]")
+        base + "\n[plant.friction]\nviscous = [-1.0, 0.0]\ncoulomb = [0.0, 0.0]\n"
     )
     path = tmp_path / "study.toml"
     path.write_text('[study]\nname = "t"\nbase = "b.toml"\n[grid]\n"sensors.seed" = [1]\n')
-    with pytest.raises(ConfigError, match=r"study\.base .*plant\.viscous_friction"):
+    with pytest.raises(ConfigError, match=r"study\.base .*plant\.friction\.viscous"):
         load_study(path)
 
 

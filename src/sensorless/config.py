@@ -76,7 +76,9 @@ def build_table(cls: type, table: Any, path: str) -> Any:
     if not isinstance(table, dict):
         raise ConfigError(f"{path} must be a table, got {table!r}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {
+        f.name: f for f in dataclasses.fields(cls) if f.init and not f.metadata.get("not_a_key")
+    }
     unknown = sorted(set(table) - set(fields))
     if unknown:
         raise ConfigError(f"unknown key {path}.{unknown[0]} (allowed: {', '.join(fields)})")

@@ -18,7 +18,7 @@ A study file (TOML)::
 
     [analysis]          # optional: how the report groups (sensorless.report.study)
     roc_by = ["observer.K"]          # one ROC curve per value of these varied keys
-    false_alarm_by = ["plant.payload_mass"]   # false-alarm rate against these
+    false_alarm_by = ["plant.payload.mass"]   # false-alarm rate against these
     speed_bins = [0.0, 0.3, 0.6, 1.0]         # m/s, approach-speed bins
     delay_window = 0.05                       # s: detected = within this of the onset
 

@@ -64,7 +64,7 @@ def test_replay_residual_is_the_batch_residual(calibrated) -> None:
     name = "collision_push_pose_1.csv"
     sig = signals(cfg, model, DATA / name)
     log = read_log(DATA / name, cfg.log)
-    tau = cfg.torque_from(log.effort)
+    tau = cfg.spec.torque_from(log.effort)
     mon = monitor_for(cfg, th, float(np.median(np.diff(log.t))))
     r = np.array(
         [

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from sensorless.config import ConfigError
-from sensorless.offline.robot import inertia_from_standard, load_robot
+from sensorless.core.pinocchio_model import inertia_from_standard
+from sensorless.offline.robot import load_robot
 
 ROBOT = Path(__file__).resolve().parents[2] / "examples" / "ur10e" / "robot.toml"
 
@@ -50,17 +51,17 @@ def test_ur10e_model_uses_the_identified_links() -> None:
     assert cfg.urdf == (ROBOT.parent / "data" / "ur10e.urdf").resolve()  # relative to the TOML
     ident, urdf = cfg.build_model(), cfg.build_model(identified=False)
     assert ident.n == urdf.n == 6
-    link2 = cfg.links[1].standard
+    link2 = cfg.spec.links[1].standard
     assert ident.model.inertias[2].mass == pytest.approx(link2[9])
     np.testing.assert_allclose(ident.model.inertias[2].lever, np.array(link2[6:9]) / link2[9])
     assert urdf.model.inertias[2].mass == pytest.approx(12.93)  # the URDF's upper arm
     q = np.array([0.1, -1.2, 1.0, -0.5, 1.2, 0.3])
     # armature (rotor inertia): the identified model minus the same model without it is
     # exactly diag(armature) (a reflected rotor inertia adds to M_ii and nowhere else)
-    no_armature = dataclasses.replace(cfg, robot=dataclasses.replace(cfg.robot, armature=()))
+    no_armature = dataclasses.replace(cfg, spec=dataclasses.replace(cfg.spec, armature=()))
     diff = ident.M(q) - no_armature.build_model().M(q)
-    np.testing.assert_allclose(diff, np.diag(cfg.robot.armature), atol=1e-12)
-    assert cfg.robot.armature[1] == pytest.approx(3.7434)  # robot.toml: the shoulder's rotor
+    np.testing.assert_allclose(diff, np.diag(cfg.spec.armature), atol=1e-12)
+    assert cfg.spec.armature[1] == pytest.approx(3.7434)  # robot.toml: the shoulder's rotor
     assert ident.M(q)[1, 1] - urdf.M(q)[1, 1] != pytest.approx(0.0)
 
 

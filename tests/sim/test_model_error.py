@@ -1,6 +1,6 @@
-"""The plant can differ from the observer's model ([plant] payload_mass, payload_com,
-viscous_friction, coulomb_friction): checked against Pinocchio with the payload added, and
-against the friction laws the keys name."""
+"""The plant can differ from the observer's model ([plant.payload], [plant.friction], in the
+robot's own schemas): checked against Pinocchio with the payload added, and against the
+friction law of :class:`~sensorless.core.pinocchio_model.JointFriction` term by term."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import pinocchio as pin
 import pytest
 
 from sensorless.config import ConfigError
-from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.core.robot import Payload
 from sensorless.sim.mujoco_plant import MujocoPlant
 from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
@@ -36,7 +37,7 @@ def _plant(sc, **kw) -> MujocoPlant:
 def test_payload_is_pinocchio_with_the_point_mass_added(panda) -> None:
     sc, _ = panda
     m, com = 1.5, np.array([0.02, -0.01, 0.15])  # kg; m, in link 7's frame
-    plant = _plant(sc, payload_mass=m, payload_com=com)
+    plant = _plant(sc, payloads=[Payload("panda_link7", m, tuple(com))])
     ref = PinocchioModel(sc.urdf, sc.robot.locked_joints, gravity=sc.robot.gravity)
     j = ref.model.njoints - 1  # the last joint
     ref.model.inertias[j] = ref.model.inertias[j] + pin.Inertia(
@@ -57,7 +58,9 @@ def test_viscous_friction_decelerates_as_minus_b_qd(panda) -> None:
     sc, _ = panda
     b = np.array([2.0, 1.5, 1.0, 1.0, 0.5, 0.5, 0.2])  # N·m·s/rad
     h = 1e-5
-    plant = MujocoPlant(sc.urdf, [], Q, QD, h, locked_joints=sc.robot.locked_joints, damping=b)
+    friction = JointFriction(tuple(b), (0.0,) * 7)
+    plant = MujocoPlant(sc.urdf, [], Q, QD, h, locked_joints=sc.robot.locked_joints,
+                        friction=[friction])  # fmt: skip
     M, bias = plant.inertia(), plant.bias()
     plant.step(bias, h)  # the bias cancelled: only the damping accelerates the arm
     qdd = (plant.qd - QD) / h
@@ -68,16 +71,16 @@ def test_coulomb_friction_holds_below_and_slips_above(panda) -> None:
     sc, _ = panda
     c = np.full(7, 2.0)  # N·m
 
-    def push(torque: float, friction: np.ndarray | None) -> float:
-        """Joint 7's speed after 50 ms of ``torque`` [N·m] on it, gravity cancelled."""
-        kw = {"frictionloss": friction} if friction is not None else {}
+    def push(torque: float, friction: np.ndarray | None, joint: int = 6, **law) -> float:
+        """A joint's speed after 50 ms of ``torque`` [N·m] on it, gravity cancelled."""
+        fr = [JointFriction((0.0,) * 7, tuple(friction), **law)] if friction is not None else []
         plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-4,
-                            locked_joints=sc.robot.locked_joints, **kw)  # fmt: skip
+                            locked_joints=sc.robot.locked_joints, friction=fr)  # fmt: skip
         extra = np.zeros(7)
-        extra[6] = torque
+        extra[joint] = torque
         for _ in range(500):
             plant.step(plant.bias() + extra, 1e-4)
-        return float(plant.qd[6])
+        return float(plant.qd[joint])
 
     # below the friction level: held (MuJoCo's friction loss is a soft constraint: it
     # creeps, 2.5 % here, it does not slip)
@@ -87,6 +90,41 @@ def test_coulomb_friction_holds_below_and_slips_above(panda) -> None:
     assert slip == pytest.approx(free, rel=0.1)
 
 
+def test_load_friction_grows_with_pinocchios_gravity_torque_and_offset_is_applied(panda) -> None:
+    sc, model = panda
+    load = (0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0)  # joint 2 only, 0.2 N·m per N·m of load
+    g2 = abs(float(model.g(Q)[1]))  # Pinocchio's gravity torque: the reference load [N·m]
+    assert g2 > 10.0  # a loaded shoulder
+    level = 1.0 + 0.2 * g2  # N·m: F_c + F_l |g|
+    c = np.full(7, 1.0)
+    below, above = 0.8 * level, 2.0 * level
+
+    def speed(torque: float, friction: bool = True, **law) -> float:
+        fr = [JointFriction((0.0,) * 7, tuple(c), **law)] if friction else []
+        plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-4,
+                            locked_joints=sc.robot.locked_joints, friction=fr)  # fmt: skip
+        extra = np.zeros(7)
+        extra[1] = torque
+        for _ in range(500):
+            plant.step(plant.bias() + extra, 1e-4)
+        return abs(float(plant.qd[1]))
+
+    held = speed(below, load=load)
+    assert held < 0.05 * speed(below, friction=False)  # held (a soft constraint's creep)
+    assert speed(below) > 5 * held  # without the load term, 0.8 × the level slips
+    # above the level it slips, driven by the torque beyond it (MuJoCo's friction loss is a
+    # soft constraint: at the big shoulder inertia it still brakes the slip by ~35 %)
+    assert speed(above, load=load) > 0.5 * speed(above - level, friction=False)
+    # the offset τ_0 is a constant torque the drive must supply: the plant feels −τ_0
+    offset = tuple(0.5 * (i == 6) for i in range(7))
+    plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-5, locked_joints=sc.robot.locked_joints,
+                        friction=[JointFriction((0.0,) * 7, (0.0,) * 7, offset)])  # fmt: skip
+    M = plant.inertia()
+    plant.step(plant.bias(), 1e-5)
+    qdd = plant.qd / 1e-5
+    np.testing.assert_allclose(qdd, np.linalg.solve(M, -np.array(offset)), rtol=1e-3, atol=1e-3)
+
+
 def test_residual_sees_the_unmodelled_payload_in_free_motion(panda) -> None:
     sc, model = panda
     m, com = 2.0, (0.0, 0.0, 0.2)
@@ -94,7 +132,7 @@ def test_residual_sees_the_unmodelled_payload_in_free_motion(panda) -> None:
     big = dataclasses.replace(sc.detection, thresholds=(1e6,) * 7)
     free = dataclasses.replace(
         sc,
-        plant=dataclasses.replace(sc.plant, payload_mass=m, payload_com=com),
+        plant=dataclasses.replace(sc.plant, payload=Payload("panda_link7", m, com)),
         obstacles=far,
         detection=big,
         simulation=dataclasses.replace(sc.simulation, duration=1.0),
@@ -116,12 +154,15 @@ def test_residual_sees_the_unmodelled_payload_in_free_motion(panda) -> None:
 
 def test_model_error_keys_are_checked() -> None:
     sc = load_scenario(PANDA)
-    with pytest.raises(ConfigError, match=r"plant.viscous_friction must have 7 entries"):
-        dataclasses.replace(sc, plant=dataclasses.replace(sc.plant, viscous_friction=(1.0,)))
-    with pytest.raises(ConfigError, match=r"plant.coulomb_friction must be >= 0"):
-        dataclasses.replace(sc.plant, coulomb_friction=(-1.0,) * 7)
-    with pytest.raises(ConfigError, match=r"plant.payload_mass must be >= 0"):
-        dataclasses.replace(sc.plant, payload_mass=-1.0)
+    one = JointFriction((1.0,), (0.0,))
+    with pytest.raises(ConfigError, match=r"plant.friction.viscous must have 7 entries"):
+        dataclasses.replace(sc, plant=dataclasses.replace(sc.plant, friction=one))
+    with pytest.raises(ValueError, match=r"coulomb and .load must be >= 0"):
+        JointFriction((0.0,) * 7, (-1.0,) * 7)
+    with pytest.raises(ValueError, match=r"mass must be >= 0"):
+        Payload("panda_link7", -1.0, (0.0, 0.0, 0.0))
     paper = load_scenario(ROOT / "scenarios" / "paper_2r.toml")
     with pytest.raises(ConfigError, match=r"kind = 'mujoco'"):
-        dataclasses.replace(paper.plant, payload_mass=1.0)
+        dataclasses.replace(paper.plant, payload=Payload("link2", 1.0, (0.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match=r"payload link 'nowhere' is not a link"):
+        _plant(sc, payloads=[Payload("nowhere", 1.0, (0.0, 0.0, 0.0))])

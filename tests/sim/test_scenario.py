@@ -54,7 +54,7 @@ def test_paper_scenario_loads_with_paper_values() -> None:
         ("plant.step", 0.002, "whole number of plant.step"),
         ("plant.kind", "ode45", "plant.kind must be one of"),
         ("robot.model", "puma", "robot.model must be one of"),
-        ("robot.gravity", [0.0, 0.0, -9.81], "robot.gravity and robot.locked_joints are for URDF"),
+        ("robot.gravity", [0.0, 0.0, -9.81], "robot.gravity is for URDF robots"),
         ("motion.q_goal", [1.0], "motion.q_goal must have 2 entries"),
         ("free_motion.on_collision", "stop", r"'stop' is now 'stop2' \(with a \[hybrid\] table"),
         ("free_motion.on_collision", "continue", r"on_collision = 'continue' is now 'none'"),
@@ -129,4 +129,5 @@ def test_joint_count_is_derived_not_given(tmp_path) -> None:
     panda = load_scenario(PAPER_SCENARIO.parent / "panda" / "panda_link7.toml")
     assert panda.n == 7
     with pytest.raises(ConfigError, match="URDF not found"):
-        dataclasses.replace(panda, urdf=Path(tmp_path / "nowhere.urdf"))
+        robot = dataclasses.replace(panda.robot, path=Path(tmp_path / "nowhere.urdf"))
+        dataclasses.replace(panda, robot=robot)

@@ -46,7 +46,7 @@ class JointFriction:
     ----------
     viscous : (n,) — ``F_v`` [N·m·s/rad], >= 0
     coulomb : (n,) — ``F_c`` [N·m], >= 0
-    offset : (n,) — ``τ_0`` [N·m]
+    offset : (n,), optional — ``τ_0`` [N·m] (default 0)
     smooth_velocity : float — ``v_s`` [rad/s], width of the smooth sign, > 0
     load : (n,), optional — ``F_l`` [-], >= 0 (default 0: no load dependence)
     scale : (n,), optional — ``s`` [-], > 0 (default 1)
@@ -54,7 +54,7 @@ class JointFriction:
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
-    offset: tuple[float, ...]
+    offset: tuple[float, ...] = ()
     smooth_velocity: float = 0.01
     load: tuple[float, ...] = ()
     scale: tuple[float, ...] = ()
@@ -67,7 +67,7 @@ class JointFriction:
         n = len(self.viscous)
         for name in ("coulomb", "offset", "load", "scale"):
             values = getattr(self, name)
-            if (values or name in ("coulomb", "offset")) and len(values) != n:
+            if (values or name == "coulomb") and len(values) != n:
                 raise ValueError(f"JointFriction.{name} must have {n} entries like viscous")
         if any(not (v >= 0) for v in self.viscous + self.coulomb + self.load):
             raise ValueError("JointFriction.viscous, .coulomb and .load must be >= 0")
@@ -78,7 +78,7 @@ class JointFriction:
         s = np.asarray(self.scale, dtype=float) if self.scale else np.ones(n)
         object.__setattr__(self, "_fv", s * np.asarray(self.viscous, dtype=float))
         object.__setattr__(self, "_fc", s * np.asarray(self.coulomb, dtype=float))
-        object.__setattr__(self, "_off", s * np.asarray(self.offset, dtype=float))
+        object.__setattr__(self, "_off", s * np.asarray(self.offset or np.zeros(n), dtype=float))
         fl = s * np.asarray(self.load, dtype=float) if any(self.load) else None
         object.__setattr__(self, "_fl", fl)
 
@@ -97,6 +97,12 @@ class JointFriction:
                 raise ValueError("a load-dependent friction needs g(q)")
             level = level + self._fl * np.abs(gravity)
         return self._fv * qd + level * np.tanh(qd / self.smooth_velocity) + self._off
+
+    def scaled(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``s F_v``, ``s F_c``, ``s F_l`` and ``s τ_0``, each (n,): the law's coefficients as
+        it applies them (a plant that realizes the law term by term needs them)."""
+        fl = self._fl if self._fl is not None else np.zeros_like(self._fv)
+        return self._fv.copy(), self._fc.copy(), fl.copy(), self._off.copy()
 
     @property
     def coulomb_level(self) -> FloatArray:
@@ -134,6 +140,23 @@ def inertia_problem(inertia: pin.Inertia, tol: float = 1e-4) -> str | None:
     if m == 0.0 and eig[2] > floor:
         return "a massless body cannot have rotational inertia"
     return None
+
+
+def inertia_from_standard(standard: Sequence[float]) -> pin.Inertia:
+    """Pinocchio inertia from ``[I_xx, I_xy, I_xz, I_yy, I_yz, I_zz, m c_x, m c_y, m c_z, m]``
+    (joint frame, inertia about the frame origin). Pinocchio's dynamic-parameter vector is
+    ``[m, m c, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` about the same origin: only the order
+    differs, and Pinocchio moves the inertia to the centre of mass itself."""
+    Ixx, Ixy, Ixz, Iyy, Iyz, Izz, mx, my, mz, m = (float(v) for v in standard)
+    if not m > 0:
+        raise ValueError(f"link mass must be > 0 kg, got {m!r}")
+    inertia = pin.Inertia.FromDynamicParameters(
+        np.array([m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz])
+    )
+    problem = inertia_problem(inertia)
+    if problem:
+        raise ValueError(problem)
+    return inertia
 
 
 class PinocchioModel:
@@ -449,8 +472,8 @@ class PinocchioModel:
             f = self.friction
             if f is not None:
                 dyn.set_friction(
-                    list(f.viscous), list(f.coulomb), list(f.offset), f.smooth_velocity,
-                    list(f.load), list(f.scale),
+                    list(f.viscous), list(f.coulomb), list(f.offset) or [0.0] * self.n,
+                    f.smooth_velocity, list(f.load), list(f.scale),
                 )  # fmt: skip
             self._native = dyn
         return None if isinstance(self._native, ValueError) else self._native

@@ -20,7 +20,7 @@ from sensorless.core.model import FloatArray
 from sensorless.core.thresholds import StateThresholds
 from sensorless.offline.calibration import constant_thresholds, false_alarm_time
 from sensorless.offline.labels import Label, combine, score
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import GAP_STEPS, Signals, signals, time_gap
 
 
@@ -184,7 +184,7 @@ def roc(
 
 
 def torque_prediction_rms(
-    cfg: RobotConfig, path: str | Path, friction: bool, identified: bool
+    cfg: RobotFile, path: str | Path, friction: bool, identified: bool
 ) -> FloatArray:
     """RMS over a log of ``τ_measured − (M q̈ + C q̇ + g + τ_friction)`` per joint (n,)
     [N·m], with or without the friction model and with the identified ``[[links]]`` or the

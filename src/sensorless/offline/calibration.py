@@ -12,7 +12,7 @@ from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, fit_envelope, running_max
 from sensorless.offline.jointlog import LogError
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import Signals, refuse_faults, time_gap
 
 
@@ -51,7 +51,7 @@ def calibration_notes(runs: list[Signals]) -> list[str]:
 
 
 def calibrate(
-    cfg: RobotConfig, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
+    cfg: RobotFile, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
 ) -> StateThresholds:
     """Thresholds from contact-free logs (their envelope times the margin)."""
     if not runs:
@@ -79,7 +79,7 @@ def calibrate(
             f" ({MIN_CALIBRATION_HOLDS} peak holds of {hold_samples}); the logs have {total}:"
             " an envelope over fewer says nothing about the next motion"
         )
-    if cfg.friction is None or model.friction is None:
+    if cfg.spec.friction is None or model.friction is None:
         raise ConfigError("[friction] is needed: the stiction band is its Coulomb level")
     coulomb = model.friction.coulomb_level  # scaled, as modelled
     proto = StateThresholds(

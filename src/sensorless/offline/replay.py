@@ -22,7 +22,7 @@ import numpy as np
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import check_log, sensor_limits, time_gap
 from sensorless.offline.thresholds_file import ThresholdsFile, check_gains
 
@@ -38,7 +38,7 @@ class ReplayCost:
 
 
 def monitor_for(
-    cfg: RobotConfig,
+    cfg: RobotFile,
     th: StateThresholds,
     period: float,
     K: np.ndarray | None = None,
@@ -60,7 +60,7 @@ def monitor_for(
 
 
 def replay(
-    cfg: RobotConfig,
+    cfg: RobotFile,
     th: StateThresholds,
     path: str | Path,
     costs: list[float] | None = None,

@@ -18,7 +18,7 @@ from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds
 from sensorless.offline.jointlog import JointLog, LogError
 from sensorless.offline.logfile import read_log
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ class CheckedLog:
     step: float
 
 
-def check_log(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> CheckedLog:
+def check_log(cfg: RobotFile, model: PinocchioModel, path: str | Path) -> CheckedLog:
     """Read ``path`` and refuse what no command could use right: joints other than the
     model's, mostly faults (:func:`checked_faults`), units that disagree
     (:func:`check_units`: a time in ms gives q̇ 1000 × Δq/Δt), gains with ``K·T_s`` over
@@ -95,7 +95,7 @@ def check_log(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Chec
     n = model.n
     if log.q.shape[1] != n:
         raise ConfigError(f"log.q has {log.q.shape[1]} columns, the model {n} joints")
-    tau = cfg.torque_from(log.effort) if log.effort_is_current else log.effort
+    tau = cfg.spec.torque_from(log.effort) if log.effort_is_current else log.effort
     K = cfg.gains(log.t, n)
     faults = checked_faults(log, tau, model)
     ok = np.ones(len(log.t), dtype=bool)
@@ -111,7 +111,7 @@ def check_log(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Chec
     return CheckedLog(log, tau, K, faults, ok, step)
 
 
-def signals(cfg: RobotConfig, model: PinocchioModel, path: str | Path) -> Signals:
+def signals(cfg: RobotFile, model: PinocchioModel, path: str | Path) -> Signals:
     """Read ``path`` with the robot's log format (:func:`check_log`) and run the observer
     over it.
 
@@ -167,7 +167,7 @@ def checked_faults(log: JointLog, tau: FloatArray, model: PinocchioModel) -> lis
 
 
 def check_units(
-    log: JointLog, cfg: RobotConfig, ok: np.ndarray | None = None, speed: float = 0.05
+    log: JointLog, cfg: RobotFile, ok: np.ndarray | None = None, speed: float = 0.05
 ) -> None:
     """A measured velocity must be the derivative of the measured position: over the valid
     samples (``ok``) of joints that really move (their range > 0.05 rad: not an encoder's

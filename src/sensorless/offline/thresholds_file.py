@@ -18,14 +18,14 @@ from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.core.thresholds import StateThresholds
 from sensorless.offline.calibration import coverage
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import Signals
 
 
-def friction_signature(cfg: RobotConfig) -> list[float]:
+def friction_signature(cfg: RobotFile) -> list[float]:
     """Every number of the robot's ``[friction]`` (viscous, coulomb, offset, load, scale,
     smooth velocity), as thresholds files record it: thresholds hold for one friction model."""
-    fr = cfg.friction
+    fr = cfg.spec.friction
     if fr is None:
         return []
     return [float(v) for v in (*fr.viscous, *fr.coulomb, *fr.offset, *fr.load, *fr.scale,
@@ -34,7 +34,7 @@ def friction_signature(cfg: RobotConfig) -> list[float]:
 
 def write_thresholds(
     th: StateThresholds,
-    cfg: RobotConfig,
+    cfg: RobotFile,
     path: Path,
     note: str,
     runs: list[Signals],
@@ -109,7 +109,7 @@ def check_gains(log_name: str, K: FloatArray, file: ThresholdsFile, step: float)
         )
 
 
-def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
+def load_thresholds(path: str | Path, cfg: RobotFile) -> StateThresholds:
     """The thresholds of a file :func:`read_thresholds` accepts (the robot file's model)."""
     return read_thresholds(path, cfg, cfg.build_model()).thresholds
 
@@ -117,7 +117,7 @@ def load_thresholds(path: str | Path, cfg: RobotConfig) -> StateThresholds:
 JUSTIFIED = 10.0  # the envelope at the corner of the covered region, at most × max free |r|
 
 
-def read_thresholds(path: str | Path, cfg: RobotConfig, model: PinocchioModel) -> ThresholdsFile:
+def read_thresholds(path: str | Path, cfg: RobotFile, model: PinocchioModel) -> ThresholdsFile:
     """Read a thresholds file, once; it must be for this robot — its name, the model's
     unlocked joints in order, observer gains and ``[friction]`` —, and its levels must be
     ones that contact-free data could have given (:func:`check_levels`), else a

@@ -31,7 +31,7 @@ from sensorless.offline.calibration import (
     false_alarm_time,
 )
 from sensorless.offline.labels import Label, combine, score
-from sensorless.offline.robot import RobotConfig
+from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import Signals
 
 GRID = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
@@ -111,7 +111,7 @@ def _constant_levels(const: FloatArray) -> Any:
 
 
 def cross_validate(
-    cfg: RobotConfig,
+    cfg: RobotFile,
     model: PinocchioModel,
     runs: list[Signals],
     contact: list[Signals],

@@ -2,9 +2,10 @@
 
 What the offline tools must survive is a robot whose friction the model does not know: here
 the plant (MuJoCo, any URDF) carries a friction that grows with the gravity load the joint
-transmits, ``τ_f = F_v q̇ + (F_c + F_l |g(q)|) tanh(q̇ / v_s)`` (``true_friction``), and the
-log records the torque the drives apply, as a real arm reports it. Contacts are injected as
-external joint torques over stated intervals (``pulses``), so the log comes with its labels.
+transmits, ``τ_f = F_v q̇ + (F_c + F_l |g(q)|) sign(q̇)`` (``true_friction``, realized by
+:class:`~sensorless.sim.mujoco_plant.MujocoPlant`), and the log records the torque the
+drives apply, as a real arm reports it. Contacts are injected as external joint torques
+over stated intervals (``pulses``), so the log comes with its labels.
 
 The motion is a sum of sines per joint about a pose, tracked by computed torque on the
 rigid-body model; ``center`` and the amplitudes choose the region of the state space (and
@@ -23,6 +24,7 @@ from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
 from sensorless.sim.mujoco_plant import MujocoPlant
 from sensorless.sim.obstacles import SphereObstacle
+from sensorless.sim.plant import closed_loop
 
 
 @dataclass(frozen=True)
@@ -91,24 +93,27 @@ def simulate_log(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Simulate and return ``t`` (N,) [s], ``q``, ``q̇`` (N, n) [rad, rad/s] as measured
     (exact), and ``τ`` (N, n) [N·m] the torque the drives applied from each sample to the
-    next (the log's torque). The plant feels ``τ − τ_f(q̇, g(q)) + τ_ext``."""
+    next (the log's torque). The plant has ``true_friction`` (:class:`MujocoPlant` realizes
+    it) and feels the pulses' ``τ_ext`` besides ``τ``."""
     model = PinocchioModel(urdf, locked_joints)
     n = model.n
     q0, _, _ = motion.sample(0.0, duration)
     far = SphereObstacle((50.0, 50.0, 50.0), 0.01, 1000.0, 0.0, 0.1)  # nothing to touch
-    plant = MujocoPlant(urdf, [far], q0, np.zeros(n), timestep=period, locked_joints=locked_joints)
+    plant = MujocoPlant(urdf, [far], q0, np.zeros(n), timestep=period,
+                        locked_joints=locked_joints, friction=[true_friction])  # fmt: skip
     kp, kd = gains
     N = round(duration / period) + 1
     t = np.arange(N, dtype=np.float64) * period
     q, qd, tau = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-    for k in range(N):
+
+    def computed_torque(k: int, t_k: float) -> FloatArray:
         q[k], qd[k] = plant.q, plant.qd
-        q_d, qd_d, qdd_d = motion.sample(t[k], duration)
+        q_d, qd_d, qdd_d = motion.sample(t_k, duration)
         acc = qdd_d + kp * (q_d - q[k]) + kd * (qd_d - qd[k])
         tau[k] = model.M(q[k]) @ acc + model.nle(q[k], qd[k])
-        if k < N - 1:
-            friction = true_friction.torque(qd[k], model.g(q[k]))
-            plant.step(tau[k] - friction + _pulse_torque(pulses, t[k], n), period)
+        return tau[k]
+
+    closed_loop(plant, computed_torque, N, period, lambda t_k: _pulse_torque(pulses, t_k, n))
     return t, q, qd, tau
 
 

@@ -1,8 +1,10 @@
 """MuJoCo as an independent plant for any URDF arm, with compliant sphere and box obstacles.
 
 Model matching (on by default, stated here because the observer's model must not silently
-differ from the plant): URDF joint damping, armature and friction loss are set to zero and
-joint limits are switched off, unless asked for; locked joints (e.g. gripper fingers) are
+differ from the plant): the URDF's joint damping, armature and friction loss are replaced by
+the robot's (:mod:`sensorless.core.robot`: its armature, its
+:class:`~sensorless.core.pinocchio_model.JointFriction`, none if it has none) and joint
+limits are switched off, unless asked for; locked joints (e.g. gripper fingers) are
 removed and their bodies welded at the locked value, as ``pin.buildReducedModel`` does;
 mimic equalities of removed joints go with them. Robot geoms collide only with obstacles (no
 self-collision) and every contact is frictionless (``condim = 1``).
@@ -41,6 +43,8 @@ import mujoco
 import numpy as np
 
 from sensorless.core.model import FloatArray, check_scalar, check_vector
+from sensorless.core.pinocchio_model import JointFriction
+from sensorless.core.robot import Payload
 from sensorless.sim.mujoco_urdf import spec_from_urdf
 from sensorless.sim.obstacles import BoxObstacle, MountedObstacle, SphereObstacle
 from sensorless.sim.plant import PlantTruth, SimulationDiverged, check_duration
@@ -111,16 +115,6 @@ def _lock_joint(spec: mujoco.MjSpec, joint: mujoco.MjsJoint, value: float) -> No
     spec.delete(joint)
 
 
-def _friction(name: str, values: Sequence[float], n: int) -> FloatArray:
-    """Per-joint friction coefficients ``(n,)``, >= 0 (empty: none)."""
-    if not len(values):
-        return np.zeros(n)
-    vec = check_vector(name, values, n)
-    if np.any(vec < 0):
-        raise ValueError(f"{name} must be >= 0 in every entry, got {vec.tolist()}")
-    return vec
-
-
 class MujocoPlant:
     """A URDF arm simulated by MuJoCo, driven by joint torques (``qfrc_applied``).
 
@@ -134,10 +128,15 @@ class MujocoPlant:
     joint_limits : keep the URDF joint limits (off by default: the observer model has none)
     locked_joints : joint name → locked value [rad or m], removed from the model
     contact_timeconst : robot–obstacle contact ``solref`` time constant [s]
-    payload_mass, payload_com : a point mass [kg] at (3,) [m] in the frame of the last
-        joint's link (a welded body; 1 cm sphere inertia), what the model does not know
-    damping, frictionloss : (n,) joint viscous friction [N·m·s/rad] (MuJoCo's implicit
-        joint damping) and Coulomb friction [N·m] (MuJoCo's friction loss); empty: none
+    armature : (n,) rotor inertia reflected to each joint [kg·m²] (empty: none)
+    friction : joint frictions, summed (the robot's and what its model does not know). MuJoCo
+        realizes each term with its own element: ``s F_v`` as joint damping (integrated
+        implicitly), the Coulomb level ``s (F_c + F_l |g(q)|)`` as friction loss (a
+        dry-friction constraint: the ``v_s → 0`` limit of the smooth sign, which an explicit
+        ``tanh`` would make stiff at the plant step; the load term from MuJoCo's own ``g(q)``
+        before every step), ``s τ_0`` as a constant applied torque
+    payloads : rigid payloads (:class:`~sensorless.core.robot.Payload`), each a welded body
+        on its URDF link (a point mass: a 1 cm sphere's inertia)
     """
 
     def __init__(
@@ -151,10 +150,9 @@ class MujocoPlant:
         joint_limits: bool = False,
         locked_joints: Mapping[str, float] | None = None,
         contact_timeconst: float | None = None,
-        payload_mass: float = 0.0,
-        payload_com: Sequence[float] = (0.0, 0.0, 0.0),
-        damping: Sequence[float] = (),
-        frictionloss: Sequence[float] = (),
+        armature: Sequence[float] = (),
+        friction: Sequence[JointFriction] = (),
+        payloads: Sequence[Payload] = (),
     ) -> None:
         _install_warning_handler()
         path = Path(urdf)
@@ -175,24 +173,26 @@ class MujocoPlant:
         for name, value in locked.items():
             _lock_joint(spec, by_name[name], float(value))
         n = len(spec.joints)
-        b, c = _friction("damping", damping, n), _friction("frictionloss", frictionloss, n)
-        # the rigid-body observer model's joints, plus the friction the plant is given
-        for joint, b_i, c_i in zip(spec.joints, b, c, strict=True):
+        arm = check_vector("armature", armature, n) if len(armature) else np.zeros(n)
+        self._viscous, self._coulomb, self._load, self._offset = (np.zeros(n) for _ in range(4))
+        for k, f in enumerate(friction):
+            if len(f.viscous) != n:
+                raise ValueError(f"friction[{k}] must have {n} entries, got {len(f.viscous)}")
+            for total, term in zip(
+                (self._viscous, self._coulomb, self._load, self._offset), f.scaled(), strict=True
+            ):
+                total += term
+        per_joint = zip(spec.joints, self._viscous, self._coulomb, arm, strict=True)
+        for joint, b_i, c_i, a_i in per_joint:
             # linear damping only: MuJoCo 4's further entries are higher powers of q̇
             joint.damping = np.r_[b_i, np.zeros(len(joint.damping) - 1)]
-            joint.armature = 0.0
+            joint.armature = float(a_i)
             joint.frictionloss = float(c_i)
             if not joint_limits:
                 joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.joint_names = tuple(j.name for j in spec.joints)
-        if payload_mass > 0:
-            check_scalar("payload_mass", payload_mass, "kg")
-            body = spec.joint(self.joint_names[-1]).parent.add_body()
-            body.name = "payload"
-            body.ipos = list(check_vector("payload_com", payload_com, 3))
-            body.mass = payload_mass
-            body.inertia = [0.4 * payload_mass * 0.01**2] * 3  # a 1 cm sphere: nearly a point
-            body.explicitinertial = True
+        for k, pl in enumerate(p for p in payloads if p.mass > 0):
+            self._add_payload(spec, k, pl)
         for geom in spec.geoms:  # robot geoms: collide with obstacles only, frictionless
             fixed_to_world = geom.parent.name == "world"
             geom.contype, geom.conaffinity, geom.condim = (0 if fixed_to_world else 1), 0, 1
@@ -220,6 +220,34 @@ class MujocoPlant:
         self._jac_out = np.zeros(m.nv)
         self._acc = np.zeros(self.n)
         self._checked_timing: tuple[float, int] | None = None
+        self._gdata = mujoco.MjData(m) if np.any(self._load) else None  # g(q) at rest
+        self._bias = np.zeros(m.nv)
+
+    def _add_payload(self, spec: mujoco.MjSpec, k: int, pl: Payload) -> None:
+        names = [b.name for b in spec.bodies]
+        if pl.link not in names:
+            raise ValueError(f"payload link {pl.link!r} is not a link of the URDF ({names[1:]})")
+        body = spec.body(pl.link).add_body()
+        body.name = f"payload{k}"
+        body.ipos = list(pl.com)
+        body.mass = pl.mass
+        if pl.inertia is None:
+            body.inertia = [0.4 * pl.mass * 0.01**2] * 3  # a 1 cm sphere: nearly a point
+        else:
+            Ixx, Ixy, Ixz, Iyy, Iyz, Izz = pl.inertia
+            body.fullinertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]  # MuJoCo's order
+        body.explicitinertial = True
+
+    def _gravity_torque(self) -> FloatArray:
+        """``g(q)`` (n,) [N·m] of the plant as it is (payloads included), from MuJoCo's RNE at
+        rest on a scratch ``MjData``."""
+        m, g = self.model, self._gdata
+        assert g is not None
+        g.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(m, g)
+        mujoco.mj_comPos(m, g)
+        mujoco.mj_rne(m, g, 0, self._bias)
+        return self._bias[: self.n]
 
     def _add_obstacle(self, spec: mujoco.MjSpec, k: int, obs: MountedObstacle, tc: float) -> None:
         body = spec.worldbody.add_body()
@@ -337,10 +365,14 @@ class MujocoPlant:
         substeps = self._checked_timing[1]
         m, d = self.model, self.data
         t_end = float(d.time) + duration  # MuJoCo resets the state (and time) on divergence
-        d.qfrc_applied[: self.n] = tau
+        d.qfrc_applied[: self.n] = tau - self._offset
         acc = self._acc
         acc[:] = 0.0
         for _ in range(substeps):
+            if self._gdata is not None:  # the Coulomb level grows with the gravity load
+                m.dof_frictionloss[: self.n] = self._coulomb + self._load * np.abs(
+                    self._gravity_torque()
+                )
             mujoco.mj_step(m, d)
             if d.nefc:  # forces of this step's start state, acting over it
                 acc += self.contact_torque()

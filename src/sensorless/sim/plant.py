@@ -10,6 +10,7 @@ the current state. World frame: the robot's URDF frame (see :mod:`sensorless.sim
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -69,6 +70,24 @@ class Plant(Protocol):
         ...
 
     def truth(self) -> PlantTruth: ...
+
+
+def closed_loop(
+    plant: Plant,
+    control: Callable[[int, float], FloatArray],
+    samples: int,
+    period: float,
+    disturbance: Callable[[float], FloatArray] | None = None,
+) -> None:
+    """The one closed loop of every simulation: at sample ``k`` (``t_k = k`` ``period`` [s])
+    ``control(k, t_k)`` reads the plant (and records what it wants) and returns ``τ_k`` (n,)
+    [N·m], which the plant holds over ``[t_k, t_{k+1}]`` (zero-order hold), plus an external
+    joint torque ``disturbance(t_k)`` (n,) [N·m] the control never sees (a push)."""
+    for k in range(samples):
+        t = k * period
+        tau = control(k, t)
+        if k < samples - 1:
+            plant.step(tau if disturbance is None else tau + disturbance(t), period)
 
 
 def check_duration(duration: float, h: float) -> int:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, fields
-from pathlib import Path
 
 import numpy as np
 
@@ -27,7 +26,13 @@ from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Supervisor
 from sensorless.core.trajectory import StraightPath
 from sensorless.sim.obstacles import CircleObstacle
-from sensorless.sim.plant import Planar2RPlant, Plant, PlantTruth, SimulationDiverged
+from sensorless.sim.plant import (
+    Planar2RPlant,
+    Plant,
+    PlantTruth,
+    SimulationDiverged,
+    closed_loop,
+)
 from sensorless.sim.scenario import Scenario
 from sensorless.sim.sensors import DifferentiatedVelocity, Encoder, JointSensors
 
@@ -36,18 +41,7 @@ LINK_RADIUS_2R = 0.005  # m, collision cylinders of robots/planar_2r.urdf
 
 def build_model(scenario: Scenario) -> RobotModel:
     """The observer's and controller's model of the scenario's robot."""
-    rob = scenario.robot
-    if rob.model == "planar2r":
-        return Planar2R(rob.planar2r)
-    from sensorless.core.pinocchio_model import PinocchioModel
-
-    return PinocchioModel(_urdf(scenario), rob.locked_joints, gravity=rob.gravity)
-
-
-def _urdf(scenario: Scenario) -> Path:
-    if scenario.urdf is None:
-        raise ValueError("a URDF robot needs its resolved URDF (load_scenario sets it)")
-    return scenario.urdf
+    return scenario.robot.build_model()
 
 
 def build_plant(scenario: Scenario) -> Plant:
@@ -62,8 +56,8 @@ def build_plant(scenario: Scenario) -> Plant:
         )
     from sensorless.sim.mujoco_plant import MujocoPlant
 
-    rob = scenario.robot
-    planar = rob.model == "planar2r"
+    rob, plant = scenario.robot, scenario.plant
+    planar = rob.analytic
     mounted = [
         o.as_sphere(LINK_RADIUS_2R) if isinstance(o, CircleObstacle) else o
         for o in scenario.obstacles
@@ -74,19 +68,19 @@ def build_plant(scenario: Scenario) -> Plant:
 
         urdf = PLANAR_2R_URDF  # the analytic arm's URDF twin (agrees to 1e-10)
     else:
-        urdf = _urdf(scenario)
+        assert rob.path is not None  # a URDF robot's spec holds its resolved path
+        urdf = rob.path
     return MujocoPlant(
         urdf,
         mounted,
         q0,
         qd0,
-        timestep=scenario.plant.step,
+        timestep=plant.step,
         gravity=gravity,
         locked_joints=None if planar else rob.locked_joints,
-        payload_mass=scenario.plant.payload_mass,
-        payload_com=scenario.plant.payload_com,
-        damping=scenario.plant.viscous_friction,
-        frictionloss=scenario.plant.coulomb_friction,
+        armature=rob.armature,
+        friction=[f for f in (rob.friction, plant.friction) if f is not None],
+        payloads=[*rob.payloads, *([plant.payload] if plant.payload else [])],
     )
 
 
@@ -330,27 +324,29 @@ def run(scenario: Scenario, seed: int | None = None) -> RunResult:
     tau, r_ref = np.zeros(model.n), np.zeros(model.n)
     r_ref_lp = LowPass(Ts, scenario.observer.residual_filter)  # the filter the residual has
     r_ref_lp.reset(r_ref)
-    wall0 = time.perf_counter()
-    for k in range(N):
-        t = k * Ts
+
+    def control(k: int, t: float) -> FloatArray:
+        nonlocal tau, r_ref
         q, qd = plant.q, plant.qd
         q_m, qd_m = sensors.read(q, qd)
         rec = monitor.step(t, q_m, qd_m, tau)
         if rec.fault is not None:  # the simulated sensors read what no arm can do
             raise SimulationDiverged(
                 f"at t = {t:.6f} s the sensors read a fault ({rec.fault}): the simulated arm"
-                f" left physical values (simulation.q0, qd0?). {divergence_hint(scenario, model)}"
+                " left physical values (simulation.q0, qd0?)"
             )
         tau = np.clip(rec.command().tau, -limit, limit)
         truth = plant.truth()
         if k:
             r_ref = phi * r_ref + (1.0 - phi) * truth.tau_c  # eq. (7), exact ZOH
         log.record(k, q, qd, q_m, qd_m, rec, tau, r_ref_lp.update(r_ref), truth, f_d)
-        if k < N - 1:
-            try:
-                plant.step(tau, Ts)
-            except SimulationDiverged as exc:
-                raise SimulationDiverged(f"{exc}. {divergence_hint(scenario, model)}") from exc
+        return tau
+
+    wall0 = time.perf_counter()
+    try:
+        closed_loop(plant, control, N, Ts)
+    except SimulationDiverged as exc:  # the plant's, or the sensors' fault: say what to try
+        raise SimulationDiverged(f"{exc}. {divergence_hint(scenario, model)}") from exc
     wall = time.perf_counter() - wall0
     monitor.finish()
     cols = log.cols

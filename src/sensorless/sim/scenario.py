@@ -3,10 +3,12 @@
 A scenario file (TOML) has the tables::
 
     name = "…"
-    [robot]        model = "planar2r" (+ optional [robot.planar2r] parameters)
-                   or urdf = "<path relative to the file>" | "example-robot-data:<path>",
-                   locked_joints = {name = value}, gravity = [x, y, z] (m/s², URDF only)
-    [plant]        kind = "rk4" (planar 2R, own contact) | "mujoco" (any URDF); step [s]
+    [robot]        the robot (:mod:`sensorless.core.robot`): model = "planar2r" (+ optional
+                   [robot.planar2r] parameters) or urdf = "<path relative to the file>" |
+                   "example-robot-data:<path>", locked_joints, gravity, armature,
+                   effort_limits; with [friction] and [[payloads]] (what the model knows)
+    [plant]        kind = "rk4" (planar 2R, own contact) | "mujoco" (any URDF); step [s];
+                   [plant.friction], [plant.payload]: what the model does not know
     [simulation]   duration, control_period [s]; q0, qd0 (n,) [rad, rad/s]
     [motion]       q_goal (n,) [rad]; t_start, move_time [s] (0: set point, regulation)
     [sensors]      counts_per_turn (n,) (absent: exact positions), random_offsets, seed,
@@ -40,6 +42,14 @@ from typing import Any
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.observer import MAX_K_STEP
 from sensorless.core.planar2r import Planar2RParams
+from sensorless.core.robot import (
+    EXAMPLE_ROBOT_DATA,
+    TABLES,
+    RobotSpec,
+    check_joint_count,
+    resolve_urdf,
+    robot_spec,
+)
 from sensorless.core.supervisor import SupervisorConfig
 from sensorless.sim.obstacles import CircleObstacle, Obstacle, SphereObstacle
 from sensorless.sim.scenario_tables import (
@@ -52,7 +62,6 @@ from sensorless.sim.scenario_tables import (
     ObstacleTable,
     PlantConfig,
     ReportConfig,
-    RobotConfig,
     SensorConfig,
     SimulationConfig,
 )
@@ -66,7 +75,6 @@ __all__ = [
     "ObserverConfig",
     "PlantConfig",
     "ReportConfig",
-    "RobotConfig",
     "Scenario",
     "SensorConfig",
     "SimulationConfig",
@@ -74,7 +82,7 @@ __all__ = [
     "scenario_from_dict",
 ]
 
-EXAMPLE_ROBOT_DATA = "example-robot-data:"
+__all__ += ["EXAMPLE_ROBOT_DATA", "resolve_urdf"]
 
 PAPER_2R = Planar2RParams()
 
@@ -83,13 +91,11 @@ PAPER_2R = Planar2RParams()
 class Scenario:
     """A complete closed-loop experiment, valid by construction (module docstring).
 
-    ``urdf`` is the resolved URDF path of a URDF robot (None for an analytic model); ``n``,
-    the robot's number of (unlocked) joints, is counted from it, not given.
+    ``n``, the robot's number of (unlocked) joints, is counted from its URDF, not given.
     """
 
     name: str
-    urdf: Path | None
-    robot: RobotConfig
+    robot: RobotSpec
     plant: PlantConfig
     simulation: SimulationConfig
     motion: MotionConfig
@@ -105,10 +111,14 @@ class Scenario:
     n: int = field(init=False)
 
     def __post_init__(self) -> None:
-        if (self.urdf is None) != (not self.robot.urdf):
-            raise ConfigError("robot.urdf: a URDF robot needs its resolved path (load_scenario)")
-        n = count_joints(self.robot, self.urdf)  # recounted on every replace: n cannot lie
+        n = count_joints(self.robot)  # recounted on every replace: n cannot lie
         object.__setattr__(self, "n", n)
+        check_joint_count(self.robot, n)
+        if self.robot.links:
+            raise ConfigError(
+                "links: identified inertias are for the robot file of a real arm; a simulated"
+                " arm is its URDF (the plant could not follow them)"
+            )
         per_joint = {
             "simulation.q0": self.simulation.q0,
             "motion.q_goal": self.motion.q_goal,
@@ -120,8 +130,7 @@ class Scenario:
         optional = {
             "simulation.qd0": self.simulation.qd0,
             "sensors.counts_per_turn": self.sensors.counts_per_turn,
-            "plant.viscous_friction": self.plant.viscous_friction,
-            "plant.coulomb_friction": self.plant.coulomb_friction,
+            "plant.friction.viscous": self.plant.friction.viscous if self.plant.friction else (),
             "detection.upper_thresholds": self.detection.upper_thresholds,
             "detection.acceleration_thresholds": self.detection.acceleration_thresholds,
             "detection.acceleration_upper_thresholds": (
@@ -163,7 +172,7 @@ class Scenario:
             )
         if not self.obstacles:
             raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
-        planar = self.robot.model == "planar2r"
+        planar = self.robot.analytic
         if plant.kind == "rk4":
             if not planar:
                 raise ConfigError("plant.kind = 'rk4' simulates robot.model = 'planar2r' only")
@@ -208,7 +217,7 @@ class Scenario:
             )
 
     def _check_hit(self, hit: HitConfig) -> None:
-        if not self.robot.urdf:
+        if self.robot.analytic:
             raise ConfigError("[hit] places obstacles for URDF robots (robot.urdf)")
         if hit.link > self.n:
             raise ConfigError(f"hit.link must be in 1..{self.n}, got {hit.link}")
@@ -222,13 +231,17 @@ class Scenario:
             raise ConfigError(f"hit.obstacle: obstacles[{hit.obstacle}] must be a sphere")
 
     @property
+    def urdf(self) -> Path | None:
+        """The resolved URDF of a URDF robot (None for an analytic model)."""
+        return self.robot.path
+
+    @property
     def seed(self) -> int:
         """The sensor seed."""
         return self.sensors.seed
 
 
 _TABLES: dict[str, type] = {
-    "robot": RobotConfig,
     "plant": PlantConfig,
     "simulation": SimulationConfig,
     "motion": MotionConfig,
@@ -244,28 +257,14 @@ _TABLES: dict[str, type] = {
 _OPTIONAL = {"sensors", "supervisor", "hybrid", "report", "hit"}
 
 
-def resolve_urdf(spec: str, base: Path) -> Path:
-    """``"example-robot-data:<path>"`` or a path relative to ``base`` → existing file."""
-    if spec.startswith(EXAMPLE_ROBOT_DATA):
-        from sensorless.robots import example_robot_data_urdf
-
-        try:
-            return example_robot_data_urdf(spec[len(EXAMPLE_ROBOT_DATA) :])
-        except FileNotFoundError as exc:
-            raise ConfigError(f"robot.urdf: {exc}") from exc
-    path = (base / spec).resolve()
-    if not path.is_file():
-        raise ConfigError(f"robot.urdf: no file {path}")
-    return path
-
-
 MAX_SUBSTEPS = 10_000  # plant steps per control period: beyond, a run would not end
 
 
-def count_joints(robot: RobotConfig, urdf: Path | None) -> int:
+def count_joints(robot: RobotSpec) -> int:
     """Number of unlocked joints of the robot (Pinocchio reads the URDF)."""
-    if robot.model == "planar2r":
+    if robot.analytic:
         return 2
+    urdf = robot.path
     if urdf is None:
         raise ConfigError("robot.urdf: not resolved")
     if not urdf.is_file():
@@ -286,30 +285,34 @@ def _joint_count(urdf: Path, stamp: int, locked: tuple[tuple[str, float], ...]) 
     return PinocchioModel(urdf, dict(locked)).n
 
 
+RENAMED_PLANT_KEYS = {  # the plant's model error before it took the robot's schemas
+    "payload_mass": "plant.payload.mass (with plant.payload.link, the URDF link it is on)",
+    "payload_com": "plant.payload.com",
+    "viscous_friction": "plant.friction.viscous",
+    "coulomb_friction": "plant.friction.coulomb",
+}
+
+
 def scenario_from_dict(data: dict[str, Any], base: Path, place_hit: bool = True) -> Scenario:
     """Validate a parsed scenario document; ``base`` is the folder paths resolve against;
     ``place_hit=False`` checks a ``[hit]`` table without placing its obstacle (a search)."""
-    allowed = {"name", "obstacles", *_TABLES}
+    allowed = {"name", "obstacles", *TABLES, *_TABLES}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} (allowed: {', '.join(sorted(allowed))})")
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"name must be a non-empty string, got {name!r}")
-    kwargs: dict[str, Any] = {"name": name}
+    plant = data.get("plant")
+    for old, new in RENAMED_PLANT_KEYS.items():
+        if isinstance(plant, dict) and old in plant:
+            raise ConfigError(f"plant.{old} is now {new}: the robot's own schemas")
+    kwargs: dict[str, Any] = {"name": name, "robot": robot_spec(data, base)}
     for key, cls in _TABLES.items():
         if key in data:
             kwargs[key] = build_table(cls, data[key], key)
         elif key not in _OPTIONAL:
             raise ConfigError(f"missing table [{key}]")
-    robot: RobotConfig = kwargs["robot"]
-    raw_robot = data["robot"]
-    if robot.model and ({"gravity", "locked_joints"} & set(raw_robot)):
-        raise ConfigError(
-            "robot.gravity and robot.locked_joints are for URDF robots (planar2r: g0)"
-        )
-    if robot.urdf and "planar2r" in raw_robot:
-        raise ConfigError("[robot.planar2r] is for robot.model = 'planar2r', not a URDF")
     obstacles = data.get("obstacles")
     if not isinstance(obstacles, list) or not obstacles:
         raise ConfigError("obstacles must be a non-empty array of tables [[obstacles]]")
@@ -317,8 +320,6 @@ def scenario_from_dict(data: dict[str, Any], base: Path, place_hit: bool = True)
         build_table(ObstacleTable, o, f"obstacles[{i}]").build(f"obstacles[{i}]")
         for i, o in enumerate(obstacles)
     )
-    urdf = resolve_urdf(robot.urdf, base) if robot.urdf else None
-    kwargs["urdf"] = urdf
     scenario = Scenario(**kwargs)
     if scenario.hit is not None and place_hit:
         from sensorless.sim.hits import resolve_hit

@@ -13,11 +13,11 @@ from sensorless.config import ALLOW_INF, ConfigError
 from sensorless.core.control import HYBRID_PHASE_AFTER, S_CLOCKS, HybridGains, HybridTask
 from sensorless.core.detection import CollisionBehavior
 from sensorless.core.monitor import ON_COLLISION
-from sensorless.core.planar2r import Planar2RParams
+from sensorless.core.pinocchio_model import JointFriction
 from sensorless.core.reactions import ReactionSettings
+from sensorless.core.robot import Payload
 from sensorless.sim.obstacles import BoxObstacle, CircleObstacle, Obstacle, SphereObstacle
 
-MODELS = ("planar2r",)
 PLANTS = ("rk4", "mujoco")
 VELOCITY = ("differentiated", "exact")
 
@@ -38,63 +38,36 @@ def _choice(path: str, value: str, allowed: tuple[str, ...]) -> None:
 
 
 @dataclass(frozen=True)
-class RobotConfig:
-    """``[robot]``: exactly one of ``model`` (an analytic model: ``"planar2r"``, the paper's
-    arm, parameters in ``[robot.planar2r]``) or ``urdf``; ``locked_joints`` name → value
-    [rad or m] and ``gravity`` (3,) [m/s²] for URDF arms; ``effort_limits``: the drives
-    saturate the command at the URDF's effort limits (what the observer then sees)."""
-
-    model: str = ""
-    urdf: str = ""
-    planar2r: Planar2RParams = field(default_factory=Planar2RParams)
-    locked_joints: dict[str, float] = field(default_factory=dict)
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
-    effort_limits: bool = True
-
-    def __post_init__(self) -> None:
-        if bool(self.model) == bool(self.urdf):
-            raise ConfigError("robot: give exactly one of model (e.g. 'planar2r') or urdf")
-        if self.model:
-            _choice("robot.model", self.model, MODELS)
-
-
-@dataclass(frozen=True)
 class PlantConfig:
     """``[plant]``: ``kind`` ``"rk4"`` (the planar 2R's own RK4 plant and compliant circles)
     or ``"mujoco"`` (semi-implicit Euler); ``step`` [s], a divisor of the control period.
 
-    What the plant has and the observer's and controller's model does not (model error,
-    MuJoCo only): a point ``payload_mass`` [kg] at ``payload_com`` (3,) [m] in the frame of
-    the last joint's link; joint ``viscous_friction`` (n,) [N·m·s/rad] (MuJoCo joint damping)
-    and ``coulomb_friction`` (n,) [N·m] (MuJoCo friction loss)."""
+    What the plant has and the robot's model does not (model error, MuJoCo only), in the
+    robot's own schemas (:mod:`sensorless.core.robot`): ``[plant.friction]``, a
+    :class:`~sensorless.core.pinocchio_model.JointFriction` (viscous, coulomb, load, offset,
+    scale), and ``[plant.payload]``, a :class:`~sensorless.core.robot.Payload`."""
 
     kind: str
     step: float
-    payload_mass: float = 0.0
-    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    viscous_friction: tuple[float, ...] = ()
-    coulomb_friction: tuple[float, ...] = ()
+    friction: JointFriction | None = None
+    payload: Payload | None = None
 
     def __post_init__(self) -> None:
         _choice("plant.kind", self.kind, PLANTS)
         _pos("plant.step", self.step)
-        _nonneg("plant.payload_mass", self.payload_mass)
-        for key in ("viscous_friction", "coulomb_friction"):
-            if any(not v >= 0 for v in getattr(self, key)):
-                raise ConfigError(
-                    f"plant.{key} must be >= 0 in every entry, got {list(getattr(self, key))}"
-                )
         if self.kind == "rk4" and self.model_error:
             raise ConfigError(
-                "plant.payload_mass, viscous_friction and coulomb_friction are for"
-                " kind = 'mujoco' (the rk4 plant is the paper's exact 2R)"
+                "plant.payload and plant.friction are for kind = 'mujoco' (the rk4 plant is the"
+                " paper's exact 2R)"
             )
 
     @property
     def model_error(self) -> bool:
-        """Whether the plant differs from the rigid-body model (a payload or friction)."""
+        """Whether the plant differs from the robot's model (a payload or friction)."""
+        fr = self.friction
         return bool(
-            self.payload_mass > 0 or any(self.viscous_friction) or any(self.coulomb_friction)
+            (self.payload is not None and self.payload.mass > 0)
+            or (fr is not None and any((*fr.viscous, *fr.coulomb, *fr.load, *fr.offset)))
         )
 
 
