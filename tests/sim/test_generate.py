@@ -1,50 +1,44 @@
-"""The scenario generator's sweep test against a brute-force distance over the swept cloud."""
+"""The scenario generator: its hits are the hit placer's, and MuJoCo confirms them."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-
-from sensorless.core.pinocchio_model import PinocchioModel
-from sensorless.core.surfaces import candidate_jacobians, joint_placements, surface_candidates
-from sensorless.robots import example_robot_data_urdf
-from sensorless.sim.generate import _Sweep
-
-FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+import pytest
 
 
-def _panda() -> PinocchioModel:
-    return PinocchioModel(example_robot_data_urdf("panda_description/urdf/panda.urdf"), FINGERS)
+def test_a_generated_hit_is_the_placer_s_and_mujoco_touches_the_link_first(tmp_path) -> None:
+    """The generator places its sphere with the scenario's own hit placer: the same motion
+    with a ``[hit]`` table at the generated hit time puts the sphere in the same place, and
+    MuJoCo's first contact in the written scenario is with the chosen link."""
+    import tomllib
 
+    from sensorless.sim.generate import GAP, new_scenario
+    from sensorless.sim.hits import resolve_hit
+    from sensorless.sim.runner import run
+    from sensorless.sim.scenario import scenario_from_dict
 
-def test_joint_placements_move_the_candidates_where_their_jacobians_put_them() -> None:
-    panda = _panda()
-    cand = surface_candidates(panda, None, 4, spacing=0.03)
-    qs = np.random.default_rng(0).uniform(-1.0, 1.0, (5, panda.n))
-    R, t = joint_placements(panda, qs, 4)
-    for k, q in enumerate(qs):
-        P = candidate_jacobians(panda, q, cand)[0]
-        np.testing.assert_allclose(cand.points @ R[k].T + t[k], P, atol=1e-12)
-        np.testing.assert_allclose(R[k].T @ R[k], np.eye(3), atol=1e-12)
-
-
-def test_sweep_is_the_brute_force_distance_to_the_swept_cloud() -> None:
-    """Whether a point comes within reach of another link anywhere along the path, asked in
-    each link's frame, equals the minimum over every swept point in the world."""
-    panda = _panda()
-    rng = np.random.default_rng(1)
-    others = [surface_candidates(panda, None, j, spacing=0.03) for j in (2, 3)]
-    q0 = rng.uniform(-1.0, 1.0, panda.n)
-    qs = q0 + np.linspace(0.0, 1.0, 12)[:, None] * rng.uniform(-0.5, 0.5, panda.n)
-    cloud = np.vstack([candidate_jacobians(panda, q, c)[0] for c in others for q in qs])
-    reach = 0.055
-    sweep = _Sweep(panda, qs, others, reach)
-    # points near the cloud and far from it: both answers occur
-    X = cloud[rng.choice(len(cloud), 200)] + rng.normal(0.0, 0.05, (200, 3))
-    truth = np.array([np.min(np.linalg.norm(cloud - x, axis=1)) <= reach for x in X])
-    assert 20 < truth.sum() < 180
-    np.testing.assert_array_equal([sweep.near(x) for x in X], truth)
+    gen = new_scenario("example-robot-data:panda_description/urdf/panda_collision.urdf",
+                       tmp_path, speed=0.4)  # fmt: skip
+    p = gen.placement
+    assert p.speed == pytest.approx(0.4, rel=1e-9)  # on the plan, the asked speed exactly
+    doc = tomllib.loads(gen.text)
+    sc = scenario_from_dict(doc, tmp_path)
+    fraction = (p.t_hit - sc.motion.t_start) / sc.motion.move_time
+    doc["hit"] = {"link": p.link, "time": fraction, "gap": GAP, "speed": 0.4}
+    for point in np.arange(0.0, 1.0, 0.01):  # the rank the generator settled on is among them
+        doc["hit"]["point"] = float(point)
+        placed = resolve_hit(scenario_from_dict(doc, tmp_path, place_hit=False))
+        if np.allclose(placed.obstacles[0].center, p.center, atol=1e-6):
+            break
+    else:
+        raise AssertionError("no [hit] point puts the sphere where the generator did")
+    assert placed.motion.move_time == pytest.approx(sc.motion.move_time, rel=1e-4)
+    log = run(sc).log
+    first = np.flatnonzero(log.contact_link)[0]
+    assert log.contact_link[first] == p.link
+    assert log.t[first] == pytest.approx(p.onset, abs=1e-9)
 
 
 def test_a_relative_urdf_is_planned_on_the_arm_the_scenario_file_names(tmp_path, monkeypatch):

@@ -243,22 +243,6 @@ def surface_candidates(
     return SurfaceCandidates(joint, np.vstack(pts), np.vstack(nrm))
 
 
-def joint_placements(
-    model: PinocchioModel, qs: FloatArray, joint: int
-) -> tuple[FloatArray, FloatArray]:
-    """Rotations ``(k, 3, 3)`` and origins ``(k, 3)`` [m], in the world, of ``joint``
-    (1-based) at each configuration of ``qs`` ``(k, n)`` [rad] (forward kinematics only):
-    :meth:`PinocchioModel.joint_placement` over a path, as arrays and by joint index, without
-    its per-call name check and SE3 copy (the scenario generator asks it for every 5 ms)."""
-    qs = np.atleast_2d(np.asarray(qs, dtype=float))
-    R, t = np.empty((len(qs), 3, 3)), np.empty((len(qs), 3))
-    for i, q in enumerate(qs):
-        pin.forwardKinematics(model.model, model.data, q)
-        oMi = model.data.oMi[joint]
-        R[i], t[i] = oMi.rotation, oMi.translation
-    return R, t
-
-
 def candidate_jacobians(
     model: PinocchioModel, q: FloatArray, candidates: SurfaceCandidates
 ) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -8,11 +8,13 @@
 3. The free motion is simulated in MuJoCo with the obstacle out of reach: its residual sets
    the thresholds (3 × its largest value per joint, at least 0.1 % of the joint's effort
    limit and 0.01 N·m: model-exact sensing leaves only the integrator's error).
-4. The hit: at half the move (peak speed; else 35, 65, 20, 80 %), the point of the chosen
-   link's collision surface that moves fastest along its outward normal; the move is rescaled
-   in time so that this point meets the obstacle at ``speed`` [m/s]; a compliant sphere is put
-   1 mm ahead of it, where no other link passes in the 80 ms that follow, and the hit is
-   checked in MuJoCo (the chosen link must be the one that touches first).
+4. The hit: at half the move (peak speed; else 35, 65, 20, 80 %), placed by the one hit
+   placer (:func:`sensorless.sim.hits.plan_hit`, as a ``[hit]`` table would: the point of
+   the chosen link's collision surface that moves fastest along its outward normal, among
+   those whose sphere other links keep clear of); the move is rescaled in time so that this
+   point meets the obstacle at ``speed`` [m/s] (within a move time of 0.4–8 s); a compliant
+   sphere is put 1 mm ahead of it, and the hit is checked in MuJoCo (the chosen link must be
+   the one that touches first; else the next points, then the next hit time, are tried).
 
 Self-collision is not checked: the MuJoCo plant does not model it (robot geoms collide with
 obstacles only).
@@ -27,26 +29,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sensorless.config import ConfigError
 from sensorless.core.pinocchio_model import PinocchioModel
-from sensorless.core.surfaces import (
-    SurfaceCandidates,
-    candidate_jacobians,
-    joint_placements,
-    surface_candidates,
-)
-from sensorless.sim.obstacles import SphereObstacle
-from sensorless.sim.runner import RunLog, run
+from sensorless.sim.runner import run
 from sensorless.sim.scenario import Scenario, scenario_from_dict
 
 RADIUS, STIFFNESS, DAMPING, MASS = 0.05, 1000.0, 20.0, 0.5  # m, N/m, N·s/m, kg
-MIN_NORMAL_SPEED = 0.1  # m/s: a collision, not a touch
 ATTEMPTS = 6  # motions drawn from the seed before giving up
 FRACTIONS = (0.5, 0.35, 0.65, 0.2, 0.8)  # of the move: when the hit is sought
 GAP = 0.001  # m, the sphere sits this far ahead of the point
-MAX_TRIALS = 4  # simulated checks per hit time before the next one is tried
 OMEGA = 20.0  # rad/s, computed-torque bandwidth: Kp = ω², Kd = 2ω (critically damped)
 K_OBSERVER = 500.0  # 1/s: eq. (7) bandwidth 80 Hz, fast enough for a 5 ms detection
 FAR = (10.0, 10.0, 10.0)  # m, where the obstacle of the free motion sits
@@ -63,68 +55,6 @@ class Placement:
     speed: float
     t_hit: float
     onset: float
-
-
-def place_obstacle(
-    free: Scenario,
-    model: PinocchioModel,
-    log: RunLog,
-    link: int,
-    fraction: float,
-    surfaces: dict[int, SurfaceCandidates],
-    spacing: float = 0.005,
-) -> Placement | None:
-    """A sphere that ``link`` (1-based joint) runs into at ``fraction`` of ``free``'s move
-    (module docstring, step 4), or None."""
-    motion = free.motion
-    t_hit = motion.t_start + fraction * motion.move_time
-    k = round(t_hit / free.simulation.control_period)
-    q, qd = log.q[k], log.qd[k]
-    samples = range(0, min(k + 80, len(log.t)), 5)  # the path up to 80 ms after t_hit, 5 ms
-    others = [c for j, c in surfaces.items() if j != link]
-    swept = _Sweep(model, log.q[samples], others, RADIUS + 0.005)
-    cand = surface_candidates(model, free.urdf, link, spacing=spacing)
-    P, N, J = candidate_jacobians(model, q, cand)
-    v_out = -np.einsum("kij,j,ki->k", J, qd, N)  # speed along the outward normal
-    trials = 0
-    for idx in np.argsort(-v_out)[:400]:
-        if v_out[idx] < MIN_NORMAL_SPEED or trials == MAX_TRIALS:
-            return None
-        center = P[idx] - N[idx] * (RADIUS + GAP)
-        if swept.near(center):
-            continue  # another link passes through the sphere
-        sphere = SphereObstacle(tuple(center), RADIUS, STIFFNESS, DAMPING, MASS)
-        trials += 1  # each check is a simulation up to just after the hit
-        until = round(t_hit + 0.1, 3)
-        short = dataclasses.replace(free.simulation, duration=until)
-        L = run(dataclasses.replace(free, obstacles=(sphere,), simulation=short)).log
-        hit = np.flatnonzero(L.contact_link)
-        if hit.size and L.contact_link[hit[0]] == link:
-            c = (float(center[0]), float(center[1]), float(center[2]))
-            return Placement(link, c, float(v_out[idx]), t_hit, float(L.t[hit[0]]))
-    return None
-
-
-class _Sweep:
-    """The surfaces ``others`` of other links along a path ``qs`` ``(k, n)`` [rad]:
-    :meth:`near` asks whether one of their points comes within ``reach`` [m] of a world
-    point at some configuration. Each surface is a KD-tree in its own link's frame, built
-    once; the point is moved into that frame at every configuration instead (distances are
-    rigid-invariant), so the swept cloud (points × configurations) is never formed."""
-
-    def __init__(
-        self, model: PinocchioModel, qs: np.ndarray, others: list[SurfaceCandidates], reach: float
-    ) -> None:
-        self.reach = reach
-        self.links = [(cKDTree(c.points), *joint_placements(model, qs, c.joint)) for c in others]
-
-    def near(self, x: np.ndarray) -> bool:
-        """Whether some point lies within ``reach`` of ``x`` (3,) [m]."""
-        for tree, R, t in self.links:
-            local = np.einsum("kji,kj->ki", R, x - t)  # Rᵀ (x − t) at every configuration
-            if np.any(tree.query_ball_point(local, self.reach, return_length=True) > 0):
-                return True
-        return False
 
 
 def _vec(values: np.ndarray | tuple[float, ...] | list[float], digits: int = 6) -> str:
@@ -213,8 +143,8 @@ def obstacle_text(p: Placement) -> str:
         "[[obstacles]]\n"
         'type = "sphere"\n'
         f"center = [{p.center[0]:.6f}, {p.center[1]:.6f}, {p.center[2]:.6f}]   # m;"
-        f" {GAP * 1000:g} mm ahead of the point of link {p.link} that moves fastest along its"
-        f" outward normal at t = {p.t_hit:.3f} s ({p.speed:.3f} m/s); contact at {p.onset:.3f} s\n"
+        f" {GAP * 1000:g} mm ahead of a point of link {p.link} that moves along its outward"
+        f" normal at t = {p.t_hit:.3f} s ({p.speed:.3f} m/s); contact at {p.onset:.3f} s\n"
         f"radius = {RADIUS}\n"
         f"stiffness = {STIFFNESS}   # N/m, spring mount of the sphere\n"
         f"damping = {DAMPING}       # N·s/m\n"
@@ -281,8 +211,14 @@ def _document(name: str, spec: str, locked, q0, q_goal, T: float, thresholds) ->
     return free_motion_document(name, spec, locked, q0, q_goal, T, duration, thresholds)
 
 
-SPEED_ITERATIONS = 3  # refinements of the move time towards the asked hit speed
-SPEED_TOLERANCE = 0.1  # relative: a hit within 10 % of the asked speed is taken
+POINTS = (0.0, 0.15, 0.3, 0.45)  # hit.point tried per hit time (rank fraction, fastest first)
+MOVE_TIME = (0.4, 8.0)  # s, the move times the generator keeps to
+MIN_HIT_SPEED = 0.1  # m/s at the move time kept: a collision, not a touch (the placer only
+# asks that the point moves along its normal at all)
+
+
+def _hit_text(joint: int, fraction: float, point: float) -> str:
+    return f"\n[hit]\nlink = {joint}\ntime = {fraction}\npoint = {point}\ngap = {GAP}\n"
 
 
 def new_scenario(
@@ -300,6 +236,7 @@ def new_scenario(
     goes to (its URDF path is written relative to it, as scenario files resolve it)."""
     import tomllib
 
+    from sensorless.sim.hits import plan_hit
     from sensorless.sim.scenario import EXAMPLE_ROBOT_DATA, resolve_urdf
 
     if not (math.isfinite(speed) and speed > 0):
@@ -327,53 +264,57 @@ def new_scenario(
     hi = np.where(np.isfinite(hi), hi, math.pi)
     inner_lo, inner_hi = lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo)
     effort = np.where(np.isfinite(model.effort_limit), model.effort_limit, 0.0)
-    # the other links' sweep is checked on a 2 cm grid of their surfaces (margin 5 mm)
-    surfaces = {j: surface_candidates(model, None, j, spacing=0.02) for j in moving}
     rng = np.random.default_rng(seed)
     big = np.full(n, 1e6)  # no detection in the free runs: the stop would change the path
+
+    def scenario(text: str) -> Scenario:
+        return scenario_from_dict(tomllib.loads(text), base, place_hit=False)
+
     for attempt in range(1, ATTEMPTS + 1):
         q0 = rng.uniform(inner_lo, inner_hi)
         q_goal = np.clip(q0 + rng.uniform(-MAX_STEP, MAX_STEP), inner_lo, inner_hi)
 
-        def free_run(
-            T: float, thresholds: np.ndarray, q0: np.ndarray = q0, q_goal: np.ndarray = q_goal
-        ) -> tuple[Scenario, RunLog, str]:
-            text = _document(title, urdf_spec, locked, q0, q_goal, T, thresholds)
-            sc = scenario_from_dict(tomllib.loads(text), base)
-            return sc, run(sc).log, text
+        def text_at(T: float, thresholds: np.ndarray, q0=q0, q_goal=q_goal) -> str:
+            return _document(title, urdf_spec, locked, q0, q_goal, T, thresholds)
 
-        sc, log, _ = free_run(2.0, big)
-        k = round((sc.motion.t_start + 0.5 * 2.0) / sc.simulation.control_period)
-        _, N, J = candidate_jacobians(
-            model, log.q[k], surface_candidates(model, None, joint, 0.005)
-        )
-        v_max = float(np.max(-np.einsum("kij,j,ki->k", J, log.qd[k], N)))
-        if v_max < 1e-3:
-            continue  # the link's surface does not move along its normal in this motion
-        T = float(np.clip(2.0 * v_max / speed, 0.4, 8.0))  # speeds scale as 1 / move_time
-        sc, log, _ = free_run(T, big)
-        thresholds = np.maximum.reduce(
-            [3.0 * np.abs(log.r).max(axis=0), 1e-3 * effort, np.full(n, 0.01)]
-        )
-        sc, log, text = free_run(T, thresholds)
         for fraction in FRACTIONS:
-            placed = place_obstacle(sc, model, log, joint, fraction, surfaces)
-            if placed is None:
-                continue
-            for _ in range(SPEED_ITERATIONS):  # the hit speed scales as 1 / move_time
-                if abs(placed.speed - speed) <= SPEED_TOLERANCE * speed:
-                    break
-                T_next = float(np.clip(T * placed.speed / speed, 0.4, 8.0))
-                if T_next == T:
-                    break  # at a bound of the move time: as close as it gets
-                sc2, log2, text2 = free_run(T_next, thresholds)
-                again = place_obstacle(sc2, model, log2, joint, fraction, surfaces)
-                if again is None or abs(again.speed - speed) >= abs(placed.speed - speed):
-                    break
-                T, sc, log, text, placed = T_next, sc2, log2, text2, again
-            return Generated(with_obstacle(text, placed), placed, link_name, attempt)
+            tried: set[float] = set()
+            for point in POINTS:
+                try:  # where the hit goes does not depend on the move time: plan it at 2 s
+                    plan = plan_hit(scenario(text_at(2.0, big) + _hit_text(joint, fraction, point)))
+                except ConfigError:
+                    break  # no admissible point at this hit time
+                if plan.point in tried:
+                    continue
+                tried.add(plan.point)
+                T = float(np.clip(2.0 * plan.speed / speed, *MOVE_TIME))  # speed ∝ 1 / T
+                if plan.speed * 2.0 / T < min(speed, MIN_HIT_SPEED):
+                    break  # the fastest points come first: the next are slower still
+                placed = Placement(joint, plan.center, plan.speed * 2.0 / T,
+                                   0.2 + fraction * T, math.nan)  # fmt: skip
+                hit_scenario = scenario(with_obstacle(text_at(T, big), placed))
+                onset = _first_contact(hit_scenario, joint, placed.t_hit)
+                if onset is None:
+                    continue  # another link, or nothing, touches first
+                free = run(scenario(text_at(T, big))).log  # the obstacle out of reach
+                thresholds = np.maximum.reduce(
+                    [3.0 * np.abs(free.r).max(axis=0), 1e-3 * effort, np.full(n, 0.01)]
+                )
+                placed = dataclasses.replace(placed, onset=onset)
+                return Generated(
+                    with_obstacle(text_at(T, thresholds), placed), placed, link_name, attempt
+                )
     raise ConfigError(
-        f"no clean hit of link {link_name!r} in {ATTEMPTS} motions drawn from seed {seed}: its"
-        f" surface never ran at >= {MIN_NORMAL_SPEED} m/s along its normal into a place no"
-        " other link sweeps (try another --seed or --link)"
+        f"no clean hit of link {link_name!r} in {ATTEMPTS} motions drawn from seed {seed}: no"
+        " point of its surface ran along its normal into a place no other link sweeps and"
+        " touched first (try another --seed or --link)"
     )
+
+
+def _first_contact(sc: Scenario, joint: int, t_hit: float) -> float | None:
+    """When ``joint``'s link first touches the obstacle in MuJoCo [s], simulated up to 0.1 s
+    after the planned hit ``t_hit`` [s]; None if another link touches first or none does."""
+    short = dataclasses.replace(sc.simulation, duration=round(t_hit + 0.1, 3))
+    log = run(dataclasses.replace(sc, simulation=short)).log
+    hit = np.flatnonzero(log.contact_link)
+    return float(log.t[hit[0]]) if hit.size and log.contact_link[hit[0]] == joint else None

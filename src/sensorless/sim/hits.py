@@ -36,6 +36,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -54,8 +55,8 @@ if TYPE_CHECKING:  # scenario imports this module to place its hit
 
 HEAD_ON = 0.5  # cos 60°: a point's velocity within 60° of its outward normal (a hit, not a graze)
 MOVES_ALONG_NORMAL = 1e-3  # m/s at the scenario's move time: the point moves at all (the
-# requested hit speed is reached by rescaling the move time; generate.MIN_NORMAL_SPEED is
-# the speed a generated hit must reach)
+# requested hit speed is reached by rescaling the move time; generate.MIN_HIT_SPEED is the
+# speed a generated hit must reach within the move times the generator keeps to)
 SPACING = 0.005  # m, candidate points on the hit link
 SWEEP_MARGIN = 0.005  # m
 SWEEP_FRACTION = 0.05  # of the move after the hit, checked for the other links
@@ -82,13 +83,24 @@ def _surface(key: _Key, joint: int, spacing: float) -> SurfaceCandidates | None:
         return None
 
 
-def resolve_hit(scenario: Scenario) -> Scenario:
-    """``scenario`` with its ``[hit]`` obstacle placed, move time and duration set (module
-    docstring); ``ConfigError`` naming ``hit.*`` if no point of the link can make that hit."""
+@dataclass(frozen=True)
+class HitPlan:
+    """Where ``[hit]`` puts its obstacle (module docstring): the sphere's ``center`` (3,) [m],
+    the point settled on as a rank fraction ``point`` in [0, 1), its outward-normal speed
+    ``speed`` [m/s] at the scenario's move time, and the move time ``move_time`` [s] that
+    gives ``hit.speed`` (the scenario's own if ``hit.speed = 0``; not bounded here)."""
+
+    center: tuple[float, float, float]
+    point: float
+    speed: float
+    move_time: float
+
+
+def plan_hit(scenario: Scenario) -> HitPlan:
+    """The one hit placer: the obstacle of ``scenario``'s ``[hit]`` (module docstring, steps
+    1–4); ``ConfigError`` naming ``hit.*`` if no point of the link can make that hit."""
     hit = scenario.hit
-    if hit is None:
-        return scenario
-    assert scenario.urdf is not None  # checked by Scenario
+    assert hit is not None and scenario.urdf is not None  # checked by Scenario
     rob, motion, sim = scenario.robot, scenario.motion, scenario.simulation
     key: _Key = (scenario.urdf, tuple(sorted(rob.locked_joints.items())), tuple(rob.gravity))
     model = _model(key)
@@ -131,28 +143,45 @@ def resolve_hit(scenario: Scenario) -> Scenario:
             f"hit: every point of link {hit.link} that moves into an obstacle at hit.time ="
             f" {hit.time} has a link passing through the obstacle's place"
         )
-    T_new = T * float(v_out[idx]) / hit.speed if hit.speed > 0 else T
-    if not MOVE_TIME_RANGE[0] <= T_new <= MOVE_TIME_RANGE[1]:
-        raise ConfigError(
-            f"hit.speed = {hit.speed} m/s needs a move time of {T_new:.3g} s for this point"
-            f" ({float(v_out[idx]):.3g} m/s at {T} s), outside {MOVE_TIME_RANGE} s"
-        )
+    speed = float(v_out[idx])
+    c = (float(center[0]), float(center[1]), float(center[2]))
+    return HitPlan(c, rank / len(order), speed, T * speed / hit.speed if hit.speed > 0 else T)
+
+
+def apply_hit(scenario: Scenario, plan: HitPlan) -> Scenario:
+    """``scenario`` with ``plan``'s obstacle, move time and (``hit.after > 0``) duration."""
+    hit, motion, sim = scenario.hit, scenario.motion, scenario.simulation
+    assert hit is not None
     obstacles = list(scenario.obstacles)
-    obstacles[hit.obstacle] = dataclasses.replace(
-        sphere, center=(float(center[0]), float(center[1]), float(center[2]))
-    )
-    new_sim = sim
+    obstacles[hit.obstacle] = dataclasses.replace(obstacles[hit.obstacle], center=plan.center)
     if hit.after > 0:
         Ts = sim.control_period
-        duration = math.ceil((motion.t_start + hit.time * T_new + hit.after) / Ts) * Ts
-        new_sim = dataclasses.replace(sim, duration=round(duration, 9))
+        duration = math.ceil((motion.t_start + hit.time * plan.move_time + hit.after) / Ts) * Ts
+        sim = dataclasses.replace(sim, duration=round(duration, 9))
     return dataclasses.replace(
         scenario,
-        hit=dataclasses.replace(hit, point=rank / len(order)),  # the point settled on
+        hit=dataclasses.replace(hit, point=plan.point),  # the point settled on
         obstacles=tuple(obstacles),
-        motion=dataclasses.replace(motion, move_time=T_new),
-        simulation=new_sim,
+        motion=dataclasses.replace(motion, move_time=plan.move_time),
+        simulation=sim,
     )
+
+
+def resolve_hit(scenario: Scenario) -> Scenario:
+    """``scenario`` with its ``[hit]`` obstacle placed, move time and duration set (module
+    docstring); ``ConfigError`` naming ``hit.*`` if no point of the link can make that hit,
+    or if the move time it needs is outside :data:`MOVE_TIME_RANGE`."""
+    hit = scenario.hit
+    if hit is None:
+        return scenario
+    plan = plan_hit(scenario)
+    if not MOVE_TIME_RANGE[0] <= plan.move_time <= MOVE_TIME_RANGE[1]:
+        raise ConfigError(
+            f"hit.speed = {hit.speed} m/s needs a move time of {plan.move_time:.3g} s for this"
+            f" point ({plan.speed:.3g} m/s at {scenario.motion.move_time} s), outside"
+            f" {MOVE_TIME_RANGE} s"
+        )
+    return apply_hit(scenario, plan)
 
 
 class Shapes:
