@@ -281,7 +281,7 @@ ROBOT_CASES = [
         "armature negative",
         "armature = [0.0, ",
         "armature = [-1.0, ",
-        r"armature must be 6 values >= 0",
+        r"robot.armature must be >= 0 kg·m², got \[-1.0",
     ),
     robot(
         "K length",

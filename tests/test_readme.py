@@ -66,6 +66,7 @@ def test_every_shell_command_runs_as_written(tmp_path: Path) -> None:
         "pyproject.toml",
         "src",
         "CMakeLists.txt",
+        "README.md",  # the package's readme: a stale install is rebuilt from these inputs
         "studies",
         "native",
     ):

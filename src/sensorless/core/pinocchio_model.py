@@ -229,7 +229,6 @@ class PinocchioModel:
             if arm.shape != (n,) or np.any(~(arm >= 0)):
                 raise ValueError(f"armature must be {n} values >= 0 kg·m², got {arm.tolist()}")
             self.model.armature = arm
-        self._native: Any = None
         self._friction = self._checked_friction(friction)
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
@@ -250,6 +249,7 @@ class PinocchioModel:
         problem = self._mass_matrix_problem()
         if problem:
             raise ValueError(f"{path.name}: {problem}")
+        self._choose_engine()
 
     @property
     def n(self) -> int:
@@ -271,12 +271,12 @@ class PinocchioModel:
 
     # ------------------------------------------- new models (a model never changes)
     def _copy(self) -> PinocchioModel:
-        """A model with its own Pinocchio model and data (and no native twin yet)."""
+        """A model with its own Pinocchio model and data, to be finished by a ``with_*``
+        method (which then chooses its engine)."""
         new = copy.copy(self)
         new.model = pin.Model(self.model)
         new.data = new.model.createData()
         new._m0 = None
-        new._native = None
         new._geometry = None
         return new
 
@@ -284,6 +284,7 @@ class PinocchioModel:
         """This model with another joint friction (``None``: none)."""
         new = self._copy()
         new._friction = new._checked_friction(friction)
+        new._choose_engine()
         return new
 
     def with_link_inertias(self, inertias: Mapping[str, pin.Inertia]) -> PinocchioModel:
@@ -292,6 +293,7 @@ class PinocchioModel:
         or an unphysical inertia."""
         new = self._copy()
         new._set_link_inertias(inertias)
+        new._choose_engine()
         return new
 
     def with_payload(
@@ -308,6 +310,7 @@ class PinocchioModel:
         there through the link's placement; ``ValueError`` naming what is wrong."""
         new = self._copy()
         new._add_payload(link, mass, com, inertia)
+        new._choose_engine()
         return new
 
     def M(self, q: FloatArray) -> FloatArray:
@@ -379,7 +382,6 @@ class PinocchioModel:
             self.model.inertias[jid] = inertia
         self.data = self.model.createData()
         self._m0 = None
-        self._native = None
         problem = self._mass_matrix_problem()
         if problem:
             for jid, inertia in old.items():  # leave the model as it was
@@ -442,47 +444,52 @@ class PinocchioModel:
             self._m0 = (m0, m0.createData())
         return self._m0
 
+    def _choose_engine(self) -> None:
+        """The one place the engine is chosen, once per model (a model never changes: a
+        payload is a new model): the native core's dynamics (``sensorless._native.
+        ArmDynamics``: ``terms(q, qd) -> (p, α, g)`` with friction, and the batch calls)
+        when it is available (:func:`sensorless.core.native.unavailable_reason`), built
+        against the Pinocchio loaded, and covers every joint (revolute and prismatic);
+        else the Pinocchio calls, with :attr:`native_problem` saying why."""
+        self._native: Any = None
+        self.native_problem = ""
+        ext = native.module()
+        if ext is None:
+            return
+        if ext.pinocchio_version != pin.__version__:
+            self.native_problem = (
+                f"the native core was built against Pinocchio {ext.pinocchio_version}, this"
+                f" process runs {pin.__version__}: reinstall sensorless"
+            )
+            return
+        try:
+            dyn = ext.ArmDynamics.from_serialized(self.model.saveToString())
+        except ValueError as exc:  # a joint the native pass does not cover: Python path
+            self.native_problem = str(exc)
+            return
+        f = self.friction
+        if f is not None:
+            dyn.set_friction(
+                list(f.viscous), list(f.coulomb), list(f.offset) or [0.0] * self.n,
+                f.smooth_velocity, list(f.load), list(f.scale),
+            )  # fmt: skip
+        self._native = dyn
+
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle and copy without the native object (rebuilt on first use)."""
+        """Pickle and copy without the native object (chosen again on unpickling)."""
         state = self.__dict__.copy()
         state["_native"] = None
         return state
 
-    def native(self) -> Any | None:
-        """The native core's dynamics of this model (``sensorless._native.ArmDynamics``:
-        ``terms(q, qd) -> (p, α, g)`` with friction, and the batch calls), built once per
-        model (a model never changes: a payload is a new model); ``None`` when the native core is
-        not available (:func:`sensorless.core.native.unavailable_reason`), was built
-        against another Pinocchio than the one loaded, or does not cover a joint of the model
-        (only revolute and prismatic joints; then ``native_problem`` says which)."""
-        ext = native.module()
-        if ext is None:
-            return None
-        if ext.pinocchio_version != pin.__version__:
-            self._native = ValueError(
-                f"the native core was built against Pinocchio {ext.pinocchio_version}, this"
-                f" process runs {pin.__version__}: reinstall sensorless"
-            )
-        if self._native is None:
-            try:
-                dyn = ext.ArmDynamics.from_serialized(self.model.saveToString())
-            except ValueError as exc:  # a joint the native pass does not cover: Python path
-                self._native = exc
-                return None
-            f = self.friction
-            if f is not None:
-                dyn.set_friction(
-                    list(f.viscous), list(f.coulomb), list(f.offset) or [0.0] * self.n,
-                    f.smooth_velocity, list(f.load), list(f.scale),
-                )  # fmt: skip
-            self._native = dyn
-        return None if isinstance(self._native, ValueError) else self._native
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._choose_engine()
 
-    @property
-    def native_problem(self) -> str:
-        """Why :meth:`native` gave ``None`` for this model (its joints, another Pinocchio than
-        the one the native core was built against), "" otherwise."""
-        return str(self._native) if isinstance(self._native, ValueError) else ""
+    def native(self) -> Any | None:
+        """The native core's dynamics of this model, or ``None``: the Pinocchio calls
+        (:meth:`_choose_engine` chose, at construction; ``SENSORLESS_NATIVE=0`` still switches
+        the native core off for the process, the Python reference's switch)."""
+        return self._native if native.module() is not None else None
 
     def momentum_and_alpha_batch(
         self, q: FloatArray, qd: FloatArray

@@ -73,24 +73,33 @@ class Planar2R:
         self._delta = p.I2 + p.m2 * p.h2**2
         self._g1 = p.g0 * (p.m1 * p.h1 + p.m2 * p.l1)
         self._g2 = p.g0 * p.m2 * p.h2
-        self._native: Any = None
+        self._choose_engine()
+
+    def _choose_engine(self) -> None:
+        """The engine, chosen once: the native core's closed form of this arm (same formulas,
+        same order; :mod:`sensorless.core.native`) when it is available, else this class's."""
+        ext = native.module()
+        p = self.params
+        self._native: Any = (
+            None
+            if ext is None
+            else ext.Planar2R(p.m1, p.m2, p.l1, p.l2, p.I1, p.I2, p.h1, p.h2, p.g0)
+        )
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle and copy without the native object (rebuilt on first use)."""
+        """Pickle and copy without the native object (chosen again on unpickling)."""
         state = self.__dict__.copy()
         state["_native"] = None
         return state
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._choose_engine()
+
     def native(self) -> Any | None:
-        """The native core's closed form of this arm (same formulas, same order; see
-        :mod:`sensorless.core.native`), or ``None`` when it is not available."""
-        ext = native.module()
-        if ext is None:
-            return None
-        if self._native is None:
-            p = self.params
-            self._native = ext.Planar2R(p.m1, p.m2, p.l1, p.l2, p.I1, p.I2, p.h1, p.h2, p.g0)
-        return self._native
+        """The native core's closed form of this arm, or ``None`` (chosen at construction;
+        ``SENSORLESS_NATIVE=0`` still switches the native core off for the process)."""
+        return self._native if native.module() is not None else None
 
     @property
     def link_lengths(self) -> tuple[float, float]:

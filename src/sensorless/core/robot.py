@@ -209,6 +209,8 @@ def robot_spec(data: Mapping[str, Any], base: Path) -> RobotSpec:
     table = data["robot"]
     spec = build_table(RobotSpec, table, "robot")
     given = [k for k in URDF_ONLY if k in table]
+    if spec.urdf and "planar2r" in table:
+        raise ConfigError("[robot.planar2r] is for robot.model = 'planar2r', not a URDF")
     if spec.model and given:
         raise ConfigError(
             f"robot.{given[0]} is for URDF robots; robot.model = {spec.model!r} is the paper's"
