@@ -171,7 +171,7 @@ SCENARIO_CASES = [
     # not errors, but never silent: exit 0 and the named warning
     scenario(
         "WARN panda obstacle overlapping at t = 0",
-        "center = [0.244219, 0.397703, 0.564167]",
+        "center = [0.191598, 0.456286, 0.658027]",
         "center = [0.0, 0.0, 0.45]",
         r"warning: started_in_contact: the arm is in contact within the first sample",
         SHORT_PANDA,

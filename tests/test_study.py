@@ -307,7 +307,7 @@ def test_per_joint_draws_and_columns_of_later_rows_are_kept(tmp_path) -> None:
     """size = n draws a list; a key only later rows carry (here: the location isolation of
     the runs that touched) is still a column (pyarrow's from_pylist keeps the first row's)."""
     body = (
-        '[grid]\n"obstacles.0.center" = [[5.0, 5.0, 5.0], [0.244219, 0.397703, 0.564167]]\n'
+        '[grid]\n"obstacles.0.center" = [[5.0, 5.0, 5.0], [0.191598, 0.456286, 0.658027]]\n'
         '[random]\n"observer.K" = { dist = "uniform", low = 400, high = 600, size = 7 }\n'
     )
     study = load_study(write(tmp_path, body, runs=1))

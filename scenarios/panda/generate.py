@@ -1,11 +1,11 @@
 """Write one contact scenario per Panda link from ``free_motion.toml``, with the placement of
-``sensorless scenario new`` (:func:`sensorless.sim.generate.place_obstacle`) on the fixed
-motion of that file.
+``sensorless scenario new`` (:func:`sensorless.sim.generate.place_hit`, the hit placer of a
+``[hit]`` table checked in MuJoCo) on the fixed motion of that file.
 
-For link ``i``: run the free motion, take the configuration at half the move (peak speed;
-then at 35, 65, 20, 80 %), find the point of link ``i``'s collision surface that moves
-fastest along its outward normal, and put a compliant sphere just ahead of it, so that this
-point (and no other link) runs into it.
+For link ``i``: at half the move (peak speed; then at 35, 65, 20, 80 %), the point of link
+``i``'s collision surface that moves fastest along its outward normal among those whose
+sphere no other link sweeps, a compliant sphere just ahead of it, and MuJoCo's check that
+this point's link touches first.
 A link whose surface has no normal speed there (e.g. link 1, a cylinder turning about its
 own axis: every frictionless contact force passes through joint 1's axis) gets no scenario;
 the reason is printed. Run from the repository root:
@@ -17,18 +17,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sensorless.core.pinocchio_model import PinocchioModel
-from sensorless.core.surfaces import surface_candidates
 from sensorless.sim.generate import (
     DAMPING,
     FRACTIONS,
     MASS,
-    MIN_NORMAL_SPEED,
+    MIN_HIT_SPEED,
     RADIUS,
     STIFFNESS,
-    place_obstacle,
+    place_hit,
 )
-from sensorless.sim.runner import build_model, run
 from sensorless.sim.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
@@ -37,23 +34,18 @@ HERE = Path(__file__).resolve().parent
 def main() -> None:
     base_text = (HERE / "free_motion.toml").read_text(encoding="utf-8")
     free = load_scenario(HERE / "free_motion.toml")
-    model = build_model(free)
-    if not isinstance(model, PinocchioModel):
-        raise SystemExit("free_motion.toml must be a URDF robot")
-    log = run(free).log
     head = base_text.split("[[obstacles]]")[0]
-    surfaces = {j: surface_candidates(model, free.urdf, j, spacing=0.01) for j in range(1, 8)}
-    for link in range(1, model.n + 1):
+    for link in range(1, free.n + 1):
         placed = None
         for fraction in FRACTIONS:
-            placed = place_obstacle(free, model, log, link, fraction, surfaces)
+            placed = place_hit(free, link, fraction, MIN_HIT_SPEED)
             if placed is not None:
                 break
         if placed is None:
             print(
                 f"link {link}: no scenario: at {FRACTIONS} of the move, no surface point moves"
-                f" faster than {MIN_NORMAL_SPEED} m/s along its normal with a sphere ahead of"
-                " it that no other link sweeps"
+                f" faster than {MIN_HIT_SPEED} m/s along its normal with a sphere ahead of"
+                " it that no other link sweeps and that it touches first"
             )
             continue
         center, speed, onset, t_hit = placed.center, placed.speed, placed.onset, placed.t_hit

@@ -23,16 +23,17 @@ from sensorless.sim.scenario import load_scenario
 pytestmark = pytest.mark.xdist_group("arm_run")
 
 PANDA = Path(__file__).resolve().parents[2] / "scenarios" / "panda"
-LINKS = (4, 5, 6, 7)  # generate.py finds no fast, clean hit for links 1–3 in this motion
+LINKS = (3, 4, 5, 6, 7)  # generate.py finds no fast, clean hit for links 1, 2 in this motion
 THRESHOLD = 0.5  # N·m, detection.thresholds of every Panda scenario
 # eq. (8) names the last joint whose residual crosses its threshold. For these hits the
 # contact normal passes close to the axes of the joints between that one and the link hit
 # (the peak of eq. 7 of MuJoCo's contact torque, per joint, is in the comment):
 ISOLATED = {
-    4: 2,  # joints 3, 4: 0.21, 0.00 N·m (the normal meets joint 4's axis)
-    5: 4,  # joint 5: 0.04 N·m
-    6: 4,  # joints 5, 6: 0.07, 0.00 N·m
-    7: 6,  # joint 7: 0.32 N·m (moment arm 15 mm)
+    3: 2,  # joint 3: 0.00 N·m (the normal meets joint 3's axis)
+    4: 2,  # joints 3, 4: 0.33, 0.00 N·m (the normal meets joint 4's axis)
+    5: 4,  # joint 5: 0.16 N·m
+    6: 4,  # joints 5, 6: 0.11, 0.00 N·m
+    7: 7,  # joint 7: 0.56 N·m: the hit has a moment arm about its own joint
 }
 
 
@@ -77,13 +78,20 @@ def test_residual_accuracy(summaries, link: int) -> None:
     assert s["residual_error_max_nm"] <= 0.02  # against eq. (7) of MuJoCo's contact torque
 
 
-@pytest.mark.parametrize("link", LINKS)
+# link 3's hit: only joints 1, 2 feel it (its normal meets joint 3's axis), and two torques
+# cannot give a 3-D force: the summary says it is not identified (None), which is right
+@pytest.mark.parametrize("link", LINKS[1:])
 def test_identification_in_quasi_static_contact(summaries, link: int) -> None:
     s = summaries[f"panda_link{link}"]
     assert s["quasi_static_contact"] and s["contact_force_n"] > 2.0
     assert s["force_error_rel"] is not None and s["force_error_rel"] <= 0.05
     if s["location_identifiable"]:
         assert s["location_error_m"] <= 0.03
+
+
+def test_link3_force_is_not_identified_from_two_torques(summaries) -> None:
+    s = summaries["panda_link3"]
+    assert s["quasi_static_contact"] and s["force_error_rel"] is None
 
 
 def test_location_identified_where_the_normal_misses_the_axes(summaries) -> None:

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "tests" / "golden"
 CASES = {
     "paper_2r_seed0": (ROOT / "scenarios" / "paper_2r.toml", 10),
-    "panda_link7": (ROOT / "scenarios" / "panda" / "panda_link7.toml", 5),
+    "panda_link7": (ROOT / "tests" / "golden" / "panda_link7.toml", 5),  # the input frozen
 }
 # The paper scenario's own choices changed on purpose after the freeze (gains by a stated
 # criterion, scenarios/paper_2r_gains.py; s_d on the run's clock); the frozen run is the

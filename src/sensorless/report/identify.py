@@ -112,6 +112,9 @@ def identify_urdf(
     return out
 
 
+UNEXPLAINED = 0.1  # share of ‖r‖ the best frictionless contact may leave unexplained
+
+
 def isolate_urdf(scenario: Scenario, model: RobotModel, L: RunLog, w: np.ndarray) -> dict[str, Any]:
     """Isolation by contact location over every link's surface (beside eq. 8): the mean
     residual and measured ``q`` over window ``w``; candidates every ``location_spacing``."""
@@ -131,8 +134,20 @@ def isolate_urdf(scenario: Scenario, model: RobotModel, L: RunLog, w: np.ndarray
             model, q, surface_candidates(model, None, j, scenario.report.location_spacing)
         )
         cands[j] = (J, N)
-    tol = scenario.report.location_tolerance * float(np.linalg.norm(r))
+    norm = float(np.linalg.norm(r))
+    tol = scenario.report.location_tolerance * norm
     iso = isolate_by_location(r, cands, tol)
+    if iso.fit > UNEXPLAINED * norm:  # no single frictionless contact gives this residual
+        return {
+            "isolated_link_location": 0,
+            "isolation_location_set": [],
+            "isolation_location_fit_nm": rounded(iso.fit, 6),
+            "isolation_location_note": (
+                f"no link's surface explains r: the best, link {iso.link}, leaves"
+                f" {iso.fit / norm:.0%} of ‖r‖ (more than {UNEXPLAINED:.0%}: more than one"
+                " contact, or the plant's shape is not the model's)"
+            ),
+        }
     return {
         "isolated_link_location": iso.link,
         "isolation_location_set": list(iso.consistent),

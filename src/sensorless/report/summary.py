@@ -252,7 +252,9 @@ def summarize(scenario: Scenario, result: RunResult, model: RobotModel) -> dict[
             # eq. (8) is a lower bound (a residual on joint k: the contact is on link >= k);
             # among the links the location fit finds consistent, the most proximal above it
             above = [j for j in out["isolation_location_set"] if j >= max(iso, 1)]
-            out["isolated_link_combined"] = min(above) if above else out["isolated_link_location"]
+            out["isolated_link_combined"] = (
+                min(above) if above else out["isolated_link_location"] or iso
+            )
         except ValueError as exc:
             out["identification_note"] = f"identification not possible: {exc}"
     out["max_abs_tau_nm"] = rounded(float(np.abs(L.tau).max()))

@@ -32,8 +32,9 @@ import numpy as np
 
 from sensorless.config import ConfigError
 from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.sim.hits import plan_hit
 from sensorless.sim.runner import run
-from sensorless.sim.scenario import Scenario, scenario_from_dict
+from sensorless.sim.scenario import HitConfig, Scenario, scenario_from_dict
 
 RADIUS, STIFFNESS, DAMPING, MASS = 0.05, 1000.0, 20.0, 0.5  # m, N/m, N·s/m, kg
 ATTEMPTS = 6  # motions drawn from the seed before giving up
@@ -217,10 +218,6 @@ MIN_HIT_SPEED = 0.1  # m/s at the move time kept: a collision, not a touch (the 
 # asks that the point moves along its normal at all)
 
 
-def _hit_text(joint: int, fraction: float, point: float) -> str:
-    return f"\n[hit]\nlink = {joint}\ntime = {fraction}\npoint = {point}\ngap = {GAP}\n"
-
-
 def new_scenario(
     urdf_spec: str,
     base: Path,
@@ -236,7 +233,6 @@ def new_scenario(
     goes to (its URDF path is written relative to it, as scenario files resolve it)."""
     import tomllib
 
-    from sensorless.sim.hits import plan_hit
     from sensorless.sim.scenario import EXAMPLE_ROBOT_DATA, resolve_urdf
 
     if not (math.isfinite(speed) and speed > 0):
@@ -278,37 +274,60 @@ def new_scenario(
             return _document(title, urdf_spec, locked, q0, q_goal, T, thresholds)
 
         for fraction in FRACTIONS:
-            tried: set[float] = set()
-            for point in POINTS:
-                try:  # where the hit goes does not depend on the move time: plan it at 2 s
-                    plan = plan_hit(scenario(text_at(2.0, big) + _hit_text(joint, fraction, point)))
-                except ConfigError:
-                    break  # no admissible point at this hit time
-                if plan.point in tried:
-                    continue
-                tried.add(plan.point)
-                T = float(np.clip(2.0 * plan.speed / speed, *MOVE_TIME))  # speed ∝ 1 / T
-                if plan.speed * 2.0 / T < min(speed, MIN_HIT_SPEED):
-                    break  # the fastest points come first: the next are slower still
-                placed = Placement(joint, plan.center, plan.speed * 2.0 / T,
-                                   0.2 + fraction * T, math.nan)  # fmt: skip
-                hit_scenario = scenario(with_obstacle(text_at(T, big), placed))
-                onset = _first_contact(hit_scenario, joint, placed.t_hit)
-                if onset is None:
-                    continue  # another link, or nothing, touches first
-                free = run(scenario(text_at(T, big))).log  # the obstacle out of reach
-                thresholds = np.maximum.reduce(
-                    [3.0 * np.abs(free.r).max(axis=0), 1e-3 * effort, np.full(n, 0.01)]
-                )
-                placed = dataclasses.replace(placed, onset=onset)
-                return Generated(
-                    with_obstacle(text_at(T, thresholds), placed), placed, link_name, attempt
-                )
+            # where the hit goes does not depend on the move time: plan it at 2 s, then
+            # rescale the move for the asked speed and place it again on that motion
+            first = place_hit(scenario(text_at(2.0, big)), joint, fraction, 0.0, check=False)
+            if first is None:
+                continue
+            T = float(np.clip(2.0 * first.speed / speed, *MOVE_TIME))  # speed ∝ 1 / T
+            placed = place_hit(
+                scenario(text_at(T, big)), joint, fraction, min(speed, MIN_HIT_SPEED)
+            )
+            if placed is None:
+                continue
+            free = run(scenario(text_at(T, big))).log  # the obstacle out of reach
+            thresholds = np.maximum.reduce(
+                [3.0 * np.abs(free.r).max(axis=0), 1e-3 * effort, np.full(n, 0.01)]
+            )
+            return Generated(
+                with_obstacle(text_at(T, thresholds), placed), placed, link_name, attempt
+            )
     raise ConfigError(
         f"no clean hit of link {link_name!r} in {ATTEMPTS} motions drawn from seed {seed}: no"
         " point of its surface ran along its normal into a place no other link sweeps and"
         " touched first (try another --seed or --link)"
     )
+
+
+def place_hit(
+    free: Scenario, joint: int, fraction: float, min_speed: float, check: bool = True
+) -> Placement | None:
+    """A sphere that ``joint``'s link runs into at ``fraction`` of ``free``'s move (its
+    obstacle 0 is the sphere to place): the hit placer's (:func:`~sensorless.sim.hits.
+    plan_hit`) points from the fastest, the first at least ``min_speed`` [m/s] along its
+    normal that MuJoCo confirms (``check``: its link touches first, up to 0.1 s after the
+    planned hit); None if none."""
+    tried: set[float] = set()
+    t_hit = free.motion.t_start + fraction * free.motion.move_time
+    for point in POINTS:
+        hit = HitConfig(link=joint, time=fraction, point=point, gap=GAP)
+        try:
+            plan = plan_hit(dataclasses.replace(free, hit=hit))
+        except ConfigError:
+            return None  # no admissible point at this hit time
+        if plan.speed < min_speed:
+            return None  # the fastest points come first: the next are slower still
+        if plan.point in tried:
+            continue
+        tried.add(plan.point)
+        placed = Placement(joint, plan.center, plan.speed, t_hit, math.nan)
+        if not check:
+            return placed
+        sphere = dataclasses.replace(free.obstacles[0], center=plan.center)
+        onset = _first_contact(dataclasses.replace(free, obstacles=(sphere,)), joint, t_hit)
+        if onset is not None:  # else another link, or nothing, touches first
+            return dataclasses.replace(placed, onset=onset)
+    return None
 
 
 def _first_contact(sc: Scenario, joint: int, t_hit: float) -> float | None:
