@@ -1198,7 +1198,7 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
     import numpy as np
 
     from sensorless.core.control import ComputedTorqueController, HybridGains
-    from sensorless.core.detection import ThresholdDetector
+    from sensorless.core.detection import ConstantLevels
     from sensorless.core.faults import SensorFault, SensorLimits
     from sensorless.core.filters import LowPass, SlidingMax
     from sensorless.core.monitor import CollisionMonitor
@@ -1206,7 +1206,7 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
     from sensorless.core.pinocchio_model import PinocchioModel
     from sensorless.core.planar2r import Planar2R, Planar2RParams
     from sensorless.core.supervisor import Supervisor, SupervisorConfig
-    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.thresholds import StateLevels, StateThresholds
     from sensorless.core.trajectory import StraightPath
     from sensorless.robots import PLANAR_2R_URDF
 
@@ -1214,7 +1214,7 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
     th2 = StateThresholds(a=(1.0, 1.0), b=(1.0, 1.0), c=(1.0, 1.0), coulomb=(1.0, 1.0))
 
     def mon(**kw):
-        return CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 2), 1e-3, **kw)
+        return CollisionMonitor(M, 50.0, ConstantLevels(0.1, 2), 1e-3, **kw)
 
     V, R = ValueError, RuntimeError
     from sensorless.core.batch import residual_batch
@@ -1301,33 +1301,33 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
             V,
             r"reason must be a string",
         ),
-        ("threshold n 0", lambda: ThresholdDetector(0.1, 0), V, r"n must be an integer >= 1"),
-        ("threshold n bool", lambda: ThresholdDetector(0.1, True), V, r"n must be an integer"),
-        ("threshold 0", lambda: ThresholdDetector(0.0, 2), V, r"thresholds must be > 0"),
-        ("threshold nan", lambda: ThresholdDetector(math.nan, 2), V, r"must be finite"),
-        ("threshold factor", lambda: ThresholdDetector(0.1, 2, 0.5), V, r"collision_factor"),
-        ("threshold n", lambda: ThresholdDetector([0.1] * 3, 2), V, r"shape \(2,\), got \(3,\)"),
+        ("threshold n 0", lambda: ConstantLevels(0.1, 0), V, r"n must be an integer >= 1"),
+        ("threshold n bool", lambda: ConstantLevels(0.1, True), V, r"n must be an integer"),
+        ("threshold 0", lambda: ConstantLevels(0.0, 2), V, r"thresholds must be > 0"),
+        ("threshold nan", lambda: ConstantLevels(math.nan, 2), V, r"must be finite"),
+        ("threshold factor", lambda: ConstantLevels(0.1, 2, 0.5), V, r"collision_factor"),
+        ("threshold n", lambda: ConstantLevels([0.1] * 3, 2), V, r"shape \(2,\), got \(3,\)"),
         (
             "threshold t nan",
-            lambda: ThresholdDetector(0.1, 2).level(math.nan, z),
+            lambda: ConstantLevels(0.1, 2).level(math.nan, z),
             SensorFault,
             "t =",
         ),
         (
             "monitor period 0",
-            lambda: CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 2), 0.0),
+            lambda: CollisionMonitor(M, 50.0, ConstantLevels(0.1, 2), 0.0),
             V,
             "period",
         ),
         (
             "monitor n",
-            lambda: CollisionMonitor(M, 50.0, ThresholdDetector(0.1, 3), 1e-3),
+            lambda: CollisionMonitor(M, 50.0, ConstantLevels(0.1, 3), 1e-3),
             V,
             r"3 joints",
         ),
         (
             "monitor K 0",
-            lambda: CollisionMonitor(M, 0.0, ThresholdDetector(0.1, 2), 1e-3),
+            lambda: CollisionMonitor(M, 0.0, ConstantLevels(0.1, 2), 1e-3),
             V,
             r"K must",
         ),
@@ -1389,19 +1389,19 @@ def _api_cases() -> list[tuple[str, Callable[[], object], type[Exception], str]]
         ),
         (
             "two-level scalar",
-            lambda: TwoLevelDetector(th2).level(0.0, 0.5),
+            lambda: StateLevels(th2).level(0.0, 0.5),
             V,
             r"qd must have shape",
         ),
         (
             "two-level nan",
-            lambda: TwoLevelDetector(th2).level(0.0, np.array([math.nan, 0.0])),
+            lambda: StateLevels(th2).level(0.0, np.array([math.nan, 0.0])),
             SensorFault,
             r"qd\[1\] = nan",
         ),
         (
             "two-level inf t",
-            lambda: TwoLevelDetector(th2).level(math.inf, z),
+            lambda: StateLevels(th2).level(math.inf, z),
             SensorFault,
             r"t = inf",
         ),

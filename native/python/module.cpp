@@ -177,10 +177,10 @@ NB_MODULE(_native, m) {
           },
           "m1"_a, "m2"_a, "l1"_a, "l2"_a, "I1"_a, "I2"_a, "h1"_a, "h2"_a, "g0"_a);
 
-  nb::class_<sensorless::TwoLevelDetector>(m, "TwoLevelDetector")
+  nb::class_<sensorless::StateLevels>(m, "StateLevels")
       .def(
           "__init__",
-          [](sensorless::TwoLevelDetector* self, const Vec& ma, const Vec& mb, const Vec& mc,
+          [](sensorless::StateLevels* self, const Vec& ma, const Vec& mb, const Vec& mc,
              const Vec& band, const Vec& md, double v_band, std::size_t hold_samples,
              bool load_term, double collision_factor, Dynamics* model) {
             const std::size_t n = ma.shape(0);
@@ -188,26 +188,26 @@ NB_MODULE(_native, m) {
               const double* p = vec(name, a, n);
               return std::vector<double>(p, p + n);
             };
-            new (self) sensorless::TwoLevelDetector(
+            new (self) sensorless::StateLevels(
                 {v("ma", ma), v("mb", mb), v("mc", mc), v("band", band), v("md", md), v_band,
                  hold_samples, load_term, collision_factor},
                 model);
           },
           "ma"_a, "mb"_a, "mc"_a, "band"_a, "md"_a, "v_band"_a, "hold_samples"_a, "load_term"_a,
           "collision_factor"_a, "model"_a.none(), nb::keep_alive<1, 11>())
-      .def("reset", &sensorless::TwoLevelDetector::reset)
-      .def("set_model", &sensorless::TwoLevelDetector::set_model, "model"_a.none(),
+      .def("reset", &sensorless::StateLevels::reset)
+      .def("set_model", &sensorless::StateLevels::set_model, "model"_a.none(),
            nb::keep_alive<1, 2>())
       .def(
           "level",
-          [](sensorless::TwoLevelDetector& d, double t, nb::handle qd, nb::handle q) {
+          [](sensorless::StateLevels& d, double t, nb::handle qd, nb::handle q) {
             const std::size_t n = d.n();
             const double* qp = q.is_none() || !d.load_term() ? nullptr : sample("q", q, n);
             return copy_vec(d.level(t, sample("qd", qd, n), qp), n);
           },
           "t"_a, "qd"_a, "q"_a.none() = nb::none(),
           "lower level (n,) [N·m], a new array; qd, q: float64 arrays (n,)")
-      .def_prop_ro("t_prev", &sensorless::TwoLevelDetector::t_prev);
+      .def_prop_ro("t_prev", &sensorless::StateLevels::t_prev);
 
   nb::class_<sensorless::MomentumObserver>(m, "MomentumObserver")
       .def(

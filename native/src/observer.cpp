@@ -132,8 +132,8 @@ const double* MomentumObserver::update(double t, const double* q, const double* 
   return r_.data();
 }
 
-// ---------------------------------------------------------------------- TwoLevelDetector
-TwoLevelDetector::TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics* model)
+// ---------------------------------------------------------------------- StateLevels
+StateLevels::StateLevels(const StateThresholdCoefficients& c, Dynamics* model)
     : c_(c), model_(model), n_(c.ma.size()) {
   if (n_ == 0) throw InputError("thresholds: ma must have one entry per joint");
   for (const auto* v : {&c_.mb, &c_.mc, &c_.band, &c_.md})
@@ -161,7 +161,7 @@ TwoLevelDetector::TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics
   for (auto* v : {&p_, &a_, &g_, &zero_}) v->assign(n_, 0.0);
 }
 
-void TwoLevelDetector::set_model(Dynamics* model) {
+void StateLevels::set_model(Dynamics* model) {
   if (c_.load_term && model == nullptr)
     throw InputError("thresholds with a load term need the model (for g(q))");
   if (model != nullptr && model->n() != n_)
@@ -170,14 +170,14 @@ void TwoLevelDetector::set_model(Dynamics* model) {
   model_ = model;
 }
 
-void TwoLevelDetector::reset() {
+void StateLevels::reset() {
   std::fill(suffix_.begin(), suffix_.end(), -INFINITY);
   std::fill(prefix_.begin(), prefix_.end(), -INFINITY);
   pos_ = 0;
   started_ = false;
 }
 
-const double* TwoLevelDetector::level(double t, const double* qd, const double* q) {
+const double* StateLevels::level(double t, const double* qd, const double* q) {
   if (!std::isfinite(t)) throw InputError("t must be finite [s], got " + repr(t));
   if (started_ && !(t > t_prev_))
     throw InputError("sample time must increase: t=" + repr(t) + " after t=" + repr(t_prev_));

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensorless.core.detection import ThresholdDetector, isolate_link
+from sensorless.core.detection import ConstantLevels, isolate_link
 
 THR = np.array([0.02, 0.02])
 
@@ -19,7 +19,7 @@ def test_isolate_last_joint_over_threshold(r: list[float], link: int) -> None:
 
 
 def test_constant_levels_are_read_only() -> None:
-    det = ThresholdDetector(THR, 2, collision_factor=2.0)
+    det = ConstantLevels(THR, 2, collision_factor=2.0)
     level = det.level(0.0, np.zeros(2))
     np.testing.assert_array_equal(level, THR)
     assert det.collision_factor == 2.0
@@ -29,8 +29,8 @@ def test_constant_levels_are_read_only() -> None:
 
 def test_bad_thresholds() -> None:
     with pytest.raises(ValueError, match="thresholds must be > 0"):
-        ThresholdDetector([0.02, -1.0], 2)
+        ConstantLevels([0.02, -1.0], 2)
     with pytest.raises(ValueError, match=r"thresholds must have shape \(2,\)"):
-        ThresholdDetector([0.02, 0.1, 0.1], 2)
+        ConstantLevels([0.02, 0.1, 0.1], 2)
     with pytest.raises(ValueError, match="collision_factor must be finite and >= 1"):
-        ThresholdDetector(0.02, 2, collision_factor=0.5)
+        ConstantLevels(0.02, 2, collision_factor=0.5)

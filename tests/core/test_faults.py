@@ -13,12 +13,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sensorless.core.detection import ThresholdDetector
+from sensorless.core.detection import ConstantLevels
 from sensorless.core.faults import SensorFault, SensorLimits, sample_fault
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.observer import MomentumObserver
 from sensorless.core.planar2r import Planar2R
-from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+from sensorless.core.thresholds import StateLevels, StateThresholds
 
 DT = 1e-3
 MODEL = Planar2R()
@@ -42,7 +42,7 @@ SAMPLE = st.tuples(
 
 
 def _monitor(detector: str, limits: SensorLimits | None) -> CollisionMonitor:
-    det = TwoLevelDetector(TH) if detector == "two-level" else ThresholdDetector(0.05, 2, 2.0)
+    det = StateLevels(TH) if detector == "two-level" else ConstantLevels(0.05, 2, 2.0)
     return CollisionMonitor(MODEL, 50.0, det, DT, limits=limits)
 
 
@@ -124,7 +124,7 @@ def test_a_faulty_sample_leaves_the_monitor_as_if_it_never_came(prefix, bad, suf
 @settings(max_examples=100, deadline=None)
 @given(qd=st.lists(ANY, min_size=2, max_size=2), t=ANY)
 def test_two_level_detector_refuses_a_fault_and_keeps_its_state(qd, t) -> None:
-    det, twin = TwoLevelDetector(TH), TwoLevelDetector(TH)
+    det, twin = StateLevels(TH), StateLevels(TH)
     for d in (det, twin):
         d.level(0.0, np.array([0.5, -0.5]))
     faulty = not (math.isfinite(t) and t >= 1e-6 and all(abs(v) <= 1e100 for v in qd))

@@ -19,14 +19,14 @@ import pytest
 
 from sensorless.core import filters
 from sensorless.core.control import ComputedTorqueController, HybridGains, HybridTask
-from sensorless.core.detection import ThresholdDetector
+from sensorless.core.detection import ConstantLevels
 from sensorless.core.events import EventTracker
 from sensorless.core.faults import SensorLimits
 from sensorless.core.filters import SlidingMax
 from sensorless.core.monitor import CollisionMonitor, CollisionRecord, MonitorRecord, TaskController
 from sensorless.core.planar2r import Planar2R
 from sensorless.core.supervisor import Phase
-from sensorless.core.thresholds import StateThresholds, TwoLevelDetector, running_max
+from sensorless.core.thresholds import StateLevels, StateThresholds, running_max
 from sensorless.core.trajectory import StraightPath
 from sensorless.offline.analysis import find_events
 
@@ -43,7 +43,7 @@ def monitor_2r(
     gains: float | np.ndarray = K,
 ) -> CollisionMonitor:
     model = Planar2R()
-    det = ThresholdDetector(thresholds, 2, collision_factor)
+    det = ConstantLevels(thresholds, 2, collision_factor)
     return CollisionMonitor(model, gains, det, DT, arming_delay=arming_delay)
 
 
@@ -268,9 +268,7 @@ def _moving_monitor() -> CollisionMonitor:
     path = StraightPath(np.zeros(2), np.array([1.0, -0.5]), 0.0, 0.5)
     ct = ComputedTorqueController(model, 9.0, 6.0, path.q_goal)
     ctrl = TaskController(model, ct, path, DT)
-    return CollisionMonitor(
-        model, K, TwoLevelDetector(th), DT, residual_filter=0.004, controller=ctrl
-    )
+    return CollisionMonitor(model, K, StateLevels(th), DT, residual_filter=0.004, controller=ctrl)
 
 
 def test_record_arrays_are_copies() -> None:
@@ -360,7 +358,7 @@ def test_limits_make_impossible_samples_faults() -> None:
     lim = SensorLimits.from_urdf_limits(
         (np.array([-3.0, -3.0]), np.array([3.0, 3.0])), np.array([2.0, 2.0]), np.array([50.0, 50.0])
     )
-    mon = CollisionMonitor(Planar2R(), K, ThresholdDetector(0.02, 2), DT, limits=lim)
+    mon = CollisionMonitor(Planar2R(), K, ConstantLevels(0.02, 2), DT, limits=lim)
     g = mon.model.g(Q_STAR)
     assert mon.step(0.0, Q_STAR, ZERO, g).fault is None
     cases = [
@@ -391,17 +389,17 @@ def test_a_fault_before_the_first_valid_sample_delays_the_start() -> None:
 def test_bad_construction_raises() -> None:
     model = Planar2R()
     with pytest.raises(ValueError, match="detector has 3 joints, the model 2"):
-        CollisionMonitor(model, K, ThresholdDetector(0.1, 3), DT)
+        CollisionMonitor(model, K, ConstantLevels(0.1, 3), DT)
     path = StraightPath(np.zeros(2), np.array([1.0, 0.0]))
     ct = ComputedTorqueController(model, 9.0, 6.0, path.q_goal)
     task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, 0.005), f_d=0.1)
     hybrid = TaskController(model, ct, path, DT, hybrid=task)
     with pytest.raises(ValueError, match="a hybrid task needs a supervisor"):
-        CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, controller=hybrid)
+        CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, controller=hybrid)
     with pytest.raises(ValueError, match="arming_delay must be >= 0"):
-        CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, arming_delay=-0.1)
+        CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, arming_delay=-0.1)
     with pytest.raises(ValueError, match="period must be > 0"):
-        CollisionMonitor(model, K, ThresholdDetector(0.1, 2), 0.0)
+        CollisionMonitor(model, K, ConstantLevels(0.1, 2), 0.0)
 
 
 # ----------------------------------------------------------------------------- events
@@ -516,7 +514,7 @@ def test_recover_puts_the_supervisor_back_to_free() -> None:
 
     model = Planar2R()
     mon = CollisionMonitor(
-        model, K, ThresholdDetector(0.1, 2), DT, supervisor=Supervisor(SupervisorConfig(), 2, DT)
+        model, K, ConstantLevels(0.1, 2), DT, supervisor=Supervisor(SupervisorConfig(), 2, DT)
     )
     recs = drive_at_rest(mon, const(0.0, 0.3, stop=50), range(0, 100))
     # the push ended at 50 ms; r2 = 0.26 e^{−50 (t − 0.05)} is under 0.1 from 69 ms, and the
@@ -530,7 +528,7 @@ def test_recover_puts_the_supervisor_back_to_free() -> None:
 def test_parts_must_agree_with_the_monitor() -> None:
     from sensorless.core.supervisor import Supervisor, SupervisorConfig
 
-    model, det = Planar2R(), ThresholdDetector(0.1, 2)
+    model, det = Planar2R(), ConstantLevels(0.1, 2)
     with pytest.raises(ValueError, match="supervisor has 3 joints, the model 2"):
         CollisionMonitor(model, K, det, DT, supervisor=Supervisor(SupervisorConfig(), 3, DT))
     with pytest.raises(ValueError, match=r"supervisor period is 0\.01 s"):
@@ -539,12 +537,12 @@ def test_parts_must_agree_with_the_monitor() -> None:
 
 def test_monitor_resets_a_used_detector() -> None:
     th = StateThresholds(a=(0.1, 0.1), b=(1.0, 1.0), c=(0.0, 0.0), coulomb=(0.0, 0.0))
-    det = TwoLevelDetector(th)
+    det = StateLevels(th)
     for k in range(10):  # an earlier session, moving fast
         det.level(k * DT, np.array([5.0, 5.0]))
     mon = CollisionMonitor(Planar2R(), K, det, DT)
     rec = mon.step(0.0, Q_STAR, ZERO, ZERO)
-    fresh = TwoLevelDetector(th).level(0.0, ZERO)
+    fresh = StateLevels(th).level(0.0, ZERO)
     np.testing.assert_array_equal(rec.level, fresh)  # no peak held over from before
 
 
@@ -556,7 +554,7 @@ def test_hybrid_waits_for_a_trusted_direction() -> None:
     task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, r_min=0.5), f_d=0.1)
     ctl = TaskController(model, ct, StraightPath(Q_STAR, Q_STAR), DT, hybrid=task)
     sup = Supervisor(SupervisorConfig(), 2, DT)
-    mon = CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, supervisor=sup, controller=ctl)
+    mon = CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, supervisor=sup, controller=ctl)
     # a push of 0.3 N·m: over the 0.1 N·m threshold, under r_min = 0.5: HYBRID by the
     # supervisor, yet the law has no direction it may trust: computed torque goes on
     recs = drive_at_rest(mon, const(0.0, 0.3), range(0, 400))
@@ -565,9 +563,7 @@ def test_hybrid_waits_for_a_trusted_direction() -> None:
 
 
 def test_numpy_scalars_are_numbers() -> None:
-    mon = CollisionMonitor(
-        Planar2R(), np.float32(50.0), ThresholdDetector(0.1, 2), np.float32(1e-3)
-    )
+    mon = CollisionMonitor(Planar2R(), np.float32(50.0), ConstantLevels(0.1, 2), np.float32(1e-3))
     rec = mon.step(np.float64(0.0), Q_STAR, ZERO, mon.model.g(Q_STAR))
     assert rec.fault is None and mon.period == pytest.approx(1e-3)
 
@@ -577,7 +573,7 @@ def test_a_fault_on_the_first_sample_still_applies_the_reaction() -> None:
     path = StraightPath(Q_STAR, Q_STAR + np.array([0.5, 0.5]), 0.0, 1.0)
     ct = ComputedTorqueController(model, 100.0, 20.0, path.q_goal)
     ctrl = TaskController(model, ct, path, DT, on_collision="stop2", stop_time=0.05)
-    mon = CollisionMonitor(model, K, ThresholdDetector(0.1, 2), DT, controller=ctrl)
+    mon = CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, controller=ctrl)
     rec = mon.step(0.0, np.array([math.nan, 0.0]), ZERO, model.g(Q_STAR))
     assert rec.fault and rec.collision
     rec = mon.step(DT, Q_STAR, ZERO, model.g(Q_STAR))
@@ -588,20 +584,20 @@ def test_a_fault_on_the_first_sample_still_applies_the_reaction() -> None:
 
 def test_a_failed_construction_does_not_claim_the_detector() -> None:
     th = StateThresholds(a=(0.1, 0.1), b=(0.0, 0.0), c=(0.0, 0.0), coulomb=(0.1, 0.1))
-    det = TwoLevelDetector(th)
+    det = StateLevels(th)
     with pytest.raises(ValueError, match="K must be > 0"):
         CollisionMonitor(Planar2R(), -1.0, det, DT)
     first = CollisionMonitor(Planar2R(), K, det, DT)  # the retry works
     with pytest.raises(ValueError, match="serves another CollisionMonitor"):
         CollisionMonitor(Planar2R(), K, det, DT)  # while the first one lives
-    assert first.detector is det
+    assert first.levels is det
 
 
 def test_history_is_a_ring_buffer_with_every_one_counted() -> None:
     """A session of any length runs in bounded memory: the monitor keeps the last
     ``history`` faults and collisions, and counts all of them."""
     model = Planar2R()
-    mon = CollisionMonitor(model, 50.0, ThresholdDetector(0.1, 2), 1e-3, history=3)
+    mon = CollisionMonitor(model, 50.0, ConstantLevels(0.1, 2), 1e-3, history=3)
     z = np.zeros(2)
     for k in range(7):  # a nan torque: a sensor fault, latched once until recovered
         mon.step(k * 1e-3, z, z, np.array([math.nan, 0.0]))
@@ -610,4 +606,4 @@ def test_history_is_a_ring_buffer_with_every_one_counted() -> None:
     assert len(mon.collisions) == 3 and mon.last_collision is mon.collisions[-1]
     assert mon.counts == {"events": 0, "collisions": 7, "faults": 7}
     with pytest.raises(ValueError, match=r"history must be an integer >= 1"):
-        CollisionMonitor(model, 50.0, ThresholdDetector(0.1, 2), 1e-3, history=0)
+        CollisionMonitor(model, 50.0, ConstantLevels(0.1, 2), 1e-3, history=0)

@@ -293,7 +293,7 @@ def test_friction_is_checked_natively() -> None:
 
 @pytest.mark.parametrize("load", [False, True])
 def test_two_level_detector_levels_equal_the_python_ones(load: bool, monkeypatch) -> None:
-    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.thresholds import StateLevels, StateThresholds
 
     arm = panda()
     th = StateThresholds(
@@ -301,11 +301,11 @@ def test_two_level_detector_levels_equal_the_python_ones(load: bool, monkeypatch
         d=(0.03,) * 7 if load else (), hold_samples=7, margin=1.5,
     )  # fmt: skip
     t, q, qd, _ = logs(7, N=400, seed=5)
-    fast = TwoLevelDetector(th, arm)
+    fast = StateLevels(th, arm)
     assert fast._native is not None
     with monkeypatch.context() as mp:
         mp.setenv("SENSORLESS_NATIVE", "0")
-        slow = TwoLevelDetector(th, arm)
+        slow = StateLevels(th, arm)
         assert slow._native is None
         ref = np.array([slow.level(t[k], qd[k], q[k]).copy() for k in range(len(t))])
     got = np.array([fast.level(t[k], qd[k], q[k]) for k in range(len(t))])
@@ -358,7 +358,7 @@ def test_models_observers_and_detectors_copy_and_pickle_after_native_use(model) 
     import copy
     import pickle
 
-    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.thresholds import StateLevels, StateThresholds
 
     arm = panda()
     arm.batch_terms(np.zeros((2, 7)), np.zeros((2, 7)))  # the native object now exists
@@ -381,20 +381,20 @@ def test_models_observers_and_detectors_copy_and_pickle_after_native_use(model) 
             rtol=0, atol=1e-12,
         )  # fmt: skip
     th = StateThresholds(a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7)
-    det = TwoLevelDetector(th)
+    det = StateLevels(th)
     det.level(0.0, qd[0])
     again = pickle.loads(pickle.dumps(det))
     assert again._native is None
     again.reset()
     assert again._native is not None  # reset() gives the copy its native twin back
-    fresh = TwoLevelDetector(th)
+    fresh = StateLevels(th)
     np.testing.assert_array_equal(again.level(0.0, qd[3]), fresh.level(0.0, qd[3]))
 
 
 def test_an_observer_on_a_loaded_model_equals_the_python_reference(monkeypatch) -> None:
     """The model with a payload (a new model) runs its own observer and detector, native and
     Python alike; the unloaded model's levels differ by the payload's load term."""
-    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.thresholds import StateLevels, StateThresholds
 
     th = StateThresholds(
         a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7, d=(0.05,) * 7
@@ -405,7 +405,7 @@ def test_an_observer_on_a_loaded_model_equals_the_python_reference(monkeypatch) 
         arm = panda()
         if payload:
             arm = arm.with_payload("panda_link7", 3.0, [0.0, 0.0, 0.1])
-        obs, det = MomentumObserver(arm, 40.0), TwoLevelDetector(th, arm)
+        obs, det = MomentumObserver(arm, 40.0), StateLevels(th, arm)
         obs.reset(t[0], q[0], qd[0])
         det.level(t[0], qd[0], q[0])
         rs, levels = [], []
@@ -425,9 +425,9 @@ def test_an_observer_on_a_loaded_model_equals_the_python_reference(monkeypatch) 
 
 
 def test_a_detector_without_load_term_ignores_q_as_the_python_one_does() -> None:
-    from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+    from sensorless.core.thresholds import StateLevels, StateThresholds
 
-    det = TwoLevelDetector(StateThresholds(a=(0.5,) * 2, b=(0.2,) * 2, c=(0.0,) * 2,
+    det = StateLevels(StateThresholds(a=(0.5,) * 2, b=(0.2,) * 2, c=(0.0,) * 2,
                                            coulomb=(0.1,) * 2))  # fmt: skip
     assert det._native is not None
     det.step(0.0, np.zeros(2), np.zeros(5))  # q is not read without a load term

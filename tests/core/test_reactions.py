@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sensorless.core.control import ComputedTorqueController
-from sensorless.core.detection import CollisionBehavior, ThresholdDetector
+from sensorless.core.detection import CollisionBehavior, ConstantLevels
 from sensorless.core.monitor import CollisionMonitor, TaskController
 from sensorless.core.planar2r import Planar2R
 from sensorless.core.reactions import REACTIONS, ReactionSettings, make_reaction
@@ -28,31 +28,31 @@ def setup(name: str, settings: ReactionSettings | None = None):
 
 
 def test_torque_reflex_is_gravity_plus_gain_times_residual_minus_damping() -> None:
-    reaction, q, qd = setup("torque_reflex", ReactionSettings(K_R_torque=2.0, damping=0.0))
+    reaction, q, qd = setup("torque_reflex", ReactionSettings(reflex_gain=2.0, reflex_damping=0.0))
     r = np.array([0.05, -0.02])
     tau, _ = reaction.torque(1.001, q, qd, r)
     np.testing.assert_allclose(tau, MODEL.g(q) + 2.0 * r, rtol=0, atol=1e-15)
     tau0, _ = reaction.torque(1.002, q, qd, np.zeros(2))  # ‖r‖ → 0: floating
     np.testing.assert_allclose(tau0, MODEL.g(q), rtol=0, atol=1e-15)
 
-    damped, _, _ = setup("torque_reflex", ReactionSettings(K_R_torque=2.0, damping=5.0))
+    damped, _, _ = setup("torque_reflex", ReactionSettings(reflex_gain=2.0, reflex_damping=5.0))
     tau, _ = damped.torque(1.001, q, qd, r)
     expected = MODEL.g(q) + 2.0 * r - MODEL.M(q) @ (5.0 * qd)
     np.testing.assert_allclose(tau, np.clip(expected, -LIMITS, LIMITS), rtol=0, atol=1e-15)
 
 
 def test_floating_is_gravity_compensation_with_joint_damping() -> None:
-    reaction, q, qd = setup("floating", ReactionSettings(damping=0.0))
+    reaction, q, qd = setup("floating", ReactionSettings(reflex_damping=0.0))
     tau, q_ref = reaction.torque(1.001, q, qd, np.array([0.3, 0.3]))
     np.testing.assert_allclose(tau, MODEL.g(q), rtol=0, atol=1e-15)
     assert np.all(np.isnan(q_ref))
-    damped, _, _ = setup("floating", ReactionSettings(damping=5.0))
+    damped, _, _ = setup("floating", ReactionSettings(reflex_damping=5.0))
     tau, _ = damped.torque(1.001, q, qd, np.zeros(2))
     np.testing.assert_allclose(tau, MODEL.g(q) - MODEL.M(q) @ (5.0 * qd), rtol=0, atol=1e-15)
 
 
 def test_admittance_moves_the_reference_along_the_residual_and_holds_without_one() -> None:
-    reaction, q, qd = setup("admittance", ReactionSettings(K_R_admittance=0.5))
+    reaction, q, qd = setup("admittance", ReactionSettings(admittance_gain=0.5))
     r = np.array([0.2, -0.1])
     _, q_ref = reaction.torque(1.010, q, qd, r)  # 10 ms at q̇_d = K_R r
     np.testing.assert_allclose(q_ref, q + 0.5 * r * 0.010, rtol=0, atol=1e-15)
@@ -96,7 +96,7 @@ def test_reversal_on_a_path_that_goes_nowhere_holds_finite() -> None:
 @pytest.mark.parametrize("name", REACTIONS)
 def test_every_reaction_stays_within_the_effort_limits(name: str) -> None:
     rng = np.random.default_rng(0)
-    reaction, q, _ = setup(name, ReactionSettings(K_R_torque=50.0, K_R_admittance=5.0))
+    reaction, q, _ = setup(name, ReactionSettings(reflex_gain=50.0, admittance_gain=5.0))
     for k in range(200):
         q_k, qd_k = q + rng.normal(0, 0.5, 2), rng.normal(0, 3.0, 2)
         tau, _ = reaction.torque(1.0 + 1e-3 * (k + 1), q_k, qd_k, rng.normal(0, 5.0, 2))
@@ -152,4 +152,4 @@ def test_collision_behaviour_levels_per_phase_and_contact_versus_collision() -> 
     assert rec.collision and rec.link == 2
     mon.recover(0.8, "operator")
     assert not mon.collision
-    ThresholdDetector(0.1, 2)  # the other detectors have no collision_level: factor · θ
+    ConstantLevels(0.1, 2)  # the other detectors have no collision_level: factor · θ

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensorless.core.thresholds import StateThresholds, TwoLevelDetector, fit_envelope, running_max
+from sensorless.core.thresholds import StateLevels, StateThresholds, fit_envelope, running_max
 
 
 def test_running_max_is_the_windowed_max() -> None:
@@ -54,14 +54,14 @@ def test_per_sample_detector_matches_batch_levels(load: bool) -> None:
     qdd[1:] = np.diff(qd, axis=0) / np.diff(t)[:, None]
     g = np.array([model.g(qk) for qk in q])
     levels = th.levels(qd, qdd, g)
-    det = TwoLevelDetector(th, model)
+    det = StateLevels(th, model)
     for k in range(100):
         np.testing.assert_allclose(det.level(t[k], qd[k], q[k]), levels[k], rtol=1e-12)
     det.reset()  # forgets the hold and the previous sample: the first level again
     np.testing.assert_allclose(det.level(t[0], qd[0], q[0]), levels[0], rtol=1e-12)
     if load:
         with pytest.raises(ValueError, match="need the model"):
-            TwoLevelDetector(th)
+            StateLevels(th)
         with pytest.raises(ValueError, match="need load"):
             th.levels(qd, qdd)
 

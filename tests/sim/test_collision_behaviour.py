@@ -24,7 +24,7 @@ def with_detection(**keys) -> dict:
 
 def test_upper_levels_latch_and_the_lower_ones_only_flag_contact() -> None:
     low = scenario_from_dict(with_detection(upper_thresholds=[5.0] * 7), ROOT)
-    assert isinstance(build_monitor(low, build_model(low)).detector, CollisionBehavior)
+    assert isinstance(build_monitor(low, build_model(low)).levels, CollisionBehavior)
     high = scenario_from_dict(with_detection(upper_thresholds=[1e4] * 7), ROOT)
     hit, missed = run(low).log, run(high).log
     over_lower = np.any(np.abs(hit.r) > hit.level, axis=1)

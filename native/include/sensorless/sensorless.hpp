@@ -141,7 +141,7 @@ class MomentumObserver {
   bool started_ = false;
 };
 
-/// State-dependent two-level collision thresholds (Python `TwoLevelDetector`): each sample,
+/// State-dependent two-level collision thresholds (Python `StateLevels`): each sample,
 /// the lower (contact) level of joint i is
 ///
 ///   θ_i = m a_i + m b_i H‖q̇‖ + m c_i H‖q̈‖ + β F_c,i H(exp(−(q̇_i / v_band)²)) + m d_i H|g_i(q)|
@@ -157,10 +157,10 @@ struct StateThresholdCoefficients {
   double collision_factor = 2.0;              ///< >= 1
 };
 
-class TwoLevelDetector {
+class StateLevels {
  public:
   /// `model` (for g(q)) is needed with a load term and must then outlive the detector.
-  explicit TwoLevelDetector(const StateThresholdCoefficients& c, Dynamics* model = nullptr);
+  explicit StateLevels(const StateThresholdCoefficients& c, Dynamics* model = nullptr);
   std::size_t n() const { return n_; }
   double collision_factor() const { return c_.collision_factor; }
   /// Forget the peak hold and the previous sample.

@@ -13,11 +13,11 @@ from sensorless.core.control import (
 )
 from sensorless.core.detection import (
     CollisionBehavior,
-    Detector,
-    ThresholdDetector,
+    ConstantLevels,
+    ThresholdLevels,
     isolate_link,
 )
-from sensorless.core.events import CollisionEvent, EventTracker
+from sensorless.core.events import ContactEvent, EventTracker
 from sensorless.core.identification import (
     ContactLocation,
     Link1Contact,
@@ -41,19 +41,19 @@ from sensorless.core.monitor import (
 from sensorless.core.observer import MomentumObserver, ObserverState, observer_step, run_observer
 from sensorless.core.planar2r import Planar2R, Planar2RParams
 from sensorless.core.supervisor import Phase, Supervisor, SupervisorConfig
-from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+from sensorless.core.thresholds import StateLevels, StateThresholds
 from sensorless.core.trajectory import ControlledStop, StraightPath
 
 __all__ = [
     "CollisionBehavior",
-    "CollisionEvent",
     "CollisionMonitor",
     "CollisionRecord",
     "ComputedTorqueController",
+    "ConstantLevels",
+    "ContactEvent",
     "ContactLocation",
     "ControlOutput",
     "ControlledStop",
-    "Detector",
     "EventTracker",
     "HybridForceMotionController",
     "HybridGains",
@@ -69,13 +69,13 @@ __all__ = [
     "Planar2RParams",
     "PointForce",
     "RobotModel",
+    "StateLevels",
     "StateThresholds",
     "StraightPath",
     "Supervisor",
     "SupervisorConfig",
     "TaskController",
-    "ThresholdDetector",
-    "TwoLevelDetector",
+    "ThresholdLevels",
     "identify_link1",
     "identify_link2_end_effector",
     "identify_link2_tangential",

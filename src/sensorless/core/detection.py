@@ -1,12 +1,12 @@
 """Collision thresholds per sample and isolation of the collided link (eq. 8).
 
-A detector here is a *threshold model*: each sample it gives the lower (contact) level
-``θ`` (n,) [N·m]; the upper (collision) level is ``collision_factor · θ``, or, for a
-detector with a ``collision_level(θ)`` method, what that returns.
+A threshold model here gives *levels*, not detections: each sample the lower (contact)
+level ``θ`` (n,) [N·m]; the upper (collision) level is ``collision_factor · θ``, or, for
+levels with a ``collision_level(θ)`` method, what that returns.
 :class:`~sensorless.core.monitor.CollisionMonitor` compares the residual with both, arms,
-latches and isolates. Three models share the :class:`Detector` protocol: constant per-joint
-thresholds (:class:`ThresholdDetector`, the paper's), the state-dependent two-level
-thresholds of real arms (:class:`~sensorless.core.thresholds.TwoLevelDetector`) and
+latches and isolates. Three models share the :class:`ThresholdLevels` protocol: constant
+per-joint thresholds (:class:`ConstantLevels`, the paper's), the state-dependent two-level
+thresholds of real arms (:class:`~sensorless.core.thresholds.StateLevels`) and
 libfranka's lower/upper thresholds per phase (:class:`CollisionBehavior`).
 """
 
@@ -22,7 +22,7 @@ from sensorless.core.faults import SensorFault, sample_fault
 from sensorless.core.model import FloatArray, as_shaped, check_positive_vector
 
 
-class Detector(Protocol):
+class ThresholdLevels(Protocol):
     """Threshold model: ``n`` joints, ``collision_factor`` (upper / lower level, >= 1)."""
 
     @property
@@ -77,7 +77,7 @@ def isolate_link(r: FloatArray, thresholds: FloatArray) -> int:
     return int(over[-1]) + 1 if over.size else 0
 
 
-class ThresholdDetector:
+class ConstantLevels:
     """Constant per-joint thresholds (the paper's: 0.02 N·m on every residual).
 
     Parameters
@@ -116,7 +116,7 @@ class ThresholdDetector:
 
     def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """The constant lower level ``(n,)`` [N·m] (read-only); a sensor fault raises
-        :class:`~sensorless.core.faults.SensorFault` (see :class:`Detector`)."""
+        :class:`~sensorless.core.faults.SensorFault` (see :class:`ThresholdLevels`)."""
         fault = sample_fault(t, None, self._zero, as_shaped("qd", qd, self._n), self._zero, None)
         if fault is not None:
             raise SensorFault(fault)
@@ -137,7 +137,7 @@ class CollisionBehavior:
     The acceleration phase is where the arm accelerates: ``‖q̈‖ > acceleration_threshold``
     [rad/s²], ``q̈`` the backward difference of the measured ``q̇`` over the actual step (the
     model errors, and with them the residual in free motion, grow with the acceleration).
-    libfranka takes the phase from the commanded motion; a detector sees only the measured
+    libfranka takes the phase from the commanded motion; the levels see only the measured
     one, in which an impact's own deceleration would switch to the (higher) acceleration
     levels and judge the collision by them. So the phase of a sample is the one measured
     ``phase_delay`` samples earlier: a collision is judged by the phase the arm was in

@@ -21,7 +21,7 @@ MERGE_GAP = 0.1  # s: contacts closer than this are one event (a push that flick
 
 
 @dataclass(frozen=True)
-class CollisionEvent:
+class ContactEvent:
     """One event (module docstring). ``peak_residual`` (n,) [N·m]; ``link`` 1-based."""
 
     start_s: float
@@ -42,7 +42,7 @@ class CollisionEvent:
 
 
 class EventTracker:
-    """Online :class:`CollisionEvent` finder: ``update`` per sample returns the event that
+    """Online :class:`ContactEvent` finder: ``update`` per sample returns the event that
     closed at this sample (its last flagged sample is more than ``merge_gap`` ago) or None;
     :meth:`flush` closes the open one at the end of a log.
 
@@ -67,10 +67,10 @@ class EventTracker:
     def _signed_max(acc: FloatArray, r: FloatArray) -> None:
         np.copyto(acc, r, where=np.abs(r) > np.abs(acc))
 
-    def _close(self) -> CollisionEvent:
+    def _close(self) -> ContactEvent:
         self._open = False
         over = np.flatnonzero(self._joints)
-        return CollisionEvent(
+        return ContactEvent(
             start_s=self._start,
             end_s=self._last,
             peak_residual=tuple(float(v) for v in self._peak),
@@ -85,7 +85,7 @@ class EventTracker:
         contact: np.ndarray,
         flagged: bool,
         over_collision: bool,
-    ) -> CollisionEvent | None:
+    ) -> ContactEvent | None:
         """Sample at ``t`` [s]: residual ``r`` (n,) [N·m], ``contact`` (n,) bool (over the
         contact level), ``flagged`` = ``contact.any()``, ``over_collision`` (some joint over
         the collision level now)."""
@@ -112,6 +112,6 @@ class EventTracker:
             self._pending_collision |= over_collision
         return closed
 
-    def flush(self) -> CollisionEvent | None:
+    def flush(self) -> ContactEvent | None:
         """Close the open event, if any (end of a log)."""
         return self._close() if self._open else None

@@ -29,8 +29,8 @@ from sensorless.core.control import (
     HybridForceMotionController,
     HybridTask,
 )
-from sensorless.core.detection import Detector
-from sensorless.core.events import MERGE_GAP, CollisionEvent, EventTracker
+from sensorless.core.detection import ThresholdLevels
+from sensorless.core.events import MERGE_GAP, ContactEvent, EventTracker
 from sensorless.core.faults import FaultCheck, FaultRecord, SensorLimits
 from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray, RobotModel, as_shaped, check_scalar, check_time
@@ -205,7 +205,7 @@ class MonitorRecord:
     link : int — eq. (8) link of the latched collision (last joint over its contact level
         at some sample since the latch), 0 when none is latched
     phase : Phase — supervisor phase used for this sample's control
-    event : CollisionEvent or None — the contact event that closed at this sample
+    event : ContactEvent or None — the contact event that closed at this sample
     control : ControlOutput or None — when the monitor drives a controller
     fault : str or None — this sample is a sensor fault (what is wrong). Then nothing is
         estimated from it: ``r`` and ``level`` are nan, ``contact`` is all False *and*
@@ -220,7 +220,7 @@ class MonitorRecord:
     collision: bool
     link: int
     phase: Phase
-    event: CollisionEvent | None
+    event: ContactEvent | None
     control: ControlOutput | None
     fault: str | None = None
 
@@ -237,13 +237,14 @@ class MonitorRecord:
 
 
 class CollisionMonitor:
-    """Observer → residual filter → detector → supervisor → controller, one call per sample.
+    """Observer → residual filter → levels → supervisor → controller, one call per sample.
 
     Parameters
     ----------
     model : RobotModel
     K : float or (n,) — observer gains [1/s], eq. (5)
-    detector : Detector — threshold model (constant, or state-dependent two-level)
+    levels : ThresholdLevels — the contact level per sample (constant, or state-dependent
+        two-level)
     period : float — nominal sample period [s] (residual filter, quasi-static window)
     residual_filter : float — first-order low-pass [s] on the residual before detection and
         control (0 = none)
@@ -260,7 +261,7 @@ class CollisionMonitor:
         session of any length runs in bounded memory); :attr:`counts` has every one counted
 
     A sample that is a sensor fault (:mod:`sensorless.core.faults`) is not integrated: the
-    observer, detector and supervisor skip it, the collision latches (a reaction such as a
+    observer, levels and supervisor skip it, the collision latches (a reaction such as a
     controlled stop applies) and the fault is kept in :attr:`faults`. Wrong shapes or types
     of the arguments are programming errors: ``ValueError``.
     """
@@ -269,7 +270,7 @@ class CollisionMonitor:
         self,
         model: RobotModel,
         K: float | FloatArray,
-        detector: Detector,
+        levels: ThresholdLevels,
         period: float,
         residual_filter: float = 0.0,
         arming_delay: float = 0.0,
@@ -285,8 +286,8 @@ class CollisionMonitor:
         if limits is not None and limits.n != n:
             raise ValueError(f"limits have {limits.n} joints, the model {n}")
         period = check_scalar("period", period, "s")
-        if detector.n != n:
-            raise ValueError(f"detector has {detector.n} joints, the model {n}")
+        if levels.n != n:
+            raise ValueError(f"levels has {levels.n} joints, the model {n}")
         for name, part in (("supervisor", supervisor), ("controller", controller)):
             if part is None:
                 continue
@@ -300,8 +301,8 @@ class CollisionMonitor:
         self.model = model
         self.n = n
         self.observer = MomentumObserver(model, K)
-        self.detector = detector
-        self._collision_level = getattr(detector, "collision_level", None)
+        self.levels = levels
+        self._collision_level = getattr(levels, "collision_level", None)
         self.period = period
         self.arming_delay = check_scalar("arming_delay", arming_delay, "s", allow_zero=True)
         self._residual_lp = LowPass(
@@ -310,7 +311,7 @@ class CollisionMonitor:
         self.supervisor = supervisor
         self.controller = controller
         self.tracker = EventTracker(n, check_scalar("merge_gap", merge_gap, "s", allow_zero=True))
-        self._events: deque[CollisionEvent] = deque(maxlen=history)
+        self._events: deque[ContactEvent] = deque(maxlen=history)
         self._collisions: deque[CollisionRecord] = deque(maxlen=history)
         self.limits = limits
         self._check = FaultCheck(n, limits)
@@ -328,14 +329,14 @@ class CollisionMonitor:
         self._upper = np.zeros(n)
         self._over = np.zeros(n, dtype=bool)
         self._reaction_pending = False  # a fault latched before any valid sample
-        claim = getattr(detector, "claim", None)  # only now: every argument is valid
-        if claim is not None:  # a stateful detector serves one monitor
+        claim = getattr(levels, "claim", None)  # only now: every argument is valid
+        if claim is not None:  # stateful levels serve one monitor
             claim(self)
-        detector.reset()  # a detector from an earlier session must not hold its peaks
+        levels.reset()  # levels from an earlier session must not hold their peaks
 
     # ---------------------------------------------------------------- history
     @property
-    def events(self) -> tuple[CollisionEvent, ...]:
+    def events(self) -> tuple[ContactEvent, ...]:
         """The contact events closed so far (the last ``history``), in order."""
         return tuple(self._events)
 
@@ -403,7 +404,7 @@ class CollisionMonitor:
         self._t_last = float(t)
         self._start_pending_reaction(t)
         r = self._residual(t, q, qd, tau_applied)  # eq. (5), filtered: a new array
-        level = self.detector.step(t, qd, q)
+        level = self.levels.step(t, qd, q)
         contact = self._flag(t, r, level)  # over the contact level; self._over: collision
         any_contact, any_over = bool(np.count_nonzero(contact)), bool(np.count_nonzero(self._over))
         self._latch(t, any_over)
@@ -443,10 +444,10 @@ class CollisionMonitor:
         contact = abs_r > level
         if self._collision_level is not None:  # its own upper level (CollisionBehavior)
             np.greater(abs_r, self._collision_level(level), out=self._over)
-        elif self.detector.collision_factor == 1.0:
+        elif self.levels.collision_factor == 1.0:
             self._over[:] = contact
         else:
-            np.multiply(level, self.detector.collision_factor, out=self._upper)
+            np.multiply(level, self.levels.collision_factor, out=self._upper)
             np.greater(abs_r, self._upper, out=self._over)
         return contact
 
@@ -470,7 +471,7 @@ class CollisionMonitor:
 
     def _close_event(
         self, t: float, r: FloatArray, contact: np.ndarray, any_contact: bool, any_over: bool
-    ) -> CollisionEvent | None:
+    ) -> ContactEvent | None:
         event = self.tracker.update(t, r, contact, any_contact, any_over)
         if event is not None:
             self._events.append(event)
@@ -513,7 +514,7 @@ class CollisionMonitor:
             message,
         )
 
-    def finish(self) -> CollisionEvent | None:
+    def finish(self) -> ContactEvent | None:
         """End of a log or session: close the open contact event (also kept in :attr:`events`)."""
         event = self.tracker.flush()
         if event is not None:

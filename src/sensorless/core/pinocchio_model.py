@@ -172,7 +172,7 @@ class PinocchioModel:
 
     A model does not change after construction: :meth:`with_friction`,
     :meth:`with_link_inertias` and :meth:`with_payload` return new ones. So the native
-    dynamics it hands out (:meth:`native`) stay its own, and an observer or detector built on
+    dynamics it hands out (:meth:`native`) stay its own, and an observer or levels built on
     it never has to follow it.
     """
 

@@ -306,17 +306,18 @@ class PathReversal(Reaction):
 
 @dataclass(frozen=True)
 class ReactionSettings:
-    """Parameters of the strategies: ``stop_time`` [s] (categories 1, 2, reversal),
-    ``K_R_torque`` [-] (torque reflex), ``K_R_admittance`` [rad/(N·m·s)] and
-    ``max_speed`` [rad/s] (admittance), ``reverse_time`` [s] (reversal), ``damping``
+    """Parameters of the strategies, named as a scenario's ``[free_motion]`` names them:
+    ``stop_time`` [s] (categories 1, 2, reversal), ``reflex_gain`` ``K_R`` [-] (torque
+    reflex), ``admittance_gain`` ``K_R`` [rad/(N·m·s)] and ``retract_speed`` [rad/s], the
+    bound of ``q̇_d`` (admittance), ``reverse_time`` [s] (reversal), ``reflex_damping``
     ``K_v`` [1/s] (floating and torque reflex; 0: the published laws)."""
 
     stop_time: float = 0.1
-    K_R_torque: float = 1.0
-    K_R_admittance: float = 0.05
-    max_speed: float = 1.0
+    reflex_gain: float = 1.0
+    admittance_gain: float = 0.05
+    retract_speed: float = 1.0
     reverse_time: float = 0.3
-    damping: float = 5.0
+    reflex_damping: float = 5.0
 
 
 def make_reaction(
@@ -337,11 +338,11 @@ def make_reaction(
         stop.name = name
         return stop
     if name == "floating":
-        return Floating(model, ct, limits, s.damping)
+        return Floating(model, ct, limits, s.reflex_damping)
     if name == "torque_reflex":
-        return TorqueReflex(model, ct, limits, s.K_R_torque, s.damping)
+        return TorqueReflex(model, ct, limits, s.reflex_gain, s.reflex_damping)
     if name == "admittance":
-        return AdmittanceReflex(model, ct, limits, s.K_R_admittance, s.max_speed)
+        return AdmittanceReflex(model, ct, limits, s.admittance_gain, s.retract_speed)
     if name == "reversal":
         return PathReversal(model, ct, limits, s.stop_time, s.reverse_time)
     raise ValueError(f"reaction must be one of {REACTIONS}, got {name!r}")

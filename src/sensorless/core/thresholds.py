@@ -222,7 +222,7 @@ def _candidates(x: FloatArray, y: FloatArray, cells: int = 64) -> np.ndarray:
     return np.union1d(order[first], [int(np.argmax(y))])
 
 
-class TwoLevelDetector:
+class StateLevels:
     """The state-dependent thresholds one sample at a time, for a live robot.
 
     ``level(t, qd, q)`` takes the time [s], measured velocity ``qd`` (n,) [rad/s] and position
@@ -263,7 +263,7 @@ class TwoLevelDetector:
         return state
 
     def _native_twin(self, model: RobotModel | None) -> Any:
-        """The native core's detector with these coefficients (``None`` without it, or when
+        """The native core's levels with these coefficients (``None`` without it, or when
         the load term's model has no native dynamics): same levels, to rounding."""
         ext = native.module()
         dyn = native_dynamics(model) if model is not None else None
@@ -272,7 +272,7 @@ class TwoLevelDetector:
             return None
         th = self.thresholds
         c = np.ascontiguousarray
-        return ext.TwoLevelDetector(
+        return ext.StateLevels(
             c(self._ma), c(self._mb), c(self._mc), c(self._band), c(self._md), float(th.v_band),
             th.hold_samples, model is not None, float(th.collision_factor), dyn,
         )  # fmt: skip
@@ -306,7 +306,7 @@ class TwoLevelDetector:
         current = self._owner() if self._owner is not None else None
         if current is not None and current is not owner:
             raise ValueError(
-                "this TwoLevelDetector serves another CollisionMonitor (its peak hold is that"
+                "this StateLevels serves another CollisionMonitor (its peak hold is that"
                 " arm's state): give each monitor its own"
             )
         self._owner = weakref.ref(owner)
@@ -314,14 +314,14 @@ class TwoLevelDetector:
     def level(self, t: float, qd: FloatArray, q: FloatArray | None = None) -> FloatArray:
         """Lower (contact) level ``(n,)`` [N·m] (class docstring). A time stamp that is not
         finite or does not increase, or a non-finite velocity or position, raises
-        :class:`~sensorless.core.faults.SensorFault` and leaves the detector as it was (a
+        :class:`~sensorless.core.faults.SensorFault` and leaves the levels as they were (a
         nan in the peak hold would blind it for ``hold_samples``); wrong shapes raise
         ``ValueError``."""
         th = self.thresholds
         qd = as_shaped("qd", qd, th.n)
         if self.model is not None:
             if q is None:
-                raise ValueError("this detector has a load term: give q")
+                raise ValueError("these levels have a load term: give q")
             q = as_shaped("q", q, th.n)
         fault = sample_fault(
             t, self._t_prev(), self._zero if q is None else q, qd, self._zero, None,
@@ -355,7 +355,7 @@ class TwoLevelDetector:
         np.exp(w, out=w)
         if self.model is not None:
             if q is None:
-                raise ValueError("this detector has a load term: give q")
+                raise ValueError("these levels have a load term: give q")
             np.abs(self.model.g(q), out=f[n + 2 :])
         self._prev = (t, qd.copy())
         held = self._hold.update(f)

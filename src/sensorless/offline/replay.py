@@ -21,7 +21,7 @@ import numpy as np
 
 from sensorless.core.monitor import CollisionMonitor
 from sensorless.core.pinocchio_model import PinocchioModel
-from sensorless.core.thresholds import StateThresholds, TwoLevelDetector
+from sensorless.core.thresholds import StateLevels, StateThresholds
 from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import check_log, sensor_limits, time_gap
 from sensorless.offline.thresholds_file import ThresholdsFile, check_gains
@@ -53,7 +53,7 @@ def monitor_for(
     return CollisionMonitor(
         model,
         K,
-        TwoLevelDetector(th, model),
+        StateLevels(th, model),
         period,
         limits=sensor_limits(model),
     )

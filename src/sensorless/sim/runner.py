@@ -17,8 +17,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from sensorless.core.control import ComputedTorqueController
-from sensorless.core.detection import ThresholdDetector
-from sensorless.core.events import CollisionEvent
+from sensorless.core.detection import ConstantLevels
+from sensorless.core.events import ContactEvent
 from sensorless.core.filters import LowPass
 from sensorless.core.model import FloatArray, RobotModel
 from sensorless.core.monitor import CollisionMonitor, CollisionRecord, MonitorRecord, TaskController
@@ -134,7 +134,7 @@ def build_monitor(scenario: Scenario, model: RobotModel) -> CollisionMonitor:
     return CollisionMonitor(
         model,
         np.array(scenario.observer.K),
-        det.behaviour(n) or ThresholdDetector(np.array(det.thresholds), n, det.collision_factor),
+        det.behaviour(n) or ConstantLevels(np.array(det.thresholds), n, det.collision_factor),
         Ts,
         residual_filter=scenario.observer.residual_filter,
         arming_delay=det.arming_delay,
@@ -280,7 +280,7 @@ class RunResult:
 
     log: RunLog
     collisions: tuple[CollisionRecord, ...]
-    events: tuple[CollisionEvent, ...]
+    events: tuple[ContactEvent, ...]
     seed: int
     wall_time: float
 

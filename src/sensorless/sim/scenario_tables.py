@@ -4,7 +4,7 @@ frozen dataclass on its own; an error names the key as ``table.key``."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -315,10 +315,7 @@ class FreeMotionConfig:
 
     def reaction_settings(self) -> ReactionSettings:
         """The reaction strategies' parameters."""
-        return ReactionSettings(
-            self.stop_time, self.reflex_gain, self.admittance_gain, self.retract_speed,
-            self.reverse_time, self.reflex_damping,
-        )  # fmt: skip
+        return ReactionSettings(**{f.name: getattr(self, f.name) for f in fields(ReactionSettings)})
 
 
 @dataclass(frozen=True)
