@@ -33,6 +33,7 @@ import numpy as np
 from sensorless.config import ConfigError
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.sim.hits import plan_hit
+from sensorless.sim.obstacles import SphereObstacle
 from sensorless.sim.runner import run
 from sensorless.sim.scenario import HitConfig, Scenario, scenario_from_dict
 
@@ -323,7 +324,9 @@ def place_hit(
         placed = Placement(joint, plan.center, plan.speed, t_hit, math.nan)
         if not check:
             return placed
-        sphere = dataclasses.replace(free.obstacles[0], center=plan.center)
+        obstacle = free.obstacles[0]
+        assert isinstance(obstacle, SphereObstacle)  # plan_hit checked it
+        sphere = dataclasses.replace(obstacle, center=plan.center)
         onset = _first_contact(dataclasses.replace(free, obstacles=(sphere,)), joint, t_hit)
         if onset is not None:  # else another link, or nothing, touches first
             return dataclasses.replace(placed, onset=onset)

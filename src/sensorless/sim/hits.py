@@ -153,7 +153,9 @@ def apply_hit(scenario: Scenario, plan: HitPlan) -> Scenario:
     hit, motion, sim = scenario.hit, scenario.motion, scenario.simulation
     assert hit is not None
     obstacles = list(scenario.obstacles)
-    obstacles[hit.obstacle] = dataclasses.replace(obstacles[hit.obstacle], center=plan.center)
+    sphere = obstacles[hit.obstacle]
+    assert isinstance(sphere, SphereObstacle)  # checked by Scenario
+    obstacles[hit.obstacle] = dataclasses.replace(sphere, center=plan.center)
     if hit.after > 0:
         Ts = sim.control_period
         duration = math.ceil((motion.t_start + hit.time * plan.move_time + hit.after) / Ts) * Ts
