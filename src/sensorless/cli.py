@@ -126,7 +126,7 @@ def _print_warnings(summary: dict) -> None:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from sensorless.files import check_output_folder
-    from sensorless.offline.analysis import roc
+    from sensorless.offline.analysis import margin_sweep
     from sensorless.offline.calibration import CalibrationSettings, calibrate, calibration_notes
     from sensorless.offline.robot import load_robot
     from sensorless.offline.signals import signals
@@ -179,7 +179,7 @@ def _calibrate(args: argparse.Namespace) -> int:
     th = calibrate(cfg, model, runs, settings)
     for note in calibration_notes(runs):
         print(f"sensorless: warning: calibration: {note}", file=sys.stderr)
-    rows = roc(th, runs, holdout, contact, labels=labels) if args.report else []
+    rows = margin_sweep(th, runs, holdout, contact, labels=labels) if args.report else []
     names = ", ".join(Path(p).name for p in args.logs)
     # every result is computed: now write — the thresholds to a temporary sibling, the report
     # folder swapped in, then the thresholds renamed in place (a failure leaves both as they were)
@@ -221,7 +221,7 @@ def _write_report(
 ) -> None:
     """``calibrate --report``: the ROC figure and its summary, as one folder."""
     from sensorless.files import staged_folder, write_summary
-    from sensorless.offline.figures import roc_figure
+    from sensorless.offline.analysis_figures import roc_figure
 
     with staged_folder(args.report, REPORT_OUTPUTS, (*inputs, out), "--report") as stage:
         roc_figure(rows, stage)
@@ -240,8 +240,8 @@ def _write_report(
 def _analyze(args: argparse.Namespace) -> int:
     from sensorless.files import staged_folder, write_columns_csv, write_summary
     from sensorless.offline.analysis import find_events, summarize_log
+    from sensorless.offline.analysis_figures import analysis_figures
     from sensorless.offline.calibration import coverage_warning
-    from sensorless.offline.figures import analysis_figures
     from sensorless.offline.labels import score
     from sensorless.offline.robot import load_robot
     from sensorless.offline.signals import signals

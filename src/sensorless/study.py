@@ -16,7 +16,7 @@ A study file (TOML)::
     "obstacles.0.stiffness" = { dist = "loguniform", low = 1e3, high = 1e5 }
     "sensors.seed" = { dist = "integers", low = 0, high = 1000 }
 
-    [analysis]          # optional: how the report groups (sensorless.report.study)
+    [analysis]          # optional: how the report groups (sensorless.report.study_tables)
     roc_by = ["observer.K"]          # one ROC curve per value of these varied keys
     false_alarm_by = ["plant.payload.mass"]   # false-alarm rate against these
     speed_bins = [0.0, 0.3, 0.6, 1.0]         # m/s, approach-speed bins
@@ -62,7 +62,7 @@ import numpy as np
 
 from sensorless import __version__
 from sensorless.config import ConfigError, read_toml
-from sensorless.report.study import AnalysisConfig, analysis_config
+from sensorless.report.study_tables import AnalysisConfig, analysis_config
 
 NEEDS = {
     "uniform": ("low", "high"),
@@ -584,7 +584,7 @@ def failures(out: Path) -> tuple[int, int, dict[str, list[tuple[int, str]]]]:
 
 def report(study: Study, out: Path) -> Path:
     """``out/report.html`` (with its figures and ``report.json``) from ``out/results.parquet``
-    (:mod:`sensorless.report.study`); its path."""
+    (:mod:`sensorless.report.study_tables`); its path."""
     from sensorless.report.study_page import report_study
 
     varied = [*study.grid, *study.random]

@@ -42,7 +42,7 @@ class Block:
             raise ImportError('blocked: ' + name)
         return None
 sys.meta_path.insert(0, Block())
-import sensorless.offline.analysis, sensorless.offline.figures
+import sensorless.offline.analysis, sensorless.offline.analysis_figures
 import sensorless.core.thresholds, sensorless.core.batch
 print('ok')
 """
@@ -73,7 +73,7 @@ def test_core_tests_import_no_simulator() -> None:
 
 MATPLOTLIB_UNTOUCHED = """
 import sys
-import sensorless.report.figures, sensorless.offline.figures, sensorless.cli
+import sensorless.report.figures, sensorless.offline.analysis_figures, sensorless.cli
 assert "matplotlib.pyplot" not in sys.modules, "pyplot imported"
 print("ok")
 """

@@ -388,7 +388,7 @@ def test_a_fault_before_the_first_valid_sample_delays_the_start() -> None:
 
 def test_bad_construction_raises() -> None:
     model = Planar2R()
-    with pytest.raises(ValueError, match="detector has 3 joints, the model 2"):
+    with pytest.raises(ValueError, match="the levels are for 3 joints, the model has 2"):
         CollisionMonitor(model, K, ConstantLevels(0.1, 3), DT)
     path = StraightPath(np.zeros(2), np.array([1.0, 0.0]))
     ct = ComputedTorqueController(model, 9.0, 6.0, path.q_goal)

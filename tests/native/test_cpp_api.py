@@ -56,9 +56,9 @@ def write_log(path: Path, t, q, qd, tau) -> None:
 
 
 def test_example_loop_gives_the_python_residual(example: Path, tmp_path: Path, monkeypatch):
-    arm = PinocchioModel(example_robot_data_urdf("panda_description/urdf/panda.urdf"), FINGERS)
+    urdf = example_robot_data_urdf("panda_description/urdf/panda.urdf")
+    arm = PinocchioModel(urdf, FINGERS, armature=np.full(7, 0.05))  # in the serialized model
     arm = arm.with_payload("panda_link7", 0.8, [0.0, 0.02, 0.12])
-    arm.model.armature = np.full(7, 0.05)  # before native(): carried by the serialized model
     model_file = tmp_path / "panda.txt"
     model_file.write_text(arm.model.saveToString())
     rng = np.random.default_rng(4)

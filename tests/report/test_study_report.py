@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from sensorless.report.sensitivity import first_crossing, staircase
-from sensorless.report.study import AnalysisConfig, analyze, direction_label, roc, status
 from sensorless.report.study_page import write_report
+from sensorless.report.study_tables import AnalysisConfig, analyze, direction_label, roc, status
 from sensorless.study import execute, load_study
 
 ROOT = Path(__file__).resolve().parents[2]

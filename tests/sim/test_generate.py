@@ -22,7 +22,8 @@ def test_a_generated_hit_is_the_placer_s_and_mujoco_touches_the_link_first(tmp_p
     gen = new_scenario("example-robot-data:panda_description/urdf/panda_collision.urdf",
                        tmp_path, speed=0.4)  # fmt: skip
     p = gen.placement
-    assert p.speed == pytest.approx(0.4, rel=1e-9)  # on the plan, the asked speed exactly
+    # on the plan the asked speed, to the 4 decimals of the move time the file writes
+    assert p.speed == pytest.approx(0.4, rel=1e-4)
     doc = tomllib.loads(gen.text)
     sc = scenario_from_dict(doc, tmp_path)
     fraction = (p.t_hit - sc.motion.t_start) / sc.motion.move_time

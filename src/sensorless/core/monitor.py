@@ -287,7 +287,7 @@ class CollisionMonitor:
             raise ValueError(f"limits have {limits.n} joints, the model {n}")
         period = check_scalar("period", period, "s")
         if levels.n != n:
-            raise ValueError(f"levels has {levels.n} joints, the model {n}")
+            raise ValueError(f"the levels are for {levels.n} joints, the model has {n}")
         for name, part in (("supervisor", supervisor), ("controller", controller)):
             if part is None:
                 continue

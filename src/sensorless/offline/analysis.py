@@ -132,7 +132,7 @@ def summarize_log(
 MARGINS = (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)
 
 
-def roc(
+def margin_sweep(
     th: StateThresholds,
     calibration: list[Signals],
     holdout: list[Signals],

@@ -1,6 +1,6 @@
 """A study's report page: the figures of its tables and curves, and ``report.html`` (one
 self-contained page, figures inlined) with ``report.json`` and ``figures/`` beside it, from
-the tables :func:`sensorless.report.study.analyze` computes."""
+the tables :func:`sensorless.report.study_tables.analyze` computes."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sensorless.report.study import DIRECTIONS, AnalysisConfig, Report, Table, analyze, knee
+from sensorless.report.study_tables import DIRECTIONS, AnalysisConfig, Report, Table, analyze, knee
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
