@@ -71,20 +71,39 @@ def _convert(path: str, value: Any, hint: Any, allow_inf: bool = False) -> Any:
     raise TypeError(f"unsupported field type {hint!r} for {path}")  # programming error
 
 
+FLAT = {"flat": True}  # dataclass field metadata: a nested dataclass whose keys are the table's
+
+
+def _keys(cls: type) -> dict[str, dataclasses.Field[Any]]:
+    """The keys a table of ``cls`` holds: its fields, a :data:`FLAT` one's keys in its place."""
+    out: dict[str, dataclasses.Field[Any]] = {}
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if not f.init or f.metadata.get("not_a_key"):
+            continue
+        out.update(_keys(hints[f.name]) if f.metadata.get("flat") else {f.name: f})
+    return out
+
+
 def build_table(cls: type, table: Any, path: str) -> Any:
-    """Validate one TOML table into dataclass ``cls``; errors name ``path.key``."""
+    """Validate one TOML table into dataclass ``cls``; errors name ``path.key``. A field with
+    :data:`FLAT` metadata is a dataclass built from keys of the same table (one schema, kept
+    where its law is)."""
     if not isinstance(table, dict):
         raise ConfigError(f"{path} must be a table, got {table!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {
-        f.name: f for f in dataclasses.fields(cls) if f.init and not f.metadata.get("not_a_key")
-    }
-    unknown = sorted(set(table) - set(fields))
+    unknown = sorted(set(table) - set(_keys(cls)))
     if unknown:
-        raise ConfigError(f"unknown key {path}.{unknown[0]} (allowed: {', '.join(fields)})")
+        raise ConfigError(f"unknown key {path}.{unknown[0]} (allowed: {', '.join(_keys(cls))})")
+    hints = typing.get_type_hints(cls)
     kwargs = {}
-    for name, f in fields.items():
-        if name in table:
+    for f in dataclasses.fields(cls):
+        name = f.name
+        if not f.init or f.metadata.get("not_a_key"):
+            continue
+        if f.metadata.get("flat"):
+            own = _keys(hints[name])
+            kwargs[name] = build_table(hints[name], {k: table[k] for k in own if k in table}, path)
+        elif name in table:
             kwargs[name] = _convert(
                 f"{path}.{name}", table[name], hints[name], bool(f.metadata.get("allow_inf"))
             )

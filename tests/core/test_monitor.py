@@ -392,7 +392,7 @@ def test_bad_construction_raises() -> None:
         CollisionMonitor(model, K, ConstantLevels(0.1, 3), DT)
     path = StraightPath(np.zeros(2), np.array([1.0, 0.0]))
     ct = ComputedTorqueController(model, 9.0, 6.0, path.q_goal)
-    task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, 0.005), f_d=0.1)
+    task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, 0.005), f_d=0.1, after="none")
     hybrid = TaskController(model, ct, path, DT, hybrid=task)
     with pytest.raises(ValueError, match="a hybrid task needs a supervisor"):
         CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, controller=hybrid)
@@ -551,7 +551,7 @@ def test_hybrid_waits_for_a_trusted_direction() -> None:
 
     model = Planar2R()
     ct = ComputedTorqueController(model, 9.0, 6.0, Q_STAR)
-    task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, r_min=0.5), f_d=0.1)
+    task = HybridTask(HybridGains(2.0, 1.0, 0.01, 0.1, r_min=0.5), f_d=0.1, after="none")
     ctl = TaskController(model, ct, StraightPath(Q_STAR, Q_STAR), DT, hybrid=task)
     sup = Supervisor(SupervisorConfig(), 2, DT)
     mon = CollisionMonitor(model, K, ConstantLevels(0.1, 2), DT, supervisor=sup, controller=ctl)

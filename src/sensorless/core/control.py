@@ -21,10 +21,11 @@ residual below ``r_min`` (no direction has ever been trusted).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from sensorless.config import FLAT
 from sensorless.core.model import (
     FloatArray,
     RobotModel,
@@ -229,7 +230,8 @@ S_CLOCKS = ("run", "switch")  # what the t of s_d(t) is: see HybridTask
 
 @dataclass(frozen=True)
 class HybridTask:
-    """References of the hybrid task (eq. 17): ``f_d`` [N·m]; ``s_d`` has
+    """References of the hybrid task (eq. 17), a scenario's ``[hybrid]`` table (the
+    :class:`HybridGains` keys in it): ``f_d`` [N·m]; ``s_d`` has
     ``s_amplitude sin(2π s_frequency t)`` [rad/s] in tangent component ``s_component`` and
     0 in the others.
 
@@ -251,14 +253,14 @@ class HybridTask:
     in the paper's soft contact but not with a stiff one and a fast observer, hence this
     filter."""
 
-    gains: HybridGains
+    gains: HybridGains = field(metadata=FLAT)  # a [hybrid] table holds its keys
     f_d: float
+    after: str
     s_amplitude: float = 0.0
     s_frequency: float = 0.0
     s_component: int = 0
     force_filter: float = 0.0
     s_clock: str = "run"
-    after: str = "none"
 
     def __post_init__(self) -> None:
         check_scalar("HybridTask.f_d", self.f_d, "N·m")

@@ -319,6 +319,17 @@ class ReactionSettings:
     reverse_time: float = 0.3
     reflex_damping: float = 5.0
 
+    def __post_init__(self) -> None:
+        for name in (
+            "stop_time",
+            "reflex_gain",
+            "admittance_gain",
+            "retract_speed",
+            "reverse_time",
+        ):
+            check_scalar(f"ReactionSettings.{name}", getattr(self, name))
+        check_scalar("ReactionSettings.reflex_damping", self.reflex_damping, "1/s", True)
+
 
 def make_reaction(
     name: str,

@@ -258,7 +258,7 @@ def run_excursion_bounds(
     ):
         return None
     try:
-        return excursion_bounds(model, obstacles[0], scenario.hybrid.task(), L.q[k_sw], t_sw)
+        return excursion_bounds(model, obstacles[0], scenario.hybrid, L.q[k_sw], t_sw)
     except ValueError:  # e.g. the tip on the circle: another contact curve
         return None
 

@@ -124,11 +124,10 @@ def build_monitor(scenario: Scenario, model: RobotModel) -> CollisionMonitor:
         scenario.motion.move_time,
     )
     ct = ComputedTorqueController(model, np.array(fm.Kp), np.array(fm.Kd), path.q_goal)
-    task = scenario.hybrid.task() if scenario.hybrid is not None else None
     limits = effort_limits(scenario, model)
     controller = TaskController(
-        model, ct, path, Ts, fm.on_collision, fm.stop_time, task,
-        limits=None if np.all(np.isinf(limits)) else limits, settings=fm.reaction_settings(),
+        model, ct, path, Ts, fm.on_collision, fm.reaction.stop_time, scenario.hybrid,
+        limits=None if np.all(np.isinf(limits)) else limits, settings=fm.reaction,
     )  # fmt: skip
     supervisor = Supervisor(scenario.supervisor, n, Ts) if scenario.supervisor is not None else None
     return CollisionMonitor(

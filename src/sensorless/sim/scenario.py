@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from sensorless.config import ConfigError, build_table, read_toml
+from sensorless.core.control import HybridTask
 from sensorless.core.observer import MAX_K_STEP
 from sensorless.core.planar2r import Planar2RParams
 from sensorless.core.robot import (
@@ -56,7 +57,6 @@ from sensorless.sim.scenario_tables import (
     DetectionConfig,
     FreeMotionConfig,
     HitConfig,
-    HybridConfig,
     MotionConfig,
     ObserverConfig,
     ObstacleTable,
@@ -70,7 +70,6 @@ __all__ = [
     "DetectionConfig",
     "FreeMotionConfig",
     "HitConfig",
-    "HybridConfig",
     "MotionConfig",
     "ObserverConfig",
     "PlantConfig",
@@ -105,7 +104,7 @@ class Scenario:
     free_motion: FreeMotionConfig
     obstacles: tuple[Obstacle, ...]
     supervisor: SupervisorConfig | None = None
-    hybrid: HybridConfig | None = None
+    hybrid: HybridTask | None = None
     report: ReportConfig = field(default_factory=ReportConfig)
     hit: HitConfig | None = None
     n: int = field(init=False)
@@ -199,9 +198,9 @@ class Scenario:
             )
         if (self.hybrid is None) != (self.supervisor is None):
             raise ConfigError("[hybrid] and [supervisor] go together: give both or neither")
-        if self.hybrid is not None and self.hybrid.r_min > min(self.detection.thresholds):
+        if self.hybrid is not None and self.hybrid.gains.r_min > min(self.detection.thresholds):
             raise ConfigError(
-                f"hybrid.r_min ({self.hybrid.r_min} N·m) must not exceed the smallest contact"
+                f"hybrid.r_min ({self.hybrid.gains.r_min} N·m) must not exceed the smallest contact"
                 f" threshold ({min(self.detection.thresholds)} N·m): at the switch ‖r‖ may be"
                 " that small, and the law could not trust the contact direction"
             )
@@ -250,7 +249,7 @@ _TABLES: dict[str, type] = {
     "detection": DetectionConfig,
     "free_motion": FreeMotionConfig,
     "supervisor": SupervisorConfig,
-    "hybrid": HybridConfig,
+    "hybrid": HybridTask,
     "report": ReportConfig,
     "hit": HitConfig,
 }

@@ -4,13 +4,12 @@ frozen dataclass on its own; an error names the key as ``table.key``."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from sensorless.config import ALLOW_INF, ConfigError
-from sensorless.core.control import HYBRID_PHASE_AFTER, S_CLOCKS, HybridGains, HybridTask
+from sensorless.config import ALLOW_INF, FLAT, ConfigError
 from sensorless.core.detection import CollisionBehavior
 from sensorless.core.monitor import ON_COLLISION
 from sensorless.core.pinocchio_model import JointFriction
@@ -289,85 +288,21 @@ class FreeMotionConfig:
     ``on_collision``: the reaction to a latched collision (:mod:`sensorless.core.reactions`:
     ``none``, ``stop0``, ``stop1``, ``stop2``, ``floating``, ``torque_reflex``,
     ``admittance``, ``reversal``; a ``[hybrid]`` phase follows ``none`` or ``stop2``, which
-    its ``after`` names), with ``stop_time`` [s] (stops along the path), ``reflex_gain`` [-],
-    ``admittance_gain`` [rad/(N·m·s)], ``retract_speed`` [rad/s], ``reverse_time`` [s],
-    ``reflex_damping`` [1/s] (floating and torque reflex)."""
+    its ``after`` names); the keys of :class:`~sensorless.core.reactions.ReactionSettings`
+    (``stop_time`` [s], ``reflex_gain`` [-], ``admittance_gain`` [rad/(N·m·s)],
+    ``retract_speed`` [rad/s], ``reverse_time`` [s], ``reflex_damping`` [1/s]) in the same
+    table."""
 
     Kp: tuple[float, ...]
     Kd: tuple[float, ...]
     on_collision: str = "none"
-    stop_time: float = 0.1
-    reflex_gain: float = 1.0  # K_R of the torque reflex [-]
-    admittance_gain: float = 0.05  # K_R of the admittance reflex [rad/(N·m·s)]
-    retract_speed: float = 1.0  # bound of the admittance reflex's q̇_d [rad/s]
-    reverse_time: float = 0.3  # path time the reversal retraces [s]
-    reflex_damping: float = 5.0  # K_v of floating and torque reflex [1/s]; 0: none
+    reaction: ReactionSettings = field(default_factory=ReactionSettings, metadata=FLAT)
 
     def __post_init__(self) -> None:
         renamed = RENAMED_REACTIONS.get(self.on_collision)
         if renamed is not None:
             raise ConfigError(f"free_motion.on_collision = {self.on_collision!r} {renamed}")
         _choice("free_motion.on_collision", self.on_collision, ON_COLLISION)
-        _pos("free_motion.stop_time", self.stop_time)
-        for name in ("reflex_gain", "admittance_gain", "retract_speed", "reverse_time"):
-            _pos(f"free_motion.{name}", getattr(self, name))
-        _nonneg("free_motion.reflex_damping", self.reflex_damping)
-
-    def reaction_settings(self) -> ReactionSettings:
-        """The reaction strategies' parameters."""
-        return ReactionSettings(**{f.name: getattr(self, f.name) for f in fields(ReactionSettings)})
-
-
-@dataclass(frozen=True)
-class HybridConfig:
-    """``[hybrid]``: see :class:`~sensorless.core.control.HybridTask` (``f_d`` [N·m], eq. 17
-    gains, direction floor ``r_min`` [N·m], ``s_d`` amplitude [rad/s] and frequency [Hz] in
-    tangent component ``s_component``, ``force_filter`` [s], ``s_clock``: ``"run"`` (the
-    paper's ``s_d(t)`` on the run's clock) or ``"switch"`` (timed from the switch); ``after``:
-    the reaction the hybrid phase follows, ``"none"`` (the paper's) or ``"stop2"``, which
-    ``free_motion.on_collision`` must be)."""
-
-    f_d: float
-    K_Ps: float
-    K_Is: float
-    K_Pf: float
-    K_If: float
-    r_min: float
-    after: str
-    s_amplitude: float = 0.0
-    s_frequency: float = 0.0
-    s_component: int = 0
-    force_filter: float = 0.0
-    s_clock: str = "run"
-
-    def task(self) -> HybridTask:
-        """The core controller's task."""
-        gains = HybridGains(self.K_Ps, self.K_Is, self.K_Pf, self.K_If, self.r_min)
-        return HybridTask(
-            gains, self.f_d, self.s_amplitude, self.s_frequency, self.s_component,
-            self.force_filter, self.s_clock, self.after,
-        )  # fmt: skip
-
-    def __post_init__(self) -> None:
-        for name in ("f_d", "K_Ps", "K_Is", "K_Pf", "K_If", "r_min"):
-            _pos(f"hybrid.{name}", getattr(self, name))
-        for name in ("s_amplitude", "s_frequency", "force_filter"):
-            _nonneg(f"hybrid.{name}", getattr(self, name))
-        if self.after not in HYBRID_PHASE_AFTER:
-            raise ConfigError(
-                f"hybrid.after must be one of {', '.join(map(repr, HYBRID_PHASE_AFTER))}: the"
-                " reaction the hybrid phase follows (free_motion.on_collision), got"
-                f" {self.after!r}"
-            )
-        if self.s_clock not in S_CLOCKS:
-            raise ConfigError(
-                f"hybrid.s_clock must be one of {', '.join(map(repr, S_CLOCKS))},"
-                f" got {self.s_clock!r}"
-            )
-        try:
-            self.task()
-        except ValueError as exc:
-            raise ConfigError(f"[hybrid] {exc}") from exc
 
 
 @dataclass(frozen=True)
