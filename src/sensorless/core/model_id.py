@@ -1,0 +1,215 @@
+"""Dynamic identification of an arm from free-motion samples: physically consistent least
+squares over the joint-torque regressor, with rotor inertias and joint friction.
+
+The model, linear in its parameters (Gautier & Khalil; Pinocchio's
+``computeJointTorqueRegressor``)::
+
+    τ = Y(q, q̇, q̈) π + diag(q̈) a + F_v q̇ + F_c tanh(q̇ / v_s) + τ_0
+
+``π`` (10 n,): each body's standard parameters in Pinocchio's order ``[m, m c_x, m c_y,
+m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` (joint frame, inertia about its origin); ``a``
+(n,): rotor inertias reflected to the joints [kg·m²]; ``F_v``, ``F_c``, ``τ_0`` (n,):
+viscous [N·m·s/rad], Coulomb [N·m] and offset [N·m] friction.
+
+Physical consistency is a parametrization, not a check after the fact: each body's
+pseudo-inertia ``J = [[Σ, h], [hᵀ, m]]`` (``Σ = ½ tr(I) 1 − I``, ``h = m c``) is positive
+definite exactly when some positive mass density has those moments, which implies a positive
+mass and the triangle inequalities of the rotational inertia (Wensing, Kim & Slotine 2017).
+The log-Cholesky factor ``J = U Uᵀ``, ``U = e^α [[e^{d₁}, s₁₂, s₁₃, t₁], [0, e^{d₂}, s₂₃, t₂],
+[0, 0, e^{d₃}, t₃], [0, 0, 0, 1]]`` (Rucker & Wensing 2022) maps all of R¹⁰ onto those
+bodies, so an unconstrained nonlinear least squares (scipy's trust-region reflective, with
+bounds ``a, F_v, F_c >= 0``) never leaves them: no convex solver is needed, and what comes
+out can be written to a robot file as it is. The directions the samples do not excite (a
+rank-deficient regressor: the base parameters are fewer than ``10 n``) are held by a small
+prior towards the starting model's parameters, weighted ``prior`` relative to the data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import least_squares
+
+from sensorless.core.model import FloatArray
+from sensorless.core.pinocchio_model import PinocchioModel
+
+PARAMETER_NAMES = ("m", "m*c_x", "m*c_y", "m*c_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
+EXCITED = 1e-6  # a column direction below this share of the largest singular value is not
+
+
+def pseudo_inertia(pi: FloatArray) -> FloatArray:
+    """The 4×4 pseudo-inertia of one body's standard parameters ``pi`` (10,) (module
+    docstring's order)."""
+    m, mx, my, mz, ixx, ixy, iyy, ixz, iyz, izz = pi
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    J = np.empty((4, 4))
+    J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    J[:3, 3] = J[3, :3] = (mx, my, mz)
+    J[3, 3] = m
+    return J
+
+
+def standard_from_pseudo(J: FloatArray) -> FloatArray:
+    """The standard parameters (10,) of a pseudo-inertia ``J`` (4, 4)."""
+    sigma = J[:3, :3]
+    inertia = np.trace(sigma) * np.eye(3) - sigma
+    return np.array([J[3, 3], *J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1],
+                     inertia[0, 2], inertia[1, 2], inertia[2, 2]])  # fmt: skip
+
+
+def _factor(theta: FloatArray) -> FloatArray:
+    alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3 = theta
+    U = np.array([[np.exp(d1), s12, s13, t1], [0.0, np.exp(d2), s23, t2],
+                  [0.0, 0.0, np.exp(d3), t3], [0.0, 0.0, 0.0, 1.0]])  # fmt: skip
+    return np.exp(alpha) * U
+
+
+def standard_from_log_cholesky(theta: FloatArray) -> FloatArray:
+    """Standard parameters (10,) of log-Cholesky parameters ``theta`` (10,): always a body
+    some positive density can have."""
+    U = _factor(theta)
+    return standard_from_pseudo(U @ U.T)
+
+
+def log_cholesky_from_standard(pi: FloatArray) -> FloatArray:
+    """The log-Cholesky parameters (10,) of standard parameters ``pi`` (10,);
+    ``ValueError`` if their pseudo-inertia is not positive definite (no such body)."""
+    J = pseudo_inertia(np.asarray(pi, dtype=float))
+    P = np.eye(4)[::-1]  # J = U Uᵀ with U upper triangular: the Cholesky factor of P J P
+    try:
+        L = np.linalg.cholesky(P @ J @ P)
+    except np.linalg.LinAlgError:
+        raise ValueError(f"standard parameters {np.round(pi, 6).tolist()} are no body: their"
+                         " pseudo-inertia is not positive definite") from None  # fmt: skip
+    U = P @ L @ P
+    alpha = np.log(U[3, 3])
+    U = U / U[3, 3]
+    return np.array([alpha, np.log(U[0, 0]), np.log(U[1, 1]), np.log(U[2, 2]),
+                     U[0, 1], U[1, 2], U[0, 2], U[0, 3], U[1, 3], U[2, 3]])  # fmt: skip
+
+
+def regressor(model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
+    """The rigid-body regressor ``Y`` ``(N, n, 10 n)`` of samples ``q``, ``qd`` (N, n) [rad,
+    rad/s] and ``qdd`` (N, n) [rad/s²]: ``Y[k] @ π`` is the joint torque (N·m) of sample k."""
+    out = np.empty((len(q), model.n, 10 * model.n))
+    for k in range(len(q)):
+        out[k] = pin.computeJointTorqueRegressor(model.model, model.data, q[k], qd[k], qdd[k])
+    return out
+
+
+@dataclass(frozen=True)
+class Identified:
+    """What :func:`identify` found.
+
+    Attributes
+    ----------
+    standard : (n, 10) — each body's standard parameters (module docstring's order)
+    armature : (n,) [kg·m²];  viscous, coulomb, offset : (n,) — friction [N·m·s/rad, N·m, N·m]
+    rms_nm : (n,) — RMS of the torque prediction error on the samples it was fit to [N·m]
+    condition : float — condition number of the regressor's excited part (columns scaled)
+    unexcited : tuple of str — ``"joint k: m*c_x"``-style names of the standard parameters
+        that no excited direction reaches (held by the prior)
+    """
+
+    standard: FloatArray
+    armature: FloatArray
+    viscous: FloatArray
+    coulomb: FloatArray
+    offset: FloatArray
+    rms_nm: FloatArray
+    condition: float
+    unexcited: tuple[str, ...]
+
+    def predict(
+        self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float
+    ) -> FloatArray:
+        """Joint torques ``(N, n)`` [N·m] this model predicts for samples (N, n)."""
+        Y = regressor(model, q, qd, qdd)
+        tau = np.einsum("kij,j->ki", Y, self.standard.ravel()) + qdd * self.armature
+        return tau + self.viscous * qd + self.coulomb * np.tanh(qd / v_s) + self.offset
+
+
+def _columns(Y: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float) -> FloatArray:
+    """All columns of the linear model ``(N n, 14 n)``: rigid body, armature, friction."""
+    N, n, _ = Y.shape
+    eye = np.eye(n)
+    extra = [qdd[:, :, None] * eye, qd[:, :, None] * eye,
+             np.tanh(qd / v_s)[:, :, None] * eye, np.broadcast_to(eye, (N, n, n))]  # fmt: skip
+    return np.concatenate([Y, *extra], axis=2).reshape(N * n, -1)
+
+
+def identify(
+    model: PinocchioModel,
+    q: FloatArray,
+    qd: FloatArray,
+    qdd: FloatArray,
+    tau: FloatArray,
+    smooth_velocity: float = 0.01,
+    prior: float = 1e-4,
+    weighted: bool = True,
+) -> Identified:
+    """Physically consistent estimates (module docstring) from free-motion samples ``q``,
+    ``qd``, ``qdd``, ``tau`` (N, n) [rad, rad/s, rad/s², N·m], started from ``model``'s own
+    parameters. ``weighted``: each joint's rows scaled by the inverse of its residual's
+    standard deviation after an ordinary least-squares pass (Gautier's weighted least
+    squares: a joint with more noise counts less). ``prior`` > 0: weight of the pull towards
+    the starting parameters, relative to the data's scale."""
+    n = model.n
+    q, qd, qdd, tau = (np.asarray(a, dtype=float) for a in (q, qd, qdd, tau))
+    for name, arr in (("q", q), ("qd", qd), ("qdd", qdd), ("tau", tau)):
+        if arr.ndim != 2 or arr.shape[1] != n or len(arr) != len(q):
+            raise ValueError(f"{name} must have shape ({len(q)}, {n}), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite")
+    if len(q) * n < 14 * n:
+        raise ValueError(f"{len(q)} samples cannot fix {14 * n} parameters: record more")
+    Phi = _columns(regressor(model, q, qd, qdd), qd, qdd, smooth_velocity)
+    y = tau.ravel()
+    beta0, *_ = np.linalg.lstsq(Phi, y, rcond=None)
+    w = np.ones(n)
+    if weighted:
+        sigma = np.sqrt(np.mean((Phi @ beta0 - y).reshape(-1, n) ** 2, axis=0))
+        w = 1.0 / np.maximum(sigma, 1e-9 * max(float(sigma.max()), 1e-12))
+    Phi_w, y_w = Phi * np.tile(w, len(q))[:, None], y * np.tile(w, len(q))
+    scale = np.linalg.norm(Phi_w, axis=0)
+    scale[scale == 0] = 1.0
+    Q, R = np.linalg.qr(Phi_w / scale, mode="reduced")  # one QR: the fit's rows shrink to 14 n
+    b = Q.T @ y_w
+    sv = np.linalg.svd(R, compute_uv=False)
+    excited = sv > EXCITED * sv[0]
+    condition = float(sv[0] / sv[excited][-1])
+    _, _, Vt = np.linalg.svd(R)
+    reach = np.abs(Vt[excited]).max(axis=0)  # how much an excited direction moves each column
+    names = [f"joint {j + 1}: {p}" for j in range(n) for p in PARAMETER_NAMES]
+    unexcited = tuple(nm for nm, r in zip(names, reach[: 10 * n], strict=True) if r < 1e-3)
+
+    start = np.concatenate([model.model.inertias[j].toDynamicParameters()
+                            for j in range(1, n + 1)])  # fmt: skip
+    theta0 = np.concatenate([log_cholesky_from_standard(start[10 * j : 10 * j + 10]
+                             + np.r_[0.0, 0.0, 0.0, 0.0, 1e-6, 0.0, 1e-6, 0.0, 0.0, 1e-6])
+                             for j in range(n)])  # fmt: skip
+    arm0 = np.asarray(model.model.armature, dtype=float)
+    x0 = np.concatenate([theta0, arm0, np.zeros(3 * n)])
+    weight = np.sqrt(prior) * float(np.linalg.norm(b)) / np.sqrt(10 * n)
+
+    def beta(x: FloatArray) -> FloatArray:
+        pi = np.concatenate([standard_from_log_cholesky(x[10 * j : 10 * j + 10])
+                             for j in range(n)])  # fmt: skip
+        return np.concatenate([pi, x[10 * n :]])
+
+    def residual(x: FloatArray) -> FloatArray:
+        return np.concatenate([R @ (beta(x) * scale) - b, weight * (x[: 10 * n] - theta0)])
+
+    lo = np.r_[np.full(10 * n, -np.inf), np.zeros(3 * n), np.full(n, -np.inf)]
+    x0[10 * n : 13 * n] = np.maximum(x0[10 * n : 13 * n], 1e-9)  # inside the bounds
+    fit = least_squares(residual, x0, bounds=(lo, np.full_like(lo, np.inf)), method="trf")
+    est = beta(fit.x)
+    rms = np.sqrt(np.mean((Phi @ est - y).reshape(-1, n) ** 2, axis=0))
+    p = 10 * n
+    return Identified(
+        standard=est[:p].reshape(n, 10), armature=est[p : p + n], viscous=est[p + n : p + 2 * n],
+        coulomb=est[p + 2 * n : p + 3 * n], offset=est[p + 3 * n :], rms_nm=rms,
+        condition=condition, unexcited=unexcited,
+    )  # fmt: skip
