@@ -168,6 +168,29 @@ SCENARIO_CASES = [
         r"panda_fnger_joint1",
         SHORT_PANDA,
     ),
+    scenario(
+        "panda plant payload on no link",
+        "[detection]",
+        '[plant.payload]\nlink = "nope"\nmass = 1.0\ncom = [0.0, 0.0, 0.1]\n[detection]',
+        r"plant\.payload\.link: 'nope' is not a link of panda_collision\.urdf \(",
+        SHORT_PANDA,
+    ),
+    scenario(
+        "panda payload inertia no body",
+        "[detection]",
+        '[plant.payload]\nlink = "panda_link7"\nmass = 1.0\ncom = [0.0, 0.0, 0.1]\n'
+        "inertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]\n[detection]",
+        r"plant\.payload\.inertia: .*triangle",
+        SHORT_PANDA,
+    ),
+    scenario(
+        "panda friction lengths differ",
+        "[detection]",
+        "[plant.friction]\nviscous = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\n"
+        "coulomb = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\n[detection]",
+        r"plant\.friction\.coulomb has 7 entries and plant\.friction\.viscous 6",
+        SHORT_PANDA,
+    ),
     # not errors, but never silent: exit 0 and the named warning
     scenario(
         "WARN panda obstacle overlapping at t = 0",

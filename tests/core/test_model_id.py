@@ -11,6 +11,7 @@ from sensorless.core.model_id import (
     log_cholesky_from_standard,
     pseudo_inertia,
     regressor,
+    standard_and_jacobian,
     standard_from_log_cholesky,
 )
 from sensorless.core.pinocchio_model import PinocchioModel
@@ -45,6 +46,14 @@ def test_every_log_cholesky_point_is_a_body_and_the_map_inverts() -> None:
         pi = arm.model.inertias[j].toDynamicParameters()
         back = standard_from_log_cholesky(log_cholesky_from_standard(pi))
         np.testing.assert_allclose(back, pi, rtol=1e-9, atol=1e-12)
+    # the fit's Jacobian: against central differences of the map
+    theta = rng.normal(0.0, 1.0, (3, 10))
+    _, jac = standard_and_jacobian(theta)
+    for k in range(10):
+        step = np.zeros(10)
+        step[k] = 1e-6
+        diff = standard_and_jacobian(theta + step)[0] - standard_and_jacobian(theta - step)[0]
+        np.testing.assert_allclose(jac[:, :, k], diff / 2e-6, atol=1e-7)
     not_a_body = np.array([1.0, 0, 0, 0, 1.0, 0, 1.0, 0, 0, 3.0])  # I_zz > I_xx + I_yy
     assert not physical(not_a_body)
     assert np.linalg.eigvalsh(pseudo_inertia(not_a_body))[0] < 0

@@ -361,7 +361,6 @@ def test_models_observers_and_detectors_copy_and_pickle_after_native_use(model) 
     from sensorless.core.thresholds import StateLevels, StateThresholds
 
     arm = panda()
-    arm.batch_terms(np.zeros((2, 7)), np.zeros((2, 7)))  # the native object now exists
     for m in (model, arm):
         assert m.native() is not None
         clone = pickle.loads(pickle.dumps(m))

@@ -94,7 +94,7 @@ def test_limit_is_the_largest_stroke_and_bounds_shorter_ones(
 def test_the_stroke_follows_the_clock_of_s_d(model: Planar2R, paper: Scenario) -> None:
     circle = paper.obstacles[0]
     run_clock = paper.hybrid
-    switch_clock = dataclasses.replace(paper.hybrid, s_clock="switch").task()
+    switch_clock = dataclasses.replace(paper.hybrid, s_clock="switch")
     assert run_clock.s_clock == "run"  # the paper's s_d(t), the default
     lo, hi = run_clock.s_stroke(4.12)
     assert hi - lo == pytest.approx(2 / math.pi)

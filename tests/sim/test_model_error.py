@@ -90,6 +90,25 @@ def test_coulomb_friction_holds_below_and_slips_above(panda) -> None:
     assert slip == pytest.approx(free, rel=0.1)
 
 
+def test_the_plant_feels_the_friction_law_itself(panda) -> None:
+    """Every term at once, on a moving arm: over one short step the plant accelerates as
+    ``M⁻¹ (τ − τ_f(q̇, g(q)))``, the law of JointFriction with Pinocchio's g(q)."""
+    sc, model = panda
+    fr = JointFriction(viscous=(0.5,) * 7, coulomb=(1.0, 2.0, 1.5, 1.0, 0.5, 0.5, 0.3),
+                       offset=(0.2, -0.1, 0.0, 0.1, 0.0, 0.05, 0.0), smooth_velocity=0.05,
+                       load=(0.0, 0.05, 0.02, 0.03, 0.0, 0.0, 0.0), scale=(1.2,) * 7)  # fmt: skip
+    qd = 0.05 * QD  # inside the smooth sign's band on some joints, past it on others
+    h = 1e-7  # the implicit damping's (M + h D)⁻¹ tends to M⁻¹ with h
+    plant = MujocoPlant(sc.urdf, [], Q, qd, h, locked_joints=sc.robot.locked_joints,
+                        friction=[fr])  # fmt: skip
+    M, bias = plant.inertia(), plant.bias()
+    tau = bias + np.linspace(-1.0, 1.0, 7)
+    plant.step(tau, h)
+    qdd = (plant.qd - qd) / h
+    law = fr.torque(qd, model.g(Q))
+    np.testing.assert_allclose(qdd, np.linalg.solve(M, tau - bias - law), rtol=1e-4, atol=1e-4)
+
+
 def test_load_friction_grows_with_pinocchios_gravity_torque_and_offset_is_applied(panda) -> None:
     sc, model = panda
     load = (0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0)  # joint 2 only, 0.2 N·m per N·m of load
@@ -100,7 +119,7 @@ def test_load_friction_grows_with_pinocchios_gravity_torque_and_offset_is_applie
     below, above = 0.8 * level, 2.0 * level
 
     def speed(torque: float, friction: bool = True, **law) -> float:
-        fr = [JointFriction((0.0,) * 7, tuple(c), **law)] if friction else []
+        fr = [JointFriction((0.0,) * 7, tuple(c), smooth_velocity=0.001, **law)] if friction else []
         plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-4,
                             locked_joints=sc.robot.locked_joints, friction=fr)  # fmt: skip
         extra = np.zeros(7)
@@ -110,11 +129,11 @@ def test_load_friction_grows_with_pinocchios_gravity_torque_and_offset_is_applie
         return abs(float(plant.qd[1]))
 
     held = speed(below, load=load)
-    assert held < 0.05 * speed(below, friction=False)  # held (a soft constraint's creep)
+    assert held < 0.05 * speed(below, friction=False)  # held (the smooth sign's creep)
     assert speed(below) > 5 * held  # without the load term, 0.8 × the level slips
-    # above the level it slips, driven by the torque beyond it (MuJoCo's friction loss is a
-    # soft constraint: at the big shoulder inertia it still brakes the slip by ~35 %)
-    assert speed(above, load=load) > 0.5 * speed(above - level, friction=False)
+    # above the level it slips, driven by the torque beyond it: as the unloaded friction does
+    # under the same excess (the other joints held by their friction alike)
+    assert speed(above, load=load) == pytest.approx(speed(above - 0.2 * g2), rel=0.02)
     # the offset τ_0 is a constant torque the drive must supply: the plant feels −τ_0
     offset = tuple(0.5 * (i == 6) for i in range(7))
     plant = MujocoPlant(sc.urdf, [], Q, np.zeros(7), 1e-5, locked_joints=sc.robot.locked_joints,

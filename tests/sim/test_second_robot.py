@@ -95,18 +95,13 @@ def test_thresholds_from_one_motion_type_hold_on_another(logs) -> None:
     assert w is not None and "|g|[2]" in w["message"]
 
 
-def test_without_the_load_term_it_does_not_and_a_constant_only_when_tuned(logs) -> None:
+def test_without_the_load_term_or_with_a_constant_it_does_not(logs) -> None:
     cfg, model, runs, reach = logs
     th = calibrate(cfg, model, runs, CalibrationSettings(load_term=False))
     events = find_events(reach, th.levels(reach.qd, reach.qdd, reach.load), th.collision_factor)
     s = score(events, LABELS, float(reach.t[-1]), collisions_only=True)
     assert s["detected"] < 3 or s["false_alarms"] > 0
-    # the constant: misses or false alarms but in a narrow band of margins (1.75–2 here),
-    # which only tuning on the very log it is scored on finds
-    clean = []
-    for margin in (1.2, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0):
+    for margin in (1.2, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0):  # the constant: misses or false alarms
         events = find_events(reach, constant_thresholds(runs, margin), th.collision_factor)
         s = score(events, LABELS, float(reach.t[-1]), collisions_only=True)
-        if s["detected"] == 3 and s["false_alarms"] == 0:
-            clean.append(margin)
-    assert all(1.5 < m < 2.5 for m in clean), clean
+        assert s["detected"] < 3 or s["false_alarms"] > 0, (margin, s)

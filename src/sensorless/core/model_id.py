@@ -52,25 +52,52 @@ def pseudo_inertia(pi: FloatArray) -> FloatArray:
 
 
 def standard_from_pseudo(J: FloatArray) -> FloatArray:
-    """The standard parameters (10,) of a pseudo-inertia ``J`` (4, 4)."""
-    sigma = J[:3, :3]
-    inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.array([J[3, 3], *J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1],
-                     inertia[0, 2], inertia[1, 2], inertia[2, 2]])  # fmt: skip
+    """The standard parameters (10,) of a pseudo-inertia ``J`` (4, 4) (or (..., 10) of
+    (..., 4, 4))."""
+    sigma = J[..., :3, :3]
+    tr = np.trace(sigma, axis1=-2, axis2=-1)
+    inertia = tr[..., None, None] * np.eye(3) - sigma
+    return np.stack([J[..., 3, 3], J[..., 0, 3], J[..., 1, 3], J[..., 2, 3], inertia[..., 0, 0],
+                     inertia[..., 0, 1], inertia[..., 1, 1], inertia[..., 0, 2],
+                     inertia[..., 1, 2], inertia[..., 2, 2]], axis=-1)  # fmt: skip
 
 
-def _factor(theta: FloatArray) -> FloatArray:
-    alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3 = theta
-    U = np.array([[np.exp(d1), s12, s13, t1], [0.0, np.exp(d2), s23, t2],
-                  [0.0, 0.0, np.exp(d3), t3], [0.0, 0.0, 0.0, 1.0]])  # fmt: skip
-    return np.exp(alpha) * U
+# the entry of U each parameter after α sets, and whether it enters through its exponential
+_ENTRIES = ((0, 0, True), (1, 1, True), (2, 2, True), (0, 1, False), (1, 2, False),
+            (0, 2, False), (0, 3, False), (1, 3, False), (2, 3, False))  # fmt: skip
+
+
+def _factors(theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``U`` (k, 4, 4) of log-Cholesky parameters ``theta`` (k, 10), and ``∂U/∂θ`` (k, 10, 4,
+    4)."""
+    k = len(theta)
+    scale = np.exp(theta[:, 0])
+    U = np.zeros((k, 4, 4))
+    dU = np.zeros((k, 10, 4, 4))
+    U[:, 3, 3] = 1.0
+    for p, (i, j, exponential) in enumerate(_ENTRIES, start=1):
+        U[:, i, j] = np.exp(theta[:, p]) if exponential else theta[:, p]
+        dU[:, p, i, j] = U[:, i, j] if exponential else 1.0
+    U *= scale[:, None, None]
+    dU *= scale[:, None, None, None]
+    dU[:, 0] = U  # ∂U/∂α = U
+    return U, dU
+
+
+def standard_and_jacobian(theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Standard parameters (k, 10) of log-Cholesky parameters ``theta`` (k, 10) and their
+    Jacobian (k, 10, 10) ``∂π/∂θ`` (``J = U Uᵀ``: ``∂J = ∂U Uᵀ + U ∂Uᵀ``, and ``π`` is linear
+    in ``J``)."""
+    U, dU = _factors(np.atleast_2d(theta))
+    Ut = np.swapaxes(U, -1, -2)
+    dJ = dU @ Ut[:, None] + U[:, None] @ np.swapaxes(dU, -1, -2)
+    return standard_from_pseudo(U @ Ut), np.swapaxes(standard_from_pseudo(dJ), -1, -2)
 
 
 def standard_from_log_cholesky(theta: FloatArray) -> FloatArray:
     """Standard parameters (10,) of log-Cholesky parameters ``theta`` (10,): always a body
     some positive density can have."""
-    U = _factor(theta)
-    return standard_from_pseudo(U @ U.T)
+    return standard_and_jacobian(np.asarray(theta, dtype=float)[None])[0][0]
 
 
 def log_cholesky_from_standard(pi: FloatArray) -> FloatArray:
@@ -194,18 +221,30 @@ def identify(
     x0 = np.concatenate([theta0, arm0, np.zeros(3 * n)])
     weight = np.sqrt(prior) * float(np.linalg.norm(b)) / np.sqrt(10 * n)
 
-    def beta(x: FloatArray) -> FloatArray:
-        pi = np.concatenate([standard_from_log_cholesky(x[10 * j : 10 * j + 10])
-                             for j in range(n)])  # fmt: skip
-        return np.concatenate([pi, x[10 * n :]])
+    def beta(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        pi, dpi = standard_and_jacobian(x[: 10 * n].reshape(n, 10))
+        return np.concatenate([pi.ravel(), x[10 * n :]]), dpi
 
     def residual(x: FloatArray) -> FloatArray:
-        return np.concatenate([R @ (beta(x) * scale) - b, weight * (x[: 10 * n] - theta0)])
+        return np.concatenate([R @ (beta(x)[0] * scale) - b, weight * (x[: 10 * n] - theta0)])
+
+    Rs = R * scale
+
+    def jacobian(x: FloatArray) -> FloatArray:
+        dbeta = np.zeros((14 * n, 14 * n))
+        for j, block in enumerate(beta(x)[1]):
+            dbeta[10 * j : 10 * j + 10, 10 * j : 10 * j + 10] = block
+        dbeta[10 * n :, 10 * n :] = np.eye(4 * n)
+        prior_rows = np.hstack([weight * np.eye(10 * n), np.zeros((10 * n, 4 * n))])
+        return np.vstack([Rs @ dbeta, prior_rows])
 
     lo = np.r_[np.full(10 * n, -np.inf), np.zeros(3 * n), np.full(n, -np.inf)]
     x0[10 * n : 13 * n] = np.maximum(x0[10 * n : 13 * n], 1e-9)  # inside the bounds
-    fit = least_squares(residual, x0, bounds=(lo, np.full_like(lo, np.inf)), method="trf")
-    est = beta(fit.x)
+    fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, np.full_like(lo, np.inf)),
+                        method="trf", x_scale="jac")  # fmt: skip
+    if not fit.success:
+        raise ValueError(f"the fit did not converge: {fit.message}")
+    est = beta(fit.x)[0]
     rms = np.sqrt(np.mean((Phi @ est - y).reshape(-1, n) ** 2, axis=0))
     p = 10 * n
     return Identified(

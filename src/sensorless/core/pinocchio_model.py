@@ -19,7 +19,6 @@ Units: SI (rad, m, kg, N·m).
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -68,7 +67,10 @@ class JointFriction:
         for name in ("coulomb", "offset", "load", "scale"):
             values = getattr(self, name)
             if (values or name == "coulomb") and len(values) != n:
-                raise ValueError(f"JointFriction.{name} must have {n} entries like viscous")
+                raise ValueError(
+                    f"JointFriction.{name} has {len(values)} entries and JointFriction.viscous"
+                    f" {n}: one per joint in each"
+                )
         if any(not (v >= 0) for v in self.viscous + self.coulomb + self.load):
             raise ValueError("JointFriction.viscous, .coulomb and .load must be >= 0")
         if any(not (v > 0 and math.isfinite(v)) for v in self.scale):
@@ -273,7 +275,8 @@ class PinocchioModel:
     def _copy(self) -> PinocchioModel:
         """A model with its own Pinocchio model and data, to be finished by a ``with_*``
         method (which then chooses its engine)."""
-        new = copy.copy(self)
+        new = object.__new__(PinocchioModel)  # not copy.copy: it would choose an engine
+        new.__dict__.update(self.__dict__)
         new.model = pin.Model(self.model)
         new.data = new.model.createData()
         new._m0 = None
@@ -455,6 +458,7 @@ class PinocchioModel:
         self.native_problem = ""
         ext = native.module()
         if ext is None:
+            self.native_problem = native.unavailable_reason()
             return
         if ext.pinocchio_version != pin.__version__:
             self.native_problem = (

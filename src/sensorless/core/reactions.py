@@ -24,7 +24,7 @@ Names, equations and sources:
   the residual, an estimate of the external torque, is fed back so that the arm moves with
   the contact force, away from the obstacle. ``K_R`` [-] > 0 per joint.
 
-  Both add a joint damping ``M(q) K_v q̇`` (``K_v`` [1/s], ``ReactionSettings.damping``; 0
+  Both add a joint damping ``M(q) K_v q̇`` (``K_v`` [1/s], ``ReactionSettings.reflex_damping``; 0
   gives the published laws). Without it, an arm pushed away keeps the speed it was given
   and drifts on. Here that drift took a joint of the Panda past its position limit at
   1.5× its velocity limit after a 0.5 m/s clamp.

@@ -30,10 +30,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from sensorless.config import ConfigError, build_table
 from sensorless.core.model import FloatArray, RobotModel
-from sensorless.core.pinocchio_model import JointFriction, PinocchioModel, inertia_from_standard
+from sensorless.core.pinocchio_model import (
+    JointFriction,
+    PinocchioModel,
+    inertia_from_standard,
+    inertia_problem,
+)
 from sensorless.core.planar2r import Planar2R, Planar2RParams
 
 ANALYTIC = ("planar2r",)
@@ -56,6 +62,13 @@ class Payload:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass) and self.mass >= 0):
             raise ValueError(f"Payload.mass must be >= 0 kg, got {self.mass!r}")
+        if self.inertia is not None and self.mass > 0:
+            Ixx, Ixy, Ixz, Iyy, Iyz, Izz = self.inertia
+            rotational = np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
+            body = pin.Inertia(self.mass, np.asarray(self.com, dtype=float), rotational)
+            problem = inertia_problem(body)
+            if problem:
+                raise ValueError(f"Payload.inertia: {problem}")
 
 
 @dataclass(frozen=True)
@@ -110,10 +123,7 @@ class RobotSpec:
             defaults["locked_joints"] = {}
             given += [f"robot.{k}" for k in URDF_ONLY if getattr(self, k) != defaults[k]]
             if given:
-                raise ConfigError(
-                    f"robot.model = {self.model!r} is the paper's exact arm: {given[0]} is for"
-                    " URDF robots (its gravity: robot.planar2r.g0)"
-                )
+                raise ConfigError(_for_urdf_robots(given[0], self.model))
         elif self.planar2r != Planar2RParams():
             raise ConfigError("[robot.planar2r] is for robot.model = 'planar2r', not a URDF")
 
@@ -175,6 +185,11 @@ class RobotSpec:
         return current * np.asarray(self.drive_gains, dtype=float)
 
 
+def _for_urdf_robots(key: str, model: str) -> str:
+    gravity = " (its gravity: robot.planar2r.g0)" if key == "robot.gravity" else ""
+    return f"{key} is for URDF robots; robot.model = {model!r} is the paper's exact arm{gravity}"
+
+
 def resolve_urdf(spec: str, base: Path) -> Path:
     """``"example-robot-data:<path>"`` or a path relative to ``base`` → an existing file."""
     if spec.startswith(EXAMPLE_ROBOT_DATA):
@@ -212,10 +227,7 @@ def robot_spec(data: Mapping[str, Any], base: Path) -> RobotSpec:
     if spec.urdf and "planar2r" in table:
         raise ConfigError("[robot.planar2r] is for robot.model = 'planar2r', not a URDF")
     if spec.model and given:
-        raise ConfigError(
-            f"robot.{given[0]} is for URDF robots; robot.model = {spec.model!r} is the paper's"
-            " exact arm (its gravity: robot.planar2r.g0)"
-        )
+        raise ConfigError(_for_urdf_robots(f"robot.{given[0]}", spec.model))
     return dataclasses.replace(
         spec,
         path=resolve_urdf(spec.urdf, base) if spec.urdf else None,

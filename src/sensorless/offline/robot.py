@@ -98,6 +98,8 @@ def load_robot(path: str | Path) -> RobotFile:
     for key in ("robot", "log"):
         if key not in data:
             raise ConfigError(f"missing table [{key}]")
+    if isinstance(data["robot"], dict) and "urdf" not in data["robot"]:
+        raise ConfigError("missing key robot.urdf: a robot file for logs names its arm's URDF")
     spec = robot_spec(data, path.parent)
     if spec.analytic:
         raise ConfigError("robot.model: a robot file for logs names its arm's robot.urdf")

@@ -28,7 +28,8 @@ def friction_signature(cfg: RobotFile) -> list[float]:
     fr = cfg.spec.friction
     if fr is None:
         return []
-    return [float(v) for v in (*fr.viscous, *fr.coulomb, *fr.offset, *fr.load, *fr.scale,
+    offset = fr.offset or (0.0,) * len(fr.viscous)  # given as zeros or left out: the same
+    return [float(v) for v in (*fr.viscous, *fr.coulomb, *offset, *fr.load, *fr.scale,
                                fr.smooth_velocity)]  # fmt: skip
 
 

@@ -55,8 +55,8 @@ if TYPE_CHECKING:  # scenario imports this module to place its hit
 
 HEAD_ON = 0.5  # cos 60°: a point's velocity within 60° of its outward normal (a hit, not a graze)
 MOVES_ALONG_NORMAL = 1e-3  # m/s at the scenario's move time: the point moves at all (the
-# requested hit speed is reached by rescaling the move time; generate.MIN_HIT_SPEED is the
-# speed a generated hit must reach within the move times the generator keeps to)
+# requested hit speed is reached by rescaling the move time; the generator asks at least
+# min(--speed, generate.MIN_HIT_SPEED) within the move times it keeps to, generate.MOVE_TIME)
 SPACING = 0.005  # m, candidate points on the hit link
 SWEEP_MARGIN = 0.005  # m
 SWEEP_FRACTION = 0.05  # of the move after the hit, checked for the other links

@@ -129,12 +129,12 @@ class MujocoPlant:
     locked_joints : joint name → locked value [rad or m], removed from the model
     contact_timeconst : robot–obstacle contact ``solref`` time constant [s]
     armature : (n,) rotor inertia reflected to each joint [kg·m²] (empty: none)
-    friction : joint frictions, summed (the robot's and what its model does not know). MuJoCo
-        realizes each term with its own element: ``s F_v`` as joint damping (integrated
-        implicitly), the Coulomb level ``s (F_c + F_l |g(q)|)`` as friction loss (a
-        dry-friction constraint: the ``v_s → 0`` limit of the smooth sign, which an explicit
-        ``tanh`` would make stiff at the plant step; the load term from MuJoCo's own ``g(q)``
-        before every step), ``s τ_0`` as a constant applied torque
+    friction : joint frictions, summed (the robot's and what its model does not know), each
+        the law of :class:`JointFriction` itself: ``s F_v`` as joint damping (integrated
+        implicitly), the smooth Coulomb term ``s (F_c + F_l |g(q)|) tanh(q̇ / v_s)`` linearized
+        at every MuJoCo step, its slope added to that damping and the rest applied (an
+        explicit ``tanh`` would be unstable at the plant step: its slope is ``F_c / v_s``),
+        the load from MuJoCo's own ``g(q)``; ``s τ_0`` as a constant applied torque
     payloads : rigid payloads (:class:`~sensorless.core.robot.Payload`), each a welded body
         on its URDF link (a point mass: a 1 cm sphere's inertia)
     """
@@ -174,20 +174,21 @@ class MujocoPlant:
             _lock_joint(spec, by_name[name], float(value))
         n = len(spec.joints)
         arm = check_vector("armature", armature, n) if len(armature) else np.zeros(n)
-        self._viscous, self._coulomb, self._load, self._offset = (np.zeros(n) for _ in range(4))
+        self._viscous, self._offset = np.zeros(n), np.zeros(n)
+        self._smooth: list[tuple[FloatArray, FloatArray, float]] = []  # (s F_c, s F_l, v_s)
         for k, f in enumerate(friction):
             if len(f.viscous) != n:
                 raise ValueError(f"friction[{k}] must have {n} entries, got {len(f.viscous)}")
-            for total, term in zip(
-                (self._viscous, self._coulomb, self._load, self._offset), f.scaled(), strict=True
-            ):
-                total += term
-        per_joint = zip(spec.joints, self._viscous, self._coulomb, arm, strict=True)
-        for joint, b_i, c_i, a_i in per_joint:
+            fv, fc, fl, off = f.scaled()
+            self._viscous += fv
+            self._offset += off
+            if np.any(fc) or np.any(fl):
+                self._smooth.append((fc, fl, f.smooth_velocity))
+        for joint, b_i, a_i in zip(spec.joints, self._viscous, arm, strict=True):
             # linear damping only: MuJoCo 4's further entries are higher powers of q̇
             joint.damping = np.r_[b_i, np.zeros(len(joint.damping) - 1)]
             joint.armature = float(a_i)
-            joint.frictionloss = float(c_i)
+            joint.frictionloss = 0.0
             if not joint_limits:
                 joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.joint_names = tuple(j.name for j in spec.joints)
@@ -220,7 +221,8 @@ class MujocoPlant:
         self._jac_out = np.zeros(m.nv)
         self._acc = np.zeros(self.n)
         self._checked_timing: tuple[float, int] | None = None
-        self._gdata = mujoco.MjData(m) if np.any(self._load) else None  # g(q) at rest
+        loaded = any(np.any(fl) for _, fl, _ in self._smooth)
+        self._gdata = mujoco.MjData(m) if loaded else None  # g(q) at rest
         self._bias = np.zeros(m.nv)
 
     def _add_payload(self, spec: mujoco.MjSpec, k: int, pl: Payload) -> None:
@@ -237,6 +239,25 @@ class MujocoPlant:
             Ixx, Ixy, Ixz, Iyy, Iyz, Izz = pl.inertia
             body.fullinertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]  # MuJoCo's order
         body.explicitinertial = True
+
+    def _linearize_coulomb(self, tau: FloatArray) -> None:
+        """The smooth Coulomb term ``c(q̇) = (F_c + F_l |g(q)|) tanh(q̇ / v_s)`` over the next
+        MuJoCo step, linearized at the step's ``q̇₀``: its slope ``∂c/∂q̇`` joins the joint
+        damping, which the Euler integrator takes implicitly (stable however steep the smooth
+        sign is at the step), and ``c(q̇₀) − ∂c/∂q̇ q̇₀`` is applied as a torque."""
+        n, m, d = self.n, self.model, self.data
+        qd0 = d.qvel[:n]
+        load = np.abs(self._gravity_torque()) if self._gdata is not None else 0.0
+        slope = self._viscous.copy()
+        bias = np.zeros(n)
+        for fc, fl, v_s in self._smooth:
+            level = fc + fl * load
+            th = np.tanh(qd0 / v_s)
+            ds = level * (1.0 - th * th) / v_s
+            slope += ds
+            bias += level * th - ds * qd0
+        m.dof_damping[:n] = slope
+        d.qfrc_applied[:n] = tau - self._offset - bias
 
     def _gravity_torque(self) -> FloatArray:
         """``g(q)`` (n,) [N·m] of the plant as it is (payloads included), from MuJoCo's RNE at
@@ -365,14 +386,13 @@ class MujocoPlant:
         substeps = self._checked_timing[1]
         m, d = self.model, self.data
         t_end = float(d.time) + duration  # MuJoCo resets the state (and time) on divergence
-        d.qfrc_applied[: self.n] = tau - self._offset
+        n = self.n
+        d.qfrc_applied[:n] = tau - self._offset
         acc = self._acc
         acc[:] = 0.0
         for _ in range(substeps):
-            if self._gdata is not None:  # the Coulomb level grows with the gravity load
-                m.dof_frictionloss[: self.n] = self._coulomb + self._load * np.abs(
-                    self._gravity_torque()
-                )
+            if self._smooth:
+                self._linearize_coulomb(tau)
             mujoco.mj_step(m, d)
             if d.nefc:  # forces of this step's start state, acting over it
                 acc += self.contact_torque()

@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import pinocchio as pin
+
 from sensorless.config import ConfigError, build_table, read_toml
 from sensorless.core.control import HybridTask
 from sensorless.core.observer import MAX_K_STEP
@@ -113,6 +115,17 @@ class Scenario:
         n = count_joints(self.robot)  # recounted on every replace: n cannot lie
         object.__setattr__(self, "n", n)
         check_joint_count(self.robot, n)
+        payloads = {f"payloads[{i}]": p for i, p in enumerate(self.robot.payloads)}
+        if self.plant.payload is not None:
+            payloads["plant.payload"] = self.plant.payload
+        if payloads and self.robot.path is not None:
+            links, urdf = _urdf_facts(self.robot)[1], self.robot.path
+            for key, p in payloads.items():
+                if p.link not in links:
+                    raise ConfigError(
+                        f"{key}.link: {p.link!r} is not a link of {urdf.name}"
+                        f" ({', '.join(sorted(links))})"
+                    )
         if self.robot.links:
             raise ConfigError(
                 "links: identified inertias are for the robot file of a real arm; a simulated"
@@ -268,20 +281,30 @@ def count_joints(robot: RobotSpec) -> int:
         raise ConfigError("robot.urdf: not resolved")
     if not urdf.is_file():
         raise ConfigError(f"robot: URDF not found: {urdf}")
+    return _urdf_facts(robot)[0]
+
+
+def _urdf_facts(robot: RobotSpec) -> tuple[int, frozenset[str]]:
+    assert robot.path is not None
     try:
-        stamp = urdf.stat().st_mtime_ns
-        return _joint_count(urdf, stamp, tuple(sorted(robot.locked_joints.items())))
+        stamp = robot.path.stat().st_mtime_ns
+        return _read_urdf(robot.path, stamp, tuple(sorted(robot.locked_joints.items())))
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         raise ConfigError(f"robot: {exc}") from exc
 
 
 @functools.lru_cache(maxsize=32)
-def _joint_count(urdf: Path, stamp: int, locked: tuple[tuple[str, float], ...]) -> int:
-    """Joints of ``urdf`` (as of modification time ``stamp``) with ``locked`` removed: read
-    once per process, since every ``dataclasses.replace`` of a scenario recounts them."""
+def _read_urdf(
+    urdf: Path, stamp: int, locked: tuple[tuple[str, float], ...]
+) -> tuple[int, frozenset[str]]:
+    """Joints and link names of ``urdf`` (as of modification time ``stamp``) with ``locked``
+    removed: read once per process, since every ``dataclasses.replace`` of a scenario
+    recounts them."""
     from sensorless.core.pinocchio_model import PinocchioModel
 
-    return PinocchioModel(urdf, dict(locked)).n
+    model = PinocchioModel(urdf, dict(locked))
+    links = frozenset(f.name for f in model.model.frames if f.type == pin.FrameType.BODY)
+    return model.n, links
 
 
 RENAMED_PLANT_KEYS = {  # the plant's model error before it took the robot's schemas
