@@ -37,6 +37,7 @@ from sensorless.core.pinocchio_model import PinocchioModel
 
 PARAMETER_NAMES = ("m", "m*c_x", "m*c_y", "m*c_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
 EXCITED = 1e-6  # a column direction below this share of the largest singular value is not
+MAX_EVALUATIONS = 1000  # of the fit, per prior tried (it converges in 40-100 on the UR10e)
 
 
 def pseudo_inertia(pi: FloatArray) -> FloatArray:
@@ -138,6 +139,7 @@ class Identified:
     condition : float — condition number of the regressor's excited part (columns scaled)
     unexcited : tuple of str — ``"joint k: m*c_x"``-style names of the standard parameters
         that no excited direction reaches (held by the prior)
+    prior : float — the prior's weight the fit converged with (``prior``, else ×10, ×100)
     """
 
     standard: FloatArray
@@ -148,6 +150,7 @@ class Identified:
     rms_nm: FloatArray
     condition: float
     unexcited: tuple[str, ...]
+    prior: float
 
     def predict(
         self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float
@@ -174,7 +177,7 @@ def identify(
     qdd: FloatArray,
     tau: FloatArray,
     smooth_velocity: float = 0.01,
-    prior: float = 1e-4,
+    prior: float = 3e-3,
     weighted: bool = True,
 ) -> Identified:
     """Physically consistent estimates (module docstring) from free-motion samples ``q``,
@@ -219,7 +222,7 @@ def identify(
                              for j in range(n)])  # fmt: skip
     arm0 = np.asarray(model.model.armature, dtype=float)
     x0 = np.concatenate([theta0, arm0, np.zeros(3 * n)])
-    weight = np.sqrt(prior) * float(np.linalg.norm(b)) / np.sqrt(10 * n)
+    weight = 0.0  # set per attempt below
 
     def beta(x: FloatArray) -> tuple[FloatArray, FloatArray]:
         pi, dpi = standard_and_jacobian(x[: 10 * n].reshape(n, 10))
@@ -239,16 +242,27 @@ def identify(
         return np.vstack([Rs @ dbeta, prior_rows])
 
     lo = np.r_[np.full(10 * n, -np.inf), np.zeros(3 * n), np.full(n, -np.inf)]
-    x0[10 * n : 13 * n] = np.maximum(x0[10 * n : 13 * n], 1e-9)  # inside the bounds
-    fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, np.full_like(lo, np.inf)),
-                        method="trf", x_scale="jac")  # fmt: skip
-    if not fit.success:
-        raise ValueError(f"the fit did not converge: {fit.message}")
+    # rotor inertias and friction start at the ordinary fit, inside their bounds (trf's
+    # scaling slows a variable that starts on its bound to a crawl)
+    x0[10 * n :] = beta0[10 * n :]
+    x0[10 * n : 13 * n] = np.maximum(x0[10 * n : 13 * n], 1e-2)
+    for used in (prior, 10 * prior, 100 * prior):  # a stronger pull where the fit crawls
+        weight = np.sqrt(used) * float(np.linalg.norm(b)) / np.sqrt(10 * n)
+        fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, np.full_like(lo, np.inf)),
+                            method="trf", x_scale="jac", max_nfev=MAX_EVALUATIONS)  # fmt: skip
+        if fit.success:
+            break
+    else:
+        raise ValueError(
+            f"the fit did not converge in {MAX_EVALUATIONS} evaluations, even with prior ="
+            f" {100 * prior:g}: the logs leave the model too free (record more exciting"
+            " trajectories)"
+        )
     est = beta(fit.x)[0]
     rms = np.sqrt(np.mean((Phi @ est - y).reshape(-1, n) ** 2, axis=0))
     p = 10 * n
     return Identified(
         standard=est[:p].reshape(n, 10), armature=est[p : p + n], viscous=est[p + n : p + 2 * n],
         coulomb=est[p + 2 * n : p + 3 * n], offset=est[p + 3 * n :], rms_nm=rms,
-        condition=condition, unexcited=unexcited,
+        condition=condition, unexcited=unexcited, prior=used,
     )  # fmt: skip

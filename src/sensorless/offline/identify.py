@@ -117,6 +117,7 @@ def identify_logs(
         "samples": len(stack["q"]),
         "cutoff_hz": cutoff,
         "condition": round(est.condition, 1),
+        "prior": est.prior,
         "unexcited": list(est.unexcited),
         "rms_nm_fit": rms(
             est.predict(model, stack["q"], stack["qd"], stack["qdd"], v_s) - stack["tau"]
