@@ -45,3 +45,29 @@ def cmake_dir() -> str:
     if _ext is None or _ext.__file__ is None:
         raise RuntimeError(_IMPORT_ERROR or "the native core is not built")
     return os.path.join(os.path.dirname(_ext.__file__), "lib", "cmake", "sensorless")
+
+
+class NativeTwin:
+    """What a model with a native engine shares: the engine object (``_native``, set by the
+    model's ``_choose_engine()`` at construction) handed out by :meth:`native`, left out of a
+    pickle or copy and chosen again on unpickling (a native object does not pickle)."""
+
+    _native: Any
+
+    def _choose_engine(self) -> None:  # pragma: no cover - every model defines it
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_native"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._choose_engine()
+
+    def native(self) -> Any | None:
+        """The native engine of this model, or ``None``: the Python one (chosen at
+        construction; ``SENSORLESS_NATIVE=0`` still switches the native core off for the
+        process, the Python reference's switch)."""
+        return self._native if module() is not None else None

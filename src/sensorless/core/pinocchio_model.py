@@ -161,7 +161,7 @@ def inertia_from_standard(standard: Sequence[float]) -> pin.Inertia:
     return inertia
 
 
-class PinocchioModel:
+class PinocchioModel(native.NativeTwin):
     """Rigid-body dynamics of a URDF arm.
 
     Parameters
@@ -478,22 +478,6 @@ class PinocchioModel:
                 f.smooth_velocity, list(f.load), list(f.scale),
             )  # fmt: skip
         self._native = dyn
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle and copy without the native object (chosen again on unpickling)."""
-        state = self.__dict__.copy()
-        state["_native"] = None
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._choose_engine()
-
-    def native(self) -> Any | None:
-        """The native core's dynamics of this model, or ``None``: the Pinocchio calls
-        (:meth:`_choose_engine` chose, at construction; ``SENSORLESS_NATIVE=0`` still switches
-        the native core off for the process, the Python reference's switch)."""
-        return self._native if native.module() is not None else None
 
     def momentum_and_alpha_batch(
         self, q: FloatArray, qd: FloatArray

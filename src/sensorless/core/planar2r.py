@@ -52,7 +52,7 @@ class Planar2RParams:
             raise ValueError("Planar2RParams: centre of mass must lie on the link (h_k <= l_k)")
 
 
-class Planar2R:
+class Planar2R(native.NativeTwin):
     """Closed-form dynamics and kinematics of the planar 2R arm (implements ``RobotModel``).
 
     Dynamic model (eq. 1) with, writing ``a = I1 + m1 h1² + I2 + m2 (l1² + h2²)``,
@@ -85,21 +85,6 @@ class Planar2R:
             if ext is None
             else ext.Planar2R(p.m1, p.m2, p.l1, p.l2, p.I1, p.I2, p.h1, p.h2, p.g0)
         )
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle and copy without the native object (chosen again on unpickling)."""
-        state = self.__dict__.copy()
-        state["_native"] = None
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._choose_engine()
-
-    def native(self) -> Any | None:
-        """The native core's closed form of this arm, or ``None`` (chosen at construction;
-        ``SENSORLESS_NATIVE=0`` still switches the native core off for the process)."""
-        return self._native if native.module() is not None else None
 
     @property
     def link_lengths(self) -> tuple[float, float]:
