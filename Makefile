@@ -21,6 +21,10 @@ $(UV):
 	$(PYTHON) -m venv .uv
 	.uv/bin/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
 
+# Bytecode is compiled at install (--compile-bytecode, and compileall for the editable src/):
+# where PYTHONDONTWRITEBYTECODE is set, as on CI, every process would otherwise compile
+# numpy, scipy, MuJoCo and the rest from source again (4.3 s of imports instead of 1.2 s,
+# for each of the suite's hundreds of command-line runs).
 # The build group (scikit-build-core, nanobind, numpy, pin, cmeel-*, cmake, ninja) goes into the
 # venv first and the build uses it (no isolation, [tool.uv] in pyproject.toml): the extension
 # is then compiled against the very Pinocchio the venv runs.
@@ -29,7 +33,8 @@ $(STAMP): $(UV) pyproject.toml uv.lock $(NATIVE)
 	  echo "uv.lock does not match pyproject.toml (a dependency edited without relocking?): run 'make lock'" >&2; \
 	  exit 1; }
 	$(UV) sync --quiet --locked --python $(PYTHON) --only-group build
-	$(UV) sync --quiet --locked --python $(PYTHON) $(EXTRAS) --group build --reinstall-package sensorless
+	$(UV) sync --quiet --locked --python $(PYTHON) $(EXTRAS) --group build --reinstall-package sensorless --compile-bytecode
+	$(VENV)/bin/python -m compileall -q src
 	touch $(STAMP)
 
 # Refresh uv.lock to the newest releases that pyproject.toml allows; then `make test`.

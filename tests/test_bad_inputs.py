@@ -318,7 +318,7 @@ ROBOT_CASES = [
         "viscous short",
         "viscous = [21.2560035178975, ",
         "viscous = [",
-        r"friction\.coulomb must have 5 entries like viscous",
+        r"friction\.coulomb has 6 entries and friction\.viscous 5: one per joint in each",
     ),
     robot(
         "smooth velocity 0",
