@@ -80,6 +80,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_paper_2r.py
 	$(PY) benchmarks/bench_mujoco_panda.py
 	$(PY) benchmarks/bench_monitor_ur10e.py
+	$(PY) benchmarks/bench_identify.py
 
 # 1,000 randomized Panda hits (studies/panda/robustness.toml) with their report, then the paper
 # 2R ROC study (studies/paper_2r/roc.toml): out/study_panda/report.html, out/study_paper_2r/
