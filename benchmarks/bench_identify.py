@@ -33,7 +33,7 @@ def main() -> None:
     np.linalg.lstsq(Y, tau.ravel(), rcond=None)
     base = time.perf_counter() - t0
     t0 = time.perf_counter()
-    est, summary = identify_logs(cfg, paths, [])
+    est, summary, _ = identify_logs(cfg, paths, [])
     full = time.perf_counter() - t0
     print(f"identify, UR10e, {len(LOGS)} logs, {summary['samples']} samples:"
           f" {full:5.1f} s (aim: under 60 s); prior {est.prior:g}")  # fmt: skip

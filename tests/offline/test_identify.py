@@ -47,6 +47,7 @@ def test_the_identified_model_predicts_unseen_logs_better_than_the_published_one
         assert np.all(mine[:5] < published[:5]), h  # joints 1-5, on every log left out
         assert mine.sum() < published.sum()
     assert 1.0 < summary["condition"] < 100.0  # columns scaled: exciting trajectories
+    assert (identified / "holdout.png").stat().st_size > 20_000  # the first log left out
 
 
 def test_the_robot_file_written_is_one_the_other_commands_read(identified, tmp_path):

@@ -77,3 +77,26 @@ def roc_figure(rows: list[dict[str, float]], out: Path) -> list[Path]:
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title("Calibration ROC")
     return save_figures({"roc.png": fig}, out)
+
+
+def prediction_figure(
+    name: str, t: FloatArray, tau: FloatArray, identified: FloatArray, input_model: FloatArray,
+    out: Path, seconds: float = 20.0,
+) -> list[Path]:  # fmt: skip
+    """``holdout.png``: per joint, the measured torque of a held-out log ``name`` against what
+    the identified model and the input model predict, arrays ``(N, n)`` [N·m] over ``t``
+    (N,) [s], its first ``seconds``."""
+    n = tau.shape[1]
+    k = t - t[0] <= seconds
+    fig = Figure(figsize=(9, 1.4 * n + 1), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    for j, ax in enumerate(axes):
+        ax.plot(t[k], tau[k, j], "k", linewidth=1.0, label="measured")
+        ax.plot(t[k], identified[k, j], "tab:blue", linewidth=0.8, label="identified")
+        ax.plot(t[k], input_model[k, j], "tab:red", linewidth=0.8, linestyle="--",
+                label="input model")  # fmt: skip
+        ax.set_ylabel(f"τ{j + 1} [N·m]")
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7)
+    fig.suptitle(f"{name}: measured and predicted joint torques (held out)", fontsize=10)
+    axes[-1].set_xlabel("t [s] from the first sample")
+    return save_figures({"holdout.png": fig}, out)

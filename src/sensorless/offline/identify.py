@@ -38,10 +38,11 @@ MAX_SAMPLES = 20_000  # samples fit at most (every k-th of each log beyond): 0.3
 
 @dataclass(frozen=True)
 class Samples:
-    """One log's filtered samples: ``q``, ``qd``, ``qdd``, ``tau`` (N, n) [rad, rad/s,
-    rad/s², N·m], and the file."""
+    """One log's filtered samples: ``t`` (N,) [s], ``q``, ``qd``, ``qdd``, ``tau`` (N, n)
+    [rad, rad/s, rad/s², N·m], and the file."""
 
     path: Path
+    t: FloatArray
     q: FloatArray
     qd: FloatArray
     qdd: FloatArray
@@ -68,7 +69,7 @@ def samples(cfg: RobotFile, model: PinocchioModel, path: str | Path, cutoff: flo
     keep = np.zeros(len(log.t), dtype=bool)
     keep[pad : len(log.t) - pad] = True
     keep &= ok
-    return Samples(log.path, q[keep], qd[keep], qdd[keep], tau[keep])
+    return Samples(log.path, log.t[keep], q[keep], qd[keep], qdd[keep], tau[keep])
 
 
 def input_torque(model: PinocchioModel, s: Samples) -> FloatArray:
@@ -87,13 +88,23 @@ def rms(err: FloatArray) -> list[float]:
     return [round(float(v), 4) for v in np.sqrt(np.mean(err**2, axis=0))]
 
 
+@dataclass(frozen=True)
+class Prediction:
+    """A held-out log's measured torque and what each model predicts, ``(N, n)`` [N·m]."""
+
+    samples: Samples
+    identified: FloatArray
+    input_model: FloatArray
+
+
 def identify_logs(
     cfg: RobotFile,
     logs: list[str],
     holdout: list[str],
     cutoff: float = CUTOFF_HZ,
-) -> tuple[Identified, dict[str, Any]]:
-    """Identify from ``logs``, score on ``holdout``; the estimate and the summary."""
+) -> tuple[Identified, dict[str, Any], list[Prediction]]:
+    """Identify from ``logs``, score on ``holdout``: the estimate, the summary and the
+    held-out predictions."""
     if cfg.spec.payloads:
         raise ConfigError(
             "payloads: identify the arm from logs without a payload (its [[payloads]] would be"
@@ -124,14 +135,17 @@ def identify_logs(
         ),
         "holdout": [],
     }
+    predictions = []
     for p in holdout:
         s = samples(cfg, model, p, cutoff)
+        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd, v_s), input_torque(reference, s))
+        predictions.append(pred)
         summary["holdout"].append({
             "file": s.path.name,
-            "rms_nm": rms(est.predict(model, s.q, s.qd, s.qdd, v_s) - s.tau),
-            "rms_nm_input_model": rms(input_torque(reference, s) - s.tau),
+            "rms_nm": rms(pred.identified - s.tau),
+            "rms_nm_input_model": rms(pred.input_model - s.tau),
         })  # fmt: skip
-    return est, summary
+    return est, summary, predictions
 
 
 def _toml(value: Any) -> str:
