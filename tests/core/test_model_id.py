@@ -96,7 +96,7 @@ def test_identify_recovers_a_known_arm_from_noisy_samples() -> None:
     # held out: new samples, predicted to the noise; the URDF alone is far off
     hq, hqd, hqdd = _samples(rng, 500, n)
     truth = torque(hq, hqd, hqdd)
-    err = est.predict(arm, hq, hqd, hqdd, v_s) - truth
+    err = est.predict(arm, hq, hqd, hqdd) - truth
     # to the noise, but for the prior's pull where the samples leave directions free (it
     # holds them near the URDF's, a little off the truth's; 10 % of the noise at most here)
     assert np.sqrt(np.mean(err**2, axis=0)).max() < 1.25 * noise

@@ -139,6 +139,7 @@ class Identified:
     condition : float — condition number of the regressor's excited part (columns scaled)
     unexcited : tuple of str — ``"joint k: m*c_x"``-style names of the standard parameters
         that no excited direction reaches (held by the prior)
+    smooth_velocity : float — ``v_s`` [rad/s] of the Coulomb term it was fit with
     prior : float — the prior's weight the fit converged with (``prior``, else ×10, ×100)
     """
 
@@ -151,14 +152,16 @@ class Identified:
     condition: float
     unexcited: tuple[str, ...]
     prior: float
+    smooth_velocity: float
 
     def predict(
-        self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float
+        self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray
     ) -> FloatArray:
         """Joint torques ``(N, n)`` [N·m] this model predicts for samples (N, n)."""
         Y = regressor(model, q, qd, qdd)
         tau = np.einsum("kij,j->ki", Y, self.standard.ravel()) + qdd * self.armature
-        return tau + self.viscous * qd + self.coulomb * np.tanh(qd / v_s) + self.offset
+        sign = np.tanh(qd / self.smooth_velocity)
+        return tau + self.viscous * qd + self.coulomb * sign + self.offset
 
 
 def _columns(Y: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float) -> FloatArray:
@@ -265,4 +268,5 @@ def identify(
         standard=est[:p].reshape(n, 10), armature=est[p : p + n], viscous=est[p + n : p + 2 * n],
         coulomb=est[p + 2 * n : p + 3 * n], offset=est[p + 3 * n :], rms_nm=rms,
         condition=condition, unexcited=unexcited, prior=used,
+        smooth_velocity=smooth_velocity,
     )  # fmt: skip

@@ -130,15 +130,13 @@ def identify_logs(
         "condition": round(est.condition, 1),
         "prior": est.prior,
         "unexcited": list(est.unexcited),
-        "rms_nm_fit": rms(
-            est.predict(model, stack["q"], stack["qd"], stack["qdd"], v_s) - stack["tau"]
-        ),
+        "rms_nm_fit": [round(float(v), 4) for v in est.rms_nm],
         "holdout": [],
     }
     predictions = []
     for p in holdout:
         s = samples(cfg, model, p, cutoff)
-        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd, v_s), input_torque(reference, s))
+        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd), input_torque(reference, s))
         predictions.append(pred)
         summary["holdout"].append({
             "file": s.path.name,
