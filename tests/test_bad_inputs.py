@@ -856,9 +856,10 @@ CLI_CASES = [
         r"--folds day needs --meta",
     ),
     cli_case(
-        "calibrate margin auto one fold",
+        "calibrate margin auto on one short log",
         (*CAL, "--out", "{tmp}/out", "--margin", "auto"),
-        r"--folds file: the calibration logs make 1 fold\(s\); need >= 2",
+        r"one calibration log makes 4 folds, blocks of time, each fitted on the other 3:"
+        r" calibration needs at least 300 samples .* record a longer log",
     ),
     cli_case(
         "calibrate margin auto, motion types that cannot teach each other",
@@ -874,7 +875,8 @@ CLI_CASES = [
             "--meta",
             "{tmp}/meta.csv",
         ),
-        r"--margin auto: no margin up to 4\.0 gives the held-out folds \(by motion\) no false",
+        r"--margin auto: no margin up to 4 gives joint \d's held-out folds \(by motion\) no false"
+        r" alarm with any threshold model",
         {
             "r.toml": ROBOT_TEXT,
             "log.csv": STATIC,

@@ -21,7 +21,6 @@ import time
 import traceback
 import warnings
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -168,16 +167,20 @@ def _calibrate(args: argparse.Namespace) -> int:
         validation = cross_validate(
             cfg, model, runs, contact, args.folds or "file", meta, settings, labels
         )
-        if args.margin == "auto":
-            chosen = validation["at_zero_held_out_false_alarm"]["state"]["margin"]
-            if chosen is None:
+    if args.margin == "auto":
+        assert validation is not None
+        for j in validation["per_joint"]:
+            if j["candidates"][j["model"]]["margin"] is None:
                 raise ConfigError(
-                    f"--margin auto: no margin up to {validation['grid'][-1]} gives the held-out"
-                    f" folds (by {validation['folds_by']}) no false alarm; the calibration logs"
-                    " do not cover each other's motions: add logs, or give --margin"
+                    f"--margin auto: no margin up to {validation['grid'][-1]:g} gives joint"
+                    f" {j['joint']}'s held-out folds (by {validation['folds_by']}) no false alarm"
+                    f" with any threshold model ({j['candidates'][j['model']]['false_alarm_s']:g}"
+                    " s at best); the calibration logs do not cover each other's motions: add"
+                    " logs, or give --margin"
                 )
-            settings = replace(settings, margin=chosen)
-    th = calibrate(cfg, model, runs, settings)
+        th = validation["thresholds"]  # per joint: the model and margin held-out error chose
+    else:
+        th = calibrate(cfg, model, runs, settings)
     for note in calibration_notes(runs):
         print(f"sensorless: warning: calibration: {note}", file=sys.stderr)
     rows = margin_sweep(th, runs, holdout, contact, labels=labels) if args.report else []
@@ -186,7 +189,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     # folder swapped in, then the thresholds renamed in place (a failure leaves both as they were)
     tmp = out.with_name(out.name + ".partial")
     _make_parent(out)
-    write_thresholds(th, cfg, tmp, f"calibrated on {names}", runs, model.joint_names)
+    per_joint = validation["per_joint"] if validation and args.margin == "auto" else None
+    write_thresholds(th, cfg, tmp, f"calibrated on {names}", runs, model.joint_names, per_joint)
     try:
         if args.report:
             _write_report(args, th, rows, validation, inputs, out)
@@ -202,6 +206,21 @@ def _calibrate(args: argparse.Namespace) -> int:
             f" there, contact-log events {at['state'].get('events')} vs"
             f" {at['constant'].get('events')}"
         )
+        for j in validation["per_joint"]:
+            c = j["candidates"]
+            print(
+                f"  joint {j['joint']}: {j['model']} at margin {j['margin']:g} ("
+                + "; ".join(
+                    f"{k} {v['mean_level_nm']:.3g} N·m, {v['false_alarm_s']:g} s"
+                    for k, v in c.items()
+                )
+                + ": held-out mean level, false-alarm time)"
+            )
+        if args.margin == "auto":
+            print(
+                f"  per joint, contact-log events {at['per_joint'].get('events')};"
+                f" held-out false alarm {at['per_joint']['held_out_false_alarm_s']:g} s"
+            )
     if args.report:
         print(f"wrote {args.report}/summary.json and roc.png")
         for row in rows:
@@ -233,7 +252,11 @@ def _write_report(
             "thresholds": {k: getattr(th, k) for k in ("a", "b", "c", "d", "coulomb", "beta")},
             "roc": rows,
             "margin": th.margin,
-            "validation": validation,
+            "models": list(th.models),
+            "margins": list(th.margins),
+            "validation": None
+            if validation is None
+            else {k: v for k, v in validation.items() if k != "thresholds"},
         }
         write_summary(summary, stage / "summary.json")
 

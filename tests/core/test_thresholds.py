@@ -71,3 +71,25 @@ def test_thresholds_validate() -> None:
         StateThresholds(a=(1.0,), b=(0.0,), c=(0.0,), coulomb=(1.0,), collision_factor=1.0)
     with pytest.raises(ValueError, match="b must have 2 entries"):
         StateThresholds(a=(1.0, 1.0), b=(0.0,), c=(0.0, 0.0), coulomb=(1.0, 1.0))
+
+
+def test_a_constant_joint_has_no_state_terms_and_no_band() -> None:
+    from sensorless.core.thresholds import StateThresholds
+
+    one = (1.0, 2.0)
+    th = StateThresholds(a=one, b=(0.5, 0.0), c=(0.1, 0.0), coulomb=(3.0, 4.0),
+                         models=("state", "constant"), margins=(2.0, 1.5))  # fmt: skip
+    ma, mb, _, band, _ = th.coefficients()
+    np.testing.assert_array_equal(ma, [2.0, 3.0])
+    np.testing.assert_array_equal(mb, [1.0, 0.0])
+    np.testing.assert_array_equal(band, [th.beta * 3.0, 0.0])  # the constant has no band
+    level = th.levels(np.array([[0.0, 0.0], [1.0, 1.0]]), np.zeros((2, 2)))
+    np.testing.assert_allclose(level[:, 1], [3.0, 3.0])  # θ = m a, at rest and in motion
+    with pytest.raises(ValueError, match=r"StateThresholds.b\[1\] = 0.5: joint 2's model is"):
+        StateThresholds(
+            a=one, b=(0.0, 0.5), c=(0.0, 0.0), coulomb=one, models=("state", "constant")
+        )
+    with pytest.raises(ValueError, match=r"models\[0\] = 'linear': expected one of"):
+        StateThresholds(a=one, b=one, c=one, coulomb=one, models=("linear", "state"))
+    with pytest.raises(ValueError, match=r"margins has 1 entries and a 2"):
+        StateThresholds(a=one, b=one, c=one, coulomb=one, margins=(2.0,))

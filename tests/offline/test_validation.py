@@ -87,3 +87,57 @@ def test_a_log_beyond_the_calibrated_region_is_flagged(logs) -> None:
     np.testing.assert_array_equal(
         cov["load_max"], np.max([np.abs(s.load).max(axis=0) for s in static], axis=0)
     )
+
+
+def test_each_joint_keeps_a_model_that_never_asks_more_than_the_constant(logs) -> None:
+    cfg, model, runs, push = logs
+    res = cross_validate(cfg, model, runs, [push], "file")
+    th = res["thresholds"]
+    assert len(res["per_joint"]) == 6 and th.models == tuple(j["model"] for j in res["per_joint"])
+    for j in res["per_joint"]:
+        c = j["candidates"]
+        assert set(c) == {"state", "state_no_load", "constant"}
+        kept = c[j["model"]]
+        assert kept["margin"] == j["margin"] and kept["false_alarm_s"] == 0.0
+        assert c["constant"]["margin"] is not None  # the constant is clean at some margin
+        assert kept["mean_level_nm"] <= c["constant"]["mean_level_nm"]
+    # where the state model is kept, its moving-log level is below the constant's at rest-free
+    # motion; the composed levels are, joint by joint, the kept candidate's own
+    moving = runs[5]
+    level = moving.levels(th)
+    from sensorless.offline.calibration import CalibrationSettings, candidates
+
+    fits = candidates(cfg, model, runs, CalibrationSettings())
+    for i, j in enumerate(res["per_joint"]):
+        own = moving.levels(fits[j["model"]].with_margin(j["margin"]))
+        np.testing.assert_allclose(level[:, i], own[:, i], rtol=1e-12)
+    # on the held-out push log the composed thresholds find the four pushes
+    assert res["at_zero_held_out_false_alarm"]["per_joint"]["events"] == 4
+
+
+def test_one_log_is_cut_into_blocks_of_time(logs) -> None:
+    cfg, model, runs, _ = logs
+    res = cross_validate(cfg, model, [runs[7]], [], "file")  # the 50-s Fourier log
+    assert res["folds_by"] == "4 blocks of time" and res["folds"] == 4
+    held = [f["held_out"] for f in res["per_fold"]]
+    assert held == [[f"moving_20_02_12-50sec_12harm.csv [block {k}]"] for k in range(1, 5)]
+    assert all(j["candidates"][j["model"]]["false_alarm_s"] == 0.0 for j in res["per_joint"])
+
+
+def test_the_thresholds_file_records_each_joints_model_and_its_held_out_figures(
+    logs, tmp_path: Path
+) -> None:
+    from sensorless.config import read_toml
+    from sensorless.offline.thresholds_file import load_thresholds, write_thresholds
+
+    cfg, model, runs, _ = logs
+    res = cross_validate(cfg, model, runs, [], "file")
+    path = tmp_path / "th.toml"
+    write_thresholds(res["thresholds"], cfg, path, "test", runs, per_joint=res["per_joint"])
+    assert load_thresholds(path, cfg) == res["thresholds"]  # models and margins exactly
+    sel = read_toml(path)["selection"]
+    for j in res["per_joint"]:
+        i = j["joint"] - 1
+        for cand, fig in j["candidates"].items():
+            assert sel[f"{cand}_false_alarm_s"][i] == fig["false_alarm_s"]
+            assert sel[f"{cand}_mean_level_nm"][i] == fig["mean_level_nm"]

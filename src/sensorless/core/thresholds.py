@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,7 @@ from sensorless.core.filters import SlidingMax
 from sensorless.core.model import FloatArray, RobotModel, as_shaped
 from sensorless.core.observer import native_dynamics
 
+MODELS = ("state", "state_no_load", "constant")  # a joint's threshold model (StateThresholds)
 MAX_HOLD = 1_000_000  # samples: a peak hold longer than 1e6 samples holds no physics
 
 
@@ -54,6 +55,11 @@ class StateThresholds:
     beta : weight of the stiction band [-];  v_band : its velocity width [rad/s]
     hold_samples : peak-hold length [samples];  margin : ``m`` [-]
     collision_factor : upper level / lower level [-], > 1
+    models : per joint, which threshold model it got (empty: all ``"state"``) — ``"state"``
+        (the level above), ``"state_no_load"`` (``d_i = 0``) or ``"constant"`` (``θ_i = m_i
+        a_i``: ``b_i = c_i = d_i = 0`` and no stiction band); calibration picks it by
+        held-out error (:mod:`sensorless.offline.validation`)
+    margins : per joint margin ``m_i`` [-] (empty: ``margin`` on every joint)
     """
 
     a: tuple[float, ...]
@@ -66,11 +72,14 @@ class StateThresholds:
     hold_samples: int = 30
     margin: float = 1.5
     collision_factor: float = 2.0
+    models: tuple[str, ...] = ()
+    margins: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.a)
         if n < 1:
             raise ValueError("StateThresholds.a must have one entry per joint, got none")
+        self._check_joint_models(n)
         for name in ("b", "c", "coulomb", *(("d",) if self.d else ())):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"StateThresholds.{name} must have {n} entries like a")
@@ -105,10 +114,45 @@ class StateThresholds:
                 " overflow; a level of inf × 0 at rest would read nan: no contact)"
             )
 
+    def _check_joint_models(self, n: int) -> None:
+        for name in ("models", "margins"):
+            values = getattr(self, name)
+            if values and len(values) != n:
+                raise ValueError(
+                    f"StateThresholds.{name} has {len(values)} entries and a {n}: one per joint"
+                )
+        for i, kind in enumerate(self.models):
+            if kind not in MODELS:
+                raise ValueError(
+                    f"StateThresholds.models[{i}] = {kind!r}: expected one of {list(MODELS)}"
+                )
+            terms = {"b": self.b[i], "c": self.c[i]} if kind == "constant" else {}
+            if kind != "state" and self.d:
+                terms["d"] = self.d[i]
+            nonzero = [k for k, v in terms.items() if v != 0]
+            if nonzero:
+                raise ValueError(
+                    f"StateThresholds.{nonzero[0]}[{i}] = {terms[nonzero[0]]!r}: joint {i + 1}'s"
+                    f" model is {kind!r}, which has no such term (must be 0)"
+                )
+        for i, m in enumerate(self.margins):
+            if not (math.isfinite(m) and 0 < m <= 1e3):
+                raise ValueError(f"StateThresholds.margins[{i}] must be in (0, 1000], got {m!r}")
+
     @property
     def n(self) -> int:
         """Number of joints."""
         return len(self.a)
+
+    def with_margin(self, margin: float) -> StateThresholds:
+        """The same levels at one ``margin`` on every joint (per-joint margins dropped)."""
+        return replace(self, margin=float(margin), margins=())
+
+    def joint_margins(self) -> FloatArray:
+        """``m_i`` per joint ``(n,)`` [-]."""
+        if self.margins:
+            return np.asarray(self.margins, dtype=float)
+        return np.full(self.n, self.margin)
 
     @property
     def load_term(self) -> bool:
@@ -131,13 +175,16 @@ class StateThresholds:
         """``(m a, m b, m c, β F_c, m d)``, each ``(n,)``: the level is
         ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w) + m d H|g|``, evaluated in this order by
         both the batch and the per-sample code, so that they agree bit for bit."""
-        m = self.margin
+        m = self.joint_margins()
         n = len(self.a)
+        band = self.beta * np.asarray(self.coulomb, dtype=float)
+        if self.models:
+            band = np.where(np.asarray(self.models) == "constant", 0.0, band)
         return (
             m * np.asarray(self.a, dtype=float),
             m * np.asarray(self.b, dtype=float),
             m * np.asarray(self.c, dtype=float),
-            self.beta * np.asarray(self.coulomb, dtype=float),
+            band,
             m * (np.asarray(self.d, dtype=float) if self.d else np.zeros(n)),
         )
 

@@ -9,7 +9,6 @@ tracker). Times are relative to each log's first sample.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -125,6 +124,8 @@ def summarize_log(
         "max_abs_residual_nm": [round(float(v), 3) for v in np.nanmax(np.abs(run.r), axis=0)],
         "threshold_model": "margin (a + b H‖q̇‖ + c H‖q̈‖ + d H|g(q)|) + beta F_c H(w)",
         "margin": th.margin,
+        "joint_models": list(th.models) or ["state"] * th.n,
+        "joint_margins": th.joint_margins().tolist(),
         "collision_factor": th.collision_factor,
     }
 
@@ -148,7 +149,7 @@ def margin_sweep(
     contact-free time (:mod:`sensorless.offline.labels`, collision level)."""
     rows = []
     for m in margins:
-        state = replace(th, margin=m)
+        state = th.with_margin(m)
         const = constant_thresholds(calibration, m)
         row = {
             "margin": m,

@@ -103,6 +103,52 @@ def calibrate(
     )
 
 
+def candidates(
+    cfg: RobotFile, model: PinocchioModel, runs: list[Signals], settings: CalibrationSettings
+) -> dict[str, StateThresholds]:
+    """Every threshold model a joint may get, fitted on ``runs`` at margin 1, each on all
+    joints (:data:`~sensorless.core.thresholds.MODELS`): ``"state"`` (with the load term; left
+    out when ``settings.load_term`` is off), ``"state_no_load"`` and ``"constant"`` (``a`` =
+    the largest ``|r_i|``, nothing else)."""
+    one = replace(settings, margin=1.0)
+    no_load = calibrate(cfg, model, runs, replace(one, load_term=False))
+    n = model.n
+    out = {"state_no_load": replace(no_load, models=("state_no_load",) * n)}
+    if settings.load_term:
+        out["state"] = replace(calibrate(cfg, model, runs, one), models=("state",) * n)
+    zero = (0.0,) * n
+    out["constant"] = replace(
+        no_load,
+        a=tuple(float(v) for v in constant_thresholds(runs, 1.0)),
+        b=zero,
+        c=zero,
+        d=(),
+        models=("constant",) * n,
+    )
+    return out
+
+
+def compose(
+    fits: dict[str, StateThresholds], models: list[str], margins: list[float]
+) -> StateThresholds:
+    """One set of thresholds, joint ``i`` taking model ``models[i]`` of ``fits`` (as
+    :func:`candidates` gives them) at margin ``margins[i]``."""
+    first = next(iter(fits.values()))
+    n = first.n
+    rows = {k: [getattr(fits[models[i]], k)[i] for i in range(n)] for k in ("a", "b", "c")}
+    d = [fits[m].d[i] if fits[m].d else 0.0 for i, m in enumerate(models)]
+    return replace(
+        first,
+        a=tuple(rows["a"]),
+        b=tuple(rows["b"]),
+        c=tuple(rows["c"]),
+        d=tuple(d) if any(d) else (),
+        models=tuple(models),
+        margins=tuple(float(m) for m in margins),
+        margin=float(max(margins)),
+    )
+
+
 def constant_thresholds(runs: list[Signals], margin: float) -> FloatArray:
     """The baseline: one constant per joint, ``margin × max |r|`` over the logs (n,)."""
     return margin * np.max(np.abs(np.concatenate([s.r for s in runs])), axis=0)

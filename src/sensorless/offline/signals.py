@@ -42,6 +42,13 @@ class Signals:
     faults: tuple[tuple[int, str], ...] = ()
     ok: np.ndarray | None = None
     """(N,) bool: the samples that are not faults (None: all)."""
+    label: str = ""
+    """What to call this stretch of samples (empty: the log's file name)."""
+
+    @property
+    def name(self) -> str:
+        """The log's file name, or the label of a part of it."""
+        return self.label or self.log.path.name
 
     def levels(self, th: StateThresholds) -> FloatArray:
         """The lower level ``(N, n)`` [N·m] of ``th`` over this log as the live monitor

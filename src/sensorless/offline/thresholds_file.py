@@ -40,12 +40,15 @@ def write_thresholds(
     note: str,
     runs: list[Signals],
     joint_names: Sequence[str] | None = None,
+    per_joint: list[dict[str, Any]] | None = None,
 ) -> None:
     """Write ``th`` as TOML, atomically: ``[thresholds]`` with what they hold for — the
     robot name, its ``joint_names`` (default: the model's), the observer gains and the median
     sample period of the calibration logs ``runs``, the ``[friction]`` — and the state region
     the logs cover (``[coverage]``, :func:`coverage`), which bounds the levels a file may
-    hold (:func:`check_levels`)."""
+    hold (:func:`check_levels`); with ``per_joint`` (the held-out choice of
+    :func:`~sensorless.offline.validation.choose_per_joint`) a ``[selection]`` table of every
+    candidate model's held-out figures per joint."""
     K = runs[0].K
     covered = coverage(runs)
     period = float(np.median(np.concatenate([np.diff(s.t) for s in runs])))
@@ -70,7 +73,22 @@ def write_thresholds(
         f"hold_samples = {th.hold_samples}\n"
         f"margin = {th.margin}\n"
         f"collision_factor = {th.collision_factor}\n"
+        f"models = [{', '.join(json.dumps(m) for m in th.models)}]"
+        "   # per joint: state | state_no_load | constant (none: state)\n"
+        f"margins = {vec(th.margins)}   # per joint (none: margin)\n"
     )
+    if per_joint:
+        text += (
+            "\n[selection]   # per joint and candidate, held out: the margin with no false"
+            " alarm (-1: none; then the least), the false-alarm time there [s] and the mean"
+            " level [N·m]\n"
+        )
+        for cand in per_joint[0]["candidates"]:
+            rows = [j["candidates"][cand] for j in per_joint]
+            margins = [-1.0 if r["margin"] is None else r["margin"] for r in rows]
+            text += f"{cand}_margin = {vec(margins)}\n"
+            text += f"{cand}_false_alarm_s = {vec([r['false_alarm_s'] for r in rows])}\n"
+            text += f"{cand}_mean_level_nm = {vec([r['mean_level_nm'] for r in rows])}\n"
     text += "\n[coverage]   # the state region of the calibration logs (analyze warns beyond)\n"
     text += "".join(f"{k} = {vec(v)}\n" for k, v in covered.items())
     tmp = path.with_name(path.name + ".partial")
@@ -127,7 +145,7 @@ def read_thresholds(path: str | Path, cfg: RobotFile, model: PinocchioModel) -> 
     joint_names = model.joint_names
     data = read_toml(path)
     allowed = {"robot", "joints", "observer_K", "sample_period", "friction_model", "thresholds",
-               "coverage"}  # fmt: skip
+               "coverage", "selection"}  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown key {unknown[0]} in {name}")
@@ -192,7 +210,7 @@ def check_levels(
     unit —, by key:
 
     * ``thresholds.coulomb`` must be the model's Coulomb level (calibrate takes it from there);
-    * the collision level at rest, ``collision_factor (margin a + β F_c)``, must be under the
+    * the collision level at rest, ``collision_factor (m_i a_i + β F_c)``, must be under the
       joint's effort limit: beyond it no contact the arm holds against could latch;
     * with the ``[coverage]`` a calibration writes, the envelope at the corner of the covered
       region, ``a + b ‖q̇‖max + c ‖q̈‖max + d |g|max``, must be within :data:`JUSTIFIED` × the
@@ -208,7 +226,8 @@ def check_levels(
             )
     a, b, c = (np.asarray(v, dtype=float) for v in (th.a, th.b, th.c))
     d = np.asarray(th.d or (0.0,) * n, dtype=float)
-    rest = th.collision_factor * (th.margin * a + th.beta * np.asarray(th.coulomb, dtype=float))
+    ma, _, _, band, _ = th.coefficients()
+    rest = th.collision_factor * (ma + band)
     effort = np.asarray(model.effort_limit, dtype=float)
     over = np.flatnonzero(np.isfinite(effort) & (effort > 0) & ~(rest < effort))
     if over.size:

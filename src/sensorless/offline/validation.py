@@ -5,37 +5,55 @@ the next day. So the calibration logs are split into folds — one per log, per 
 day or per motion type (``--folds``, the day and motion of each log from ``--meta``) —; per
 fold the thresholds are fitted on the other folds and scored on it: false-alarm time on its
 contact-free logs, and contacts found in the contact logs (with labels: detected over
-labelled, and false alarms per minute). Both models are scored the same way, the
-state-dependent one and the constant baseline (``margin × max |r|`` per joint of the
-training folds), at every margin of a grid. The margin chosen (``--margin auto``) is the
-smallest of the grid with no held-out false alarm in any fold, for each model: the two are
-then compared at equal (zero) held-out false-alarm time.
+labelled, and false alarms per minute). Every threshold model is scored the same way — the
+state-dependent one with and without its load term, and the constant baseline (``margin ×
+max |r|`` per joint of the training folds) — at every margin of a grid, and **per joint**:
+
+* a joint's held-out false-alarm time is the time its ``|r_i|`` is over its level in the
+  held-out logs, summed over the folds;
+* its held-out mean level [N·m] is the contact torque the level asks for, averaged over
+  the held-out samples: the lower, the smaller the contacts it detects;
+* each model's margin is the smallest of the grid with no held-out false alarm on that
+  joint; the joint keeps the model whose mean level is lowest there. With no clean margin
+  for any model, it keeps the least held-out false-alarm time (then the lowest level).
+
+The constant is always a candidate, so on held-out data the chosen model never asks a
+joint for more torque than the constant, at no more false-alarm time. One log alone is
+split into :data:`BLOCKS` blocks of time (the folds). The all-joint figures of the
+state-dependent and the constant model are kept too (``at_zero_held_out_false_alarm``).
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import itertools
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sensorless.config import ConfigError, read_text
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.thresholds import StateThresholds
 from sensorless.offline.analysis import find_events
 from sensorless.offline.calibration import (
     CalibrationSettings,
-    calibrate,
+    candidates,
+    compose,
     constant_thresholds,
     false_alarm_time,
 )
+from sensorless.offline.jointlog import LogError
 from sensorless.offline.labels import Label, combine, score
 from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import Signals
 
 GRID = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 FOLD_KINDS = ("file", "day", "motion")
+BLOCKS = 4  # folds of a single calibration log: blocks of time
 
 
 def read_meta(path: str | Path) -> dict[str, dict[str, str]]:
@@ -58,6 +76,18 @@ def read_meta(path: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
+def time_blocks(run: Signals, blocks: int = BLOCKS) -> list[Signals]:
+    """``run`` cut into ``blocks`` consecutive blocks of equal sample count (the folds of a
+    single calibration log); each keeps its residual as computed over the whole log."""
+    edges = np.linspace(0, len(run.t), blocks + 1).round().astype(int)
+    out = []
+    for i0, i1 in itertools.pairwise(edges):
+        cut = {k: getattr(run, k)[i0:i1] for k in ("t", "qd", "qdd", "tau", "r", "load")}
+        ok = None if run.ok is None else run.ok[i0:i1]
+        out.append(replace(run, **cut, ok=ok, label=f"{run.name} [block {len(out) + 1}]"))
+    return out
+
+
 def folds(
     runs: list[Signals], kind: str, meta: dict[str, dict[str, str]] | None
 ) -> dict[str, list[int]]:
@@ -68,7 +98,7 @@ def folds(
     for k, run in enumerate(runs):
         name = run.log.path.name
         if kind == "file":
-            key = name
+            key = run.name
         else:
             if meta is None or name not in meta:
                 raise ConfigError(f"--folds {kind} needs --meta with a row for {name}")
@@ -110,6 +140,57 @@ def _constant_levels(const: FloatArray) -> Any:
     return lambda s: const
 
 
+def _joint_scores(
+    fits: dict[str, StateThresholds], test: list[Signals], grid: tuple[float, ...]
+) -> dict[str, dict[str, FloatArray]]:
+    """Per candidate: held-out false-alarm time [s] and time-integrated level [N·m·s] per
+    joint and margin, each ``(len(grid), n)``, over the logs ``test``. The level at margin
+    ``m`` is ``band + m · envelope``, both read off the levels at margins 1 and 2."""
+    out = {}
+    for name, th in fits.items():
+        fa = np.zeros((len(grid), th.n))
+        area = np.zeros((len(grid), th.n))
+        for run in test:
+            one, two = run.levels(th.with_margin(1.0)), run.levels(th.with_margin(2.0))
+            env, band = two - one, 2.0 * one - two
+            dt = np.append(np.diff(run.t), 0.0)[:, None]
+            for k, m in enumerate(grid):
+                level = band + m * env
+                fa[k] += np.sum(dt * (np.abs(run.r) > level), axis=0)
+                area[k] += np.sum(dt * level, axis=0)
+        out[name] = {"false_alarm_s": fa, "level_nm_s": area}
+    return out
+
+
+def choose_per_joint(
+    scores: dict[str, dict[str, FloatArray]], duration: float, grid: tuple[float, ...]
+) -> list[dict[str, Any]]:
+    """Per joint, the model and margin kept (module docstring), with every candidate's
+    held-out figures at its own margin: ``margin`` (None: no clean one on the grid),
+    ``false_alarm_s``, ``mean_level_nm``."""
+    n = next(iter(scores.values()))["false_alarm_s"].shape[1]
+    out = []
+    for i in range(n):
+        figures = {}
+        for name, sc in scores.items():
+            fa, level = sc["false_alarm_s"][:, i], sc["level_nm_s"][:, i] / duration
+            clean = np.flatnonzero(fa == 0.0)
+            k = int(clean[0]) if clean.size else int(np.argmin(fa))
+            figures[name] = {
+                "margin": grid[k] if clean.size else None,
+                "at_margin": grid[k],
+                "false_alarm_s": round(float(fa[k]), 4),
+                "mean_level_nm": round(float(level[k]), 4),
+            }
+        best = min(
+            figures,
+            key=lambda m: (figures[m]["false_alarm_s"], figures[m]["mean_level_nm"]),
+        )
+        out.append({"joint": i + 1, "model": best, "margin": figures[best]["at_margin"],
+                    "candidates": figures})  # fmt: skip
+    return out
+
+
 def cross_validate(
     cfg: RobotFile,
     model: PinocchioModel,
@@ -123,19 +204,36 @@ def cross_validate(
 ) -> dict[str, Any]:
     """Per fold and margin: held-out false-alarm time [s] and contact-log detections, for the
     state-dependent thresholds and the constant baseline; the margin each model needs for no
-    held-out false alarm, and their detections there (module docstring)."""
+    held-out false alarm, and their detections there; per joint, every candidate model's
+    held-out figures and the one kept (``per_joint``), and the thresholds composed of them
+    (``thresholds``, fitted on all the logs; module docstring)."""
     settings = settings or CalibrationSettings()
+    blocks = len(runs) == 1 and kind == "file"
+    if blocks:
+        runs = time_blocks(runs[0])
     groups = folds(runs, kind, meta)
+    state_name = "state" if settings.load_term else "state_no_load"
     per_fold = []
     fa: dict[str, dict[float, float]] = {"state": dict.fromkeys(grid, 0.0)}
     fa["constant"] = dict.fromkeys(grid, 0.0)
+    totals: dict[str, dict[str, FloatArray]] = {}
+    duration = 0.0
     for name, held in groups.items():
         train = [r for k, r in enumerate(runs) if k not in held]
         test = [runs[k] for k in held]
-        base = calibrate(cfg, model, train, replace(settings, margin=1.0))
+        try:
+            fits = candidates(cfg, model, train, settings)
+        except LogError as e:
+            if not blocks:
+                raise
+            raise LogError(
+                f"one calibration log makes {BLOCKS} folds, blocks of time, each fitted on the"
+                f" other {BLOCKS - 1}: {e}; record a longer log, or give --margin"
+            ) from None
+        base = fits[state_name]
         rows = []
         for m in grid:
-            state = replace(base, margin=m)
+            state = base.with_margin(m)
             const: FloatArray = constant_thresholds(train, m)
             row = {
                 "margin": m,
@@ -145,16 +243,26 @@ def cross_validate(
             fa["state"][m] += row["false_alarm_s_state"]
             fa["constant"][m] += row["false_alarm_s_constant"]
             rows.append(row)
+        for cand, sc in _joint_scores(fits, test, grid).items():
+            acc = totals.setdefault(cand, {k: np.zeros_like(v) for k, v in sc.items()})
+            for k, v in sc.items():
+                acc[k] += v
+        duration += sum(float(s.t[-1] - s.t[0]) for s in test)
         per_fold.append(
             {
                 "fold": name,
-                "held_out": [s.log.path.name for s in test],
-                "trained_on": [s.log.path.name for s in train],
+                "held_out": [s.name for s in test],
+                "trained_on": [s.name for s in train],
                 "margins": rows,
             }
         )
+    per_joint = choose_per_joint(totals, duration, grid)
+    full_fits = candidates(cfg, model, runs, settings)
+    chosen_th = compose(
+        full_fits, [j["model"] for j in per_joint], [j["margin"] for j in per_joint]
+    )
     chosen: dict[str, Any] = {}
-    full = calibrate(cfg, model, runs, replace(settings, margin=1.0))
+    full = full_fits[state_name]
     for model_name in ("state", "constant"):
         clean = [m for m in grid if fa[model_name][m] == 0.0]
         chosen_m = clean[0] if clean else None
@@ -162,18 +270,33 @@ def cross_validate(
         if chosen_m is not None and contact:
             m = chosen_m
             level_of = (
-                _state_levels(replace(full, margin=m))
+                _state_levels(full.with_margin(m))
                 if model_name == "state"
                 else (_constant_levels(constant_thresholds(runs, m)))
             )
             entry.update(_detections(contact, level_of, settings.collision_factor, labels))
         chosen[model_name] = entry
+    per_joint_entry: dict[str, Any] = {
+        "models": list(chosen_th.models),
+        "margins": list(chosen_th.margins),
+        "held_out_false_alarm_s": sum(
+            j["candidates"][j["model"]]["false_alarm_s"] for j in per_joint
+        ),
+    }
+    if contact:
+        per_joint_entry.update(
+            _detections(contact, _state_levels(chosen_th), settings.collision_factor, labels)
+        )
+    chosen["per_joint"] = per_joint_entry
     return {
-        "folds_by": kind,
+        "folds_by": f"{BLOCKS} blocks of time" if blocks else kind,
+        "folds": len(groups),
         "grid": list(grid),
         "per_fold": per_fold,
         "held_out_false_alarm_s": {
             k: {str(m): round(v, 4) for m, v in d.items()} for k, d in fa.items()
         },
         "at_zero_held_out_false_alarm": chosen,
+        "per_joint": per_joint,
+        "thresholds": chosen_th,
     }
