@@ -141,3 +141,27 @@ def test_the_thresholds_file_records_each_joints_model_and_its_held_out_figures(
         for cand, fig in j["candidates"].items():
             assert sel[f"{cand}_false_alarm_s"][i] == fig["false_alarm_s"]
             assert sel[f"{cand}_mean_level_nm"][i] == fig["mean_level_nm"]
+
+
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "data" / "ur10e"
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="needs ../shared/data/ur10e")
+def test_a_reversal_under_a_load_the_calibration_never_reversed_under_is_flagged(logs) -> None:
+    from sensorless.offline.calibration import reversals
+
+    cfg, model, runs, _ = logs
+    sweep = signals(cfg, model, SHARED / "jointwise_joint_3.csv")  # the elbow, under gravity
+    # its reversals, counted by hand: 12 turns of joint 3 over the 3.1-rad sweep, none elsewhere
+    assert [len(r) for r in reversals(sweep.qd)] == [0, 0, 12, 0, 0, 0]
+    calib = [*runs[:5], signals(cfg, model, SHARED / "jointwise_joint_4.csv")]
+    cov = coverage(calib)  # static poses and a wrist sweep: joint 3 never reverses
+    assert cov["reversal_load_max"][2] == 0.0
+    w = coverage_warning(sweep, cov)
+    assert w is not None and "joint 3 reverses 12 time(s) under |g| up to" in w["message"]
+    # the Fourier logs reverse the elbow under more load than the sweep: no reversal warning
+    cov = coverage([*runs, signals(cfg, model, SHARED / "jointwise_joint_4.csv")])
+    turns = reversals(sweep.qd)[2]
+    assert cov["reversal_load_max"][2] > np.abs(sweep.load[turns, 2]).max()
+    w = coverage_warning(sweep, cov)
+    assert w is None or "reverses" not in w["message"]

@@ -162,13 +162,45 @@ def false_alarm_time(run: Signals, level: FloatArray) -> float:
     return float(np.sum(dt[over]))
 
 
+REVERSAL_SPEED = 0.05  # rad/s: a reversal goes from above it one way to above it the other
+
+
+def reversals(qd: FloatArray) -> list[np.ndarray]:
+    """Per joint, the sample indices at which its velocity reverses: ``q̇_i`` reaches
+    :data:`REVERSAL_SPEED` in the direction opposite to the last time it did (so the flicker
+    of a joint at rest is none). ``qd`` (N, n) [rad/s]."""
+    out = []
+    for v in qd.T:
+        state = np.where(v > REVERSAL_SPEED, 1, np.where(v < -REVERSAL_SPEED, -1, 0))
+        moving = np.flatnonzero(state)
+        if moving.size < 2:
+            out.append(np.zeros(0, dtype=int))
+            continue
+        flips = np.flatnonzero(np.diff(state[moving]) != 0) + 1
+        out.append(moving[flips])
+    return out
+
+
+def reversal_load_max(runs: list[Signals]) -> list[float]:
+    """Per joint, the largest gravity load ``|g_i|`` [N·m] under which it reversed in
+    ``runs`` (0 where it never did)."""
+    n = runs[0].qd.shape[1]
+    top = np.zeros(n)
+    for s in runs:
+        for i, idx in enumerate(reversals(s.qd)):
+            if idx.size:
+                top[i] = max(top[i], float(np.abs(s.load[idx, i]).max()))
+    return top.tolist()
+
+
 # -------------------------------------------------------------- thresholds TOML file
 def coverage(runs: list[Signals]) -> dict[str, list[float]]:
     """The state region the calibration logs cover, in what the thresholds depend on:
     largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest gravity load
-    ``|g_i|`` [N·m] and the largest residual ``|r_i|`` [N·m] (what the levels are checked
-    against, :func:`check_levels`). A log beyond it is analyzed with thresholds extrapolated
-    past their data."""
+    ``|g_i|`` [N·m], the largest load it reversed under (:func:`reversal_load_max`) and the
+    largest residual ``|r_i|`` [N·m] (what the levels are checked against,
+    :func:`check_levels`). A log beyond it is analyzed with thresholds extrapolated past
+    their data."""
     qd = np.concatenate([s.qd for s in runs])
     qdd = np.concatenate([s.qdd for s in runs])
     load = np.concatenate([np.abs(s.load) for s in runs])
@@ -176,6 +208,7 @@ def coverage(runs: list[Signals]) -> dict[str, list[float]]:
         "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
         "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
         "load_max": [float(v) for v in load.max(axis=0)],
+        "reversal_load_max": reversal_load_max(runs),
         "r_max": [float(v) for v in np.nanmax(np.abs(np.concatenate([s.r for s in runs])), axis=0)],
     }
 
@@ -186,7 +219,9 @@ COVERAGE_SLACK = 0.1  # relative (speeds, load) and rad (positions) beyond the c
 def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str] | None:
     """A ``leaves_calibrated_region`` warning if samples of ``run`` lie beyond ``cov`` (by
     :data:`COVERAGE_SLACK`) in a feature the thresholds depend on — speed, acceleration,
-    a joint's gravity load (a pose matters through its load) —: how many, and which."""
+    a joint's gravity load (a pose matters through its load) —, or a joint reverses under a
+    load above every reversal of the calibration (where friction holds what no calibration
+    log showed): how many, and which."""
     s = 1.0 + COVERAGE_SLACK
 
     def bound(key: str, floor: float) -> FloatArray:  # a floor: a zero load is no range
@@ -208,11 +243,29 @@ def coverage_warning(run: Signals, cov: dict[str, list[float]]) -> dict[str, str
                 f"{name}{'' if value.shape[1] == 1 else f'[{j + 1}]'} up to"
                 f" {value[:, j].max():.3g} (calibrated up to {cap[j] / s:.3g})"
             )
-    if not outside.any():
+    parts = []
+    if outside.any():
+        parts.append(
+            f"{outside.mean():.0%} of the samples lie beyond the state region of the calibration"
+            f" logs: {'; '.join(worst)}"
+        )
+    if "reversal_load_max" in cov:  # files written before it lack it
+        cap = bound("reversal_load_max", 1.0)
+        found = []
+        for i, idx in enumerate(reversals(run.qd)):
+            loads = np.abs(run.load[idx, i])
+            beyond = loads > cap[i]
+            if beyond.any():
+                seen = cov["reversal_load_max"][i]
+                found.append(
+                    f"joint {i + 1} reverses {int(beyond.sum())} time(s) under |g| up to"
+                    f" {loads.max():.3g} N·m (calibrated reversals up to {seen:.3g})"
+                )
+        if found:
+            parts.append("; ".join(found))
+    if not parts:
         return None
-    share = float(outside.mean())
     return {
         "code": "leaves_calibrated_region",
-        "message": f"{share:.0%} of the samples lie beyond the state region of the calibration"
-        f" logs: {'; '.join(worst)}; the thresholds are extrapolated there",
+        "message": "; ".join(parts) + "; the thresholds are extrapolated there",
     }
