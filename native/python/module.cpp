@@ -160,11 +160,14 @@ NB_MODULE(_native, m) {
           "set_friction",
           [](sensorless::ArmDynamics& d, std::vector<double> viscous, std::vector<double> coulomb,
              std::vector<double> offset, double smooth_velocity, std::vector<double> load,
-             std::vector<double> scale) {
+             std::vector<double> scale, std::vector<double> stribeck,
+             std::vector<double> stribeck_velocity) {
             d.set_friction({std::move(viscous), std::move(coulomb), std::move(offset),
-                            smooth_velocity, std::move(load), std::move(scale)});
+                            smooth_velocity, std::move(load), std::move(scale),
+                            std::move(stribeck), std::move(stribeck_velocity)});
           },
-          "viscous"_a, "coulomb"_a, "offset"_a, "smooth_velocity"_a, "load"_a, "scale"_a)
+          "viscous"_a, "coulomb"_a, "offset"_a, "smooth_velocity"_a, "load"_a, "scale"_a,
+          "stribeck"_a = std::vector<double>{}, "stribeck_velocity"_a = std::vector<double>{})
       .def_prop_ro("joint_names", &sensorless::ArmDynamics::joint_names)
       .def("serialized", &sensorless::ArmDynamics::serialized);
 

@@ -76,7 +76,7 @@ struct ArmDynamics::Impl {
   std::vector<double> gbuf;  // g(q) of the last pass (the friction load term needs it)
   Eigen::Vector3d minus_gravity;
   bool has_friction = false;
-  std::vector<double> fv, fc, off, fl;  // friction coefficients, scale applied
+  std::vector<double> fv, fc, off, fl, fs, vst;  // friction coefficients, scale applied
   double vs = 0.01;
 
   explicit Impl(pinocchio::Model m) : model(std::move(m)) {
@@ -175,6 +175,13 @@ void ArmDynamics::set_friction(const JointFriction& f) {
   check(f.offset, "offset", false);
   check(f.load, "load", true);
   check(f.scale, "scale", true);
+  check(f.stribeck, "stribeck", true);
+  check(f.stribeck_velocity, "stribeck_velocity", true);
+  if (f.stribeck.empty() != f.stribeck_velocity.empty())
+    throw InputError("friction.stribeck and friction.stribeck_velocity go together");
+  for (double v : f.stribeck_velocity)
+    if (!(v > 0.0 && std::isfinite(v)))
+      throw InputError("friction.stribeck_velocity must be > 0 rad/s");
   if (!(f.smooth_velocity > 0.0 && std::isfinite(f.smooth_velocity)))
     throw InputError("friction.smooth_velocity must be > 0 rad/s");
   Impl& m = *impl_;
@@ -182,14 +189,18 @@ void ArmDynamics::set_friction(const JointFriction& f) {
   m.fc.assign(n, 0.0);
   m.off.assign(n, 0.0);
   m.fl.clear();
-  bool any_load = false;
+  m.fs.clear();
+  m.vst = f.stribeck_velocity;
+  bool any_load = false, any_stribeck = false;
   for (double x : f.load) any_load = any_load || x != 0.0;
+  for (double x : f.stribeck) any_stribeck = any_stribeck || x != 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double s = f.scale.empty() ? 1.0 : f.scale[i];
     m.fv[i] = s * f.viscous[i];  // the products Python's JointFriction forms once
     m.fc[i] = s * f.coulomb[i];
     m.off[i] = s * f.offset[i];
     if (any_load) m.fl.push_back(s * f.load[i]);
+    if (any_stribeck) m.fs.push_back(s * f.stribeck[i]);
   }
   m.vs = f.smooth_velocity;
   m.has_friction = true;
@@ -277,9 +288,13 @@ void ArmDynamics::terms(const double* q, const double* qd, double* p, double* al
     }
   }
   if (m.has_friction) {  // Python's JointFriction.torque, term by term in its order
-    const bool load = !m.fl.empty();
+    const bool load = !m.fl.empty(), stribeck = !m.fs.empty();
     for (std::size_t i = 0; i < nj; ++i) {
-      const double level = load ? m.fc[i] + m.fl[i] * std::abs(m.gbuf[i]) : m.fc[i];
+      double level = load ? m.fc[i] + m.fl[i] * std::abs(m.gbuf[i]) : m.fc[i];
+      if (stribeck) {
+        const double x = qd[i] / m.vst[i];
+        level = level + m.fs[i] * std::exp(-(x * x));
+      }
       alpha[i] += m.fv[i] * qd[i] + level * std::tanh(qd[i] / m.vs) + m.off[i];
     }
   }

@@ -42,9 +42,15 @@ def panda() -> PinocchioModel:
 def ur10e() -> PinocchioModel:
     model = load_robot(ROOT / "examples" / "ur10e" / "robot.toml").build_model()
     assert model.friction is not None  # identified: viscous, Coulomb, offset
-    # with a load term and a scale as well, the friction model's every part
+    # with a load term, a Stribeck term and a scale as well, the friction model's every part
     model = model.with_friction(
-        dataclasses.replace(model.friction, load=(0.02,) * 6, scale=(1.1,) * 6)
+        dataclasses.replace(
+            model.friction,
+            load=(0.02,) * 6,
+            scale=(1.1,) * 6,
+            stribeck=(1.0, 2.0, 0.5, 0.3, 0.2, 0.1),
+            stribeck_velocity=(0.05, 0.1, 0.1, 0.2, 0.2, 0.3),
+        )
     )
     return model.with_payload(
         "wrist_3_link", 2.5, [0.01, -0.02, 0.08], [0.01, 0, 0, 0.012, 0, 0.008]

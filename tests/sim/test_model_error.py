@@ -96,7 +96,9 @@ def test_the_plant_feels_the_friction_law_itself(panda) -> None:
     sc, model = panda
     fr = JointFriction(viscous=(0.5,) * 7, coulomb=(1.0, 2.0, 1.5, 1.0, 0.5, 0.5, 0.3),
                        offset=(0.2, -0.1, 0.0, 0.1, 0.0, 0.05, 0.0), smooth_velocity=0.05,
-                       load=(0.0, 0.05, 0.02, 0.03, 0.0, 0.0, 0.0), scale=(1.2,) * 7)  # fmt: skip
+                       load=(0.0, 0.05, 0.02, 0.03, 0.0, 0.0, 0.0), scale=(1.2,) * 7,
+                       stribeck=(0.5, 1.0, 0.8, 0.4, 0.2, 0.2, 0.1),
+                       stribeck_velocity=(0.02, 0.05, 0.1, 0.05, 0.1, 0.2, 0.05))  # fmt: skip
     qd = 0.05 * QD  # inside the smooth sign's band on some joints, past it on others
     h = 1e-7  # the implicit damping's (M + h D)⁻¹ tends to M⁻¹ with h
     plant = MujocoPlant(sc.urdf, [], Q, qd, h, locked_joints=sc.robot.locked_joints,

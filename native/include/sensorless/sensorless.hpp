@@ -42,8 +42,9 @@ class Dynamics {
                      double* g) = 0;
 };
 
-/// Joint friction `τ_f = s (F_v q̇ + (F_c + F_l |g(q)|) tanh(q̇ / v_s) + τ_0)` [N·m], as the
-/// Python `JointFriction` (empty `load`: no load term; empty `scale`: s = 1).
+/// Joint friction `τ_f = s (F_v q̇ + (F_c + F_l |g(q)| + F_s exp(−(q̇/v_st)²)) tanh(q̇ / v_s)
+/// + τ_0)` [N·m], as the Python `JointFriction` (empty `load`: no load term; empty `scale`:
+/// s = 1; empty `stribeck`: no Stribeck term).
 struct JointFriction {
   std::vector<double> viscous;  ///< F_v [N·m·s/rad], >= 0
   std::vector<double> coulomb;  ///< F_c [N·m], >= 0
@@ -51,6 +52,8 @@ struct JointFriction {
   double smooth_velocity = 0.01;  ///< v_s [rad/s], > 0
   std::vector<double> load;     ///< F_l [-], >= 0, or empty
   std::vector<double> scale;    ///< s [-], > 0, or empty
+  std::vector<double> stribeck;  ///< F_s [N·m], >= 0, or empty
+  std::vector<double> stribeck_velocity;  ///< v_st [rad/s], > 0 (with `stribeck`)
 };
 
 /// A serial (or tree) arm of revolute and prismatic joints from a Pinocchio model, with

@@ -35,11 +35,16 @@ from sensorless.core.urdf import MeshNotFound, package_dirs, urdf_xml
 
 @dataclass(frozen=True)
 class JointFriction:
-    """Per-joint friction ``τ_f = s (F_v q̇ + (F_c + F_l |g(q)|) tanh(q̇ / v_s) + τ_0)`` [N·m].
+    """Per-joint friction [N·m]::
+
+        τ_f = s (F_v q̇ + (F_c + F_l |g(q)| + F_s exp(−(q̇/v_st)²)) tanh(q̇ / v_s) + τ_0)
 
     Gear friction grows with the transmitted torque; the gravity load ``|g_i(q)|`` is the
     part of it known without acceleration, so the Coulomb level rises by ``F_l`` per N·m of
     it (a joint reversing under 143 N·m of load holds more than one reversing unloaded).
+    The Stribeck term ``F_s`` raises the level near zero speed (static friction above
+    Coulomb), over a velocity width ``v_st``; ``τ_0`` makes the two directions' levels differ
+    (an asymmetric Coulomb friction, or a torque-sensing offset).
 
     Attributes
     ----------
@@ -49,6 +54,8 @@ class JointFriction:
     smooth_velocity : float — ``v_s`` [rad/s], width of the smooth sign, > 0
     load : (n,), optional — ``F_l`` [-], >= 0 (default 0: no load dependence)
     scale : (n,), optional — ``s`` [-], > 0 (default 1)
+    stribeck : (n,), optional — ``F_s`` [N·m], >= 0 (default 0: no Stribeck term)
+    stribeck_velocity : (n,), optional — ``v_st`` [rad/s], > 0 (needed with ``stribeck``)
     """
 
     viscous: tuple[float, ...]
@@ -57,14 +64,17 @@ class JointFriction:
     smooth_velocity: float = 0.01
     load: tuple[float, ...] = ()
     scale: tuple[float, ...] = ()
+    stribeck: tuple[float, ...] = ()
+    stribeck_velocity: tuple[float, ...] = ()
     _fv: FloatArray = field(init=False, repr=False, compare=False)
     _fc: FloatArray = field(init=False, repr=False, compare=False)
     _off: FloatArray = field(init=False, repr=False, compare=False)
     _fl: FloatArray | None = field(init=False, repr=False, compare=False)
+    _fs: FloatArray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = len(self.viscous)
-        for name in ("coulomb", "offset", "load", "scale"):
+        for name in ("coulomb", "offset", "load", "scale", "stribeck", "stribeck_velocity"):
             values = getattr(self, name)
             if (values or name == "coulomb") and len(values) != n:
                 raise ValueError(
@@ -75,6 +85,17 @@ class JointFriction:
             raise ValueError("JointFriction.viscous, .coulomb and .load must be >= 0")
         if any(not (v > 0 and math.isfinite(v)) for v in self.scale):
             raise ValueError(f"JointFriction.scale must be > 0, got {list(self.scale)}")
+        if any(not (v >= 0 and math.isfinite(v)) for v in self.stribeck):
+            raise ValueError(f"JointFriction.stribeck must be >= 0, got {list(self.stribeck)}")
+        if bool(self.stribeck) != bool(self.stribeck_velocity):
+            raise ValueError(
+                "JointFriction.stribeck and .stribeck_velocity go together: give both or neither"
+            )
+        if any(not (v > 0 and math.isfinite(v)) for v in self.stribeck_velocity):
+            raise ValueError(
+                f"JointFriction.stribeck_velocity must be > 0 rad/s, got"
+                f" {list(self.stribeck_velocity)}"
+            )
         check_scalar("JointFriction.smooth_velocity", self.smooth_velocity, "rad/s")
         # the coefficient arrays, built once (the torque is evaluated every sample)
         s = np.asarray(self.scale, dtype=float) if self.scale else np.ones(n)
@@ -83,6 +104,8 @@ class JointFriction:
         object.__setattr__(self, "_off", s * np.asarray(self.offset or np.zeros(n), dtype=float))
         fl = s * np.asarray(self.load, dtype=float) if any(self.load) else None
         object.__setattr__(self, "_fl", fl)
+        fs = s * np.asarray(self.stribeck, dtype=float) if any(self.stribeck) else None
+        object.__setattr__(self, "_fs", fs)
 
     @property
     def load_dependent(self) -> bool:
@@ -98,7 +121,19 @@ class JointFriction:
             if gravity is None:
                 raise ValueError("a load-dependent friction needs g(q)")
             level = level + self._fl * np.abs(gravity)
+        if self._fs is not None:
+            level = level + self._fs * np.exp(-((qd / self._vst) ** 2))
         return self._fv * qd + level * np.tanh(qd / self.smooth_velocity) + self._off
+
+    @property
+    def _vst(self) -> FloatArray:
+        return np.asarray(self.stribeck_velocity, dtype=float)
+
+    def stribeck_level(self, qd: FloatArray) -> FloatArray:
+        """``s F_s exp(−(q̇/v_st)²)`` (same shape as ``qd``) [N·m]: zero without the term."""
+        if self._fs is None:
+            return np.zeros_like(np.asarray(qd, dtype=float))
+        return self._fs * np.exp(-((qd / self._vst) ** 2))
 
     def scaled(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``s F_v``, ``s F_c``, ``s F_l`` and ``s τ_0``, each (n,): the law's coefficients as
@@ -109,7 +144,8 @@ class JointFriction:
     @property
     def coulomb_level(self) -> FloatArray:
         """``s F_c`` (n,) [N·m]: the scaled Coulomb level without load, the stiction band's
-        scale in the thresholds (their load term carries the rest)."""
+        scale in the thresholds (their load term carries the rest; the Stribeck term, which
+        the model itself holds near zero speed, is not in it)."""
         return self._fc
 
 
@@ -475,7 +511,8 @@ class PinocchioModel(native.NativeTwin):
         if f is not None:
             dyn.set_friction(
                 list(f.viscous), list(f.coulomb), list(f.offset) or [0.0] * self.n,
-                f.smooth_velocity, list(f.load), list(f.scale),
+                f.smooth_velocity, list(f.load), list(f.scale), list(f.stribeck),
+                list(f.stribeck_velocity),
             )  # fmt: skip
         self._native = dyn
 

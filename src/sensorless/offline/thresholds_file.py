@@ -24,13 +24,15 @@ from sensorless.offline.signals import Signals
 
 def friction_signature(cfg: RobotFile) -> list[float]:
     """Every number of the robot's ``[friction]`` (viscous, coulomb, offset, load, scale,
-    smooth velocity), as thresholds files record it: thresholds hold for one friction model."""
+    smooth velocity, Stribeck level and velocity), as thresholds files record it: thresholds
+    hold for one friction model."""
     fr = cfg.spec.friction
     if fr is None:
         return []
     offset = fr.offset or (0.0,) * len(fr.viscous)  # given as zeros or left out: the same
-    return [float(v) for v in (*fr.viscous, *fr.coulomb, *offset, *fr.load, *fr.scale,
-                               fr.smooth_velocity)]  # fmt: skip
+    numbers = (*fr.viscous, *fr.coulomb, *offset, *fr.load, *fr.scale, fr.smooth_velocity,
+               *fr.stribeck, *fr.stribeck_velocity)  # fmt: skip
+    return [float(v) for v in numbers]
 
 
 def write_thresholds(

@@ -175,15 +175,18 @@ class MujocoPlant:
         n = len(spec.joints)
         arm = check_vector("armature", armature, n) if len(armature) else np.zeros(n)
         self._viscous, self._offset = np.zeros(n), np.zeros(n)
-        self._smooth: list[tuple[FloatArray, FloatArray, float]] = []  # (s F_c, s F_l, v_s)
+        # (s F_c, s F_l, v_s, s F_s, v_st) of each friction law
+        self._smooth: list[tuple[FloatArray, FloatArray, float, FloatArray, FloatArray]] = []
         for k, f in enumerate(friction):
             if len(f.viscous) != n:
                 raise ValueError(f"friction[{k}] must have {n} entries, got {len(f.viscous)}")
             fv, fc, fl, off = f.scaled()
             self._viscous += fv
             self._offset += off
-            if np.any(fc) or np.any(fl):
-                self._smooth.append((fc, fl, f.smooth_velocity))
+            fs = f.stribeck_level(np.zeros(n))  # s F_s (zero without the term)
+            vst = np.asarray(f.stribeck_velocity or (1.0,) * n, dtype=float)
+            if np.any(fc) or np.any(fl) or np.any(fs):
+                self._smooth.append((fc, fl, f.smooth_velocity, fs, vst))
         for joint, b_i, a_i in zip(spec.joints, self._viscous, arm, strict=True):
             # linear damping only: MuJoCo 4's further entries are higher powers of q̇
             joint.damping = np.r_[b_i, np.zeros(len(joint.damping) - 1)]
@@ -221,7 +224,7 @@ class MujocoPlant:
         self._jac_out = np.zeros(m.nv)
         self._acc = np.zeros(self.n)
         self._checked_timing: tuple[float, int] | None = None
-        loaded = any(np.any(fl) for _, fl, _ in self._smooth)
+        loaded = any(np.any(s[1]) for s in self._smooth)
         self._gdata = mujoco.MjData(m) if loaded else None  # g(q) at rest
         self._bias = np.zeros(m.nv)
 
@@ -241,19 +244,22 @@ class MujocoPlant:
         body.explicitinertial = True
 
     def _linearize_coulomb(self, tau: FloatArray) -> None:
-        """The smooth Coulomb term ``c(q̇) = (F_c + F_l |g(q)|) tanh(q̇ / v_s)`` over the next
-        MuJoCo step, linearized at the step's ``q̇₀``: its slope ``∂c/∂q̇`` joins the joint
-        damping, which the Euler integrator takes implicitly (stable however steep the smooth
-        sign is at the step), and ``c(q̇₀) − ∂c/∂q̇ q̇₀`` is applied as a torque."""
+        """The smooth Coulomb term ``c(q̇) = (F_c + F_l |g(q)| + F_s e^{−(q̇/v_st)²})
+        tanh(q̇ / v_s)`` over the next MuJoCo step, linearized at the step's ``q̇₀``: its slope
+        ``∂c/∂q̇`` joins the joint damping, which the Euler integrator takes implicitly (stable
+        however steep the smooth sign is at the step), and ``c(q̇₀) − ∂c/∂q̇ q̇₀`` is applied as
+        a torque. Where the Stribeck decay makes the slope negative, only its positive part
+        is damping (a negative damping is no damping), the rest applied with the torque."""
         n, m, d = self.n, self.model, self.data
         qd0 = d.qvel[:n]
         load = np.abs(self._gravity_torque()) if self._gdata is not None else 0.0
         slope = self._viscous.copy()
         bias = np.zeros(n)
-        for fc, fl, v_s in self._smooth:
-            level = fc + fl * load
+        for fc, fl, v_s, fs, vst in self._smooth:
+            bump = fs * np.exp(-((qd0 / vst) ** 2))
+            level = fc + fl * load + bump
             th = np.tanh(qd0 / v_s)
-            ds = level * (1.0 - th * th) / v_s
+            ds = np.maximum(level * (1.0 - th * th) / v_s - 2.0 * bump * qd0 / vst**2 * th, 0.0)
             slope += ds
             bias += level * th - ds * qd0
         m.dof_damping[:n] = slope
