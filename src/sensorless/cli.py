@@ -265,11 +265,17 @@ def _identify(args: argparse.Namespace) -> int:
     from sensorless.files import staged_folder, write_file_atomic, write_summary
     from sensorless.offline.identify import identify_logs, robot_text
     from sensorless.offline.robot import load_robot
+    from sensorless.offline.validation import read_meta
 
     cfg = load_robot(args.robot)
-    inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout)
+    inputs = (args.robot, cfg.urdf, *args.logs, *args.holdout, *([args.meta] if args.meta else []))
+    if args.folds in ("day", "motion") and not args.meta:
+        raise ConfigError(f"--folds {args.folds} needs --meta (file,day,motion per log)")
+    meta = read_meta(args.meta) if args.meta else None
     with staged_folder(args.out, IDENTIFY_OUTPUTS, inputs) as stage:
-        est, summary, predictions = identify_logs(cfg, args.logs, args.holdout, args.cutoff)
+        est, summary, predictions = identify_logs(
+            cfg, args.logs, args.holdout, args.cutoff, args.folds, meta
+        )
         note = f"from {', '.join(summary['logs'])} ({summary['samples']} samples)"
         model = cfg.build_model(identified=False)
         write_file_atomic(stage / "robot.toml", robot_text(cfg, model, est, Path(args.out), note))
@@ -283,6 +289,23 @@ def _identify(args: argparse.Namespace) -> int:
     out = Path(args.out)
     print(f"wrote {out / 'robot.toml'}: condition number {summary['condition']:g},"
           f" fit RMS {summary['rms_nm_fit']} N·m")  # fmt: skip
+    print(f"  friction laws (held-out error, folds by {args.folds}):"
+          f" {', '.join(summary['friction']['laws'])}")  # fmt: skip
+    pay = summary["payload"]
+    if pay is not None:
+        print(f"  drive gains × {summary['drive_gain_scale']} (the payload's known mass;"
+              f" fitted {pay['gain_scale_fitted']}, spread over blocks of time"
+              f" {pay['gain_spread']})")  # fmt: skip
+        if pay["gains_kept_from_input"]:
+            print(f"sensorless: warning: identify: the payload log does not fix the drive gains"
+                  f" of joint(s) {pay['gains_kept_from_input']} (blocks of it disagree by more"
+                  " than 5 %): kept the input's on every joint; record the payload at a known"
+                  " centre of mass"
+                  " (payload_com_x, _y, _z), with wide motions of those joints",
+                  file=sys.stderr)  # fmt: skip
+    for f in summary["folds"]:
+        print(f"  fold {f['fold']}: RMS {f['rms_nm']} N·m (the input model:"
+              f" {f['rms_nm_input_model']})")  # fmt: skip
     for h in summary["holdout"]:
         print(f"  {h['file']}: RMS {h['rms_nm']} N·m (the input model: {h['rms_nm_input_model']})")
     if summary["unexcited"]:
@@ -534,11 +557,25 @@ def _parser() -> argparse.ArgumentParser:
     p_cal.set_defaults(func=_calibrate)
     p_id = sub.add_parser("identify", help="the arm's dynamics from its free-motion logs")
     p_id.add_argument("--robot", required=True, help="robot TOML (its URDF is the start)")
-    p_id.add_argument("logs", nargs="+", help="contact-free, payload-free logs to identify on")
+    p_id.add_argument(
+        "logs", nargs="+", help="contact-free logs to identify on (payloads declared in --meta)"
+    )
     p_id.add_argument("--out", required=True, help="folder: robot.toml, summary.json")
     p_id.add_argument("--holdout", nargs="*", default=[], help="logs to score the result on")
     p_id.add_argument(
         "--cutoff", type=_above(0.0), default=4.0, help="low-pass of q, q̇, τ [Hz] (4)"
+    )
+    p_id.add_argument(
+        "--folds",
+        choices=("file", "day", "motion"),
+        default="file",
+        help="folds the friction laws are chosen and the model scored on (file; one log:"
+        " blocks of time)",
+    )
+    p_id.add_argument(
+        "--meta",
+        help="CSV file,day,motion[,payload_kg,payload_com_x,_y,_z] per log: days and motions"
+        " for --folds, payloads of known mass (they fix the drive gains)",
     )
     p_id.set_defaults(func=_identify)
     p_an = sub.add_parser("analyze", help="collision events in a log")

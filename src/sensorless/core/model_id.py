@@ -26,6 +26,8 @@ prior towards the starting model's parameters, weighted ``prior`` relative to th
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,11 +35,12 @@ import pinocchio as pin
 from scipy.optimize import least_squares
 
 from sensorless.core.model import FloatArray
-from sensorless.core.pinocchio_model import PinocchioModel
+from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
 
 PARAMETER_NAMES = ("m", "m*c_x", "m*c_y", "m*c_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
 EXCITED = 1e-6  # a column direction below this share of the largest singular value is not
 MAX_EVALUATIONS = 1000  # of the fit, per prior tried (it converges in 40-100 on the UR10e)
+MAX_CONDITION = 1e5  # of the scaled regressor's excited part (the UR10e's logs: ~1e3)
 
 
 def pseudo_inertia(pi: FloatArray) -> FloatArray:
@@ -127,6 +130,94 @@ def regressor(model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatAr
     return out
 
 
+FRICTION_LAWS = ("coulomb", "asymmetric", "load", "stribeck", "load_stribeck")
+"""A joint's friction candidates, each the :class:`JointFriction` terms it fits: ``coulomb``
+(viscous + Coulomb), ``asymmetric`` (+ offset: the two directions' levels differ),
+``load`` (+ the Coulomb level growing by ``F_l |g_i(q)|``), ``stribeck`` (+ the level
+raised near zero speed, ``F_s exp(−(q̇/v_st)²)``), ``load_stribeck`` (both)."""
+_LAW_TERMS = {
+    "coulomb": ("viscous", "coulomb"),
+    "asymmetric": ("viscous", "coulomb", "offset"),
+    "load": ("viscous", "coulomb", "offset", "load"),
+    "stribeck": ("viscous", "coulomb", "offset", "stribeck"),
+    "load_stribeck": ("viscous", "coulomb", "offset", "load", "stribeck"),
+}
+_NONNEGATIVE = ("viscous", "coulomb", "load", "stribeck")
+
+
+@dataclass(frozen=True)
+class FrictionLaw:
+    """One joint's friction candidate: ``kind`` of :data:`FRICTION_LAWS` and, for the
+    Stribeck kinds, its velocity width ``stribeck_velocity`` [rad/s] (fixed: the fit stays
+    linear in the friction)."""
+
+    kind: str = "asymmetric"
+    stribeck_velocity: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.kind not in _LAW_TERMS:
+            raise ValueError(f"FrictionLaw.kind = {self.kind!r}: expected one of {FRICTION_LAWS}")
+        v = self.stribeck_velocity
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"FrictionLaw.stribeck_velocity must be > 0 rad/s, got {v!r}")
+
+    @property
+    def terms(self) -> tuple[str, ...]:
+        """The :class:`JointFriction` terms this law fits."""
+        return _LAW_TERMS[self.kind]
+
+    @property
+    def name(self) -> str:
+        """``kind``, with the Stribeck width where it has one (``stribeck@0.05``)."""
+        return f"{self.kind}@{self.stribeck_velocity:g}" if "stribeck" in self.kind else self.kind
+
+
+def friction_columns(
+    qd: FloatArray, load: FloatArray, laws: Sequence[FrictionLaw], v_s: float
+) -> tuple[FloatArray, list[tuple[int, str]]]:
+    """The friction columns ``(N, n, k)`` of samples ``qd`` [rad/s] and gravity loads
+    ``load`` = ``|g(q)|`` [N·m] (each (N, n)) under per-joint ``laws``, and what each column
+    is: ``(joint, term)``."""
+    N, n = qd.shape
+    sign = np.tanh(qd / v_s)
+    labels = [(j, t) for j, law in enumerate(laws) for t in law.terms]
+    out = np.zeros((N, n, len(labels)))
+    for k, (j, term) in enumerate(labels):
+        if term == "viscous":
+            col = qd[:, j]
+        elif term == "coulomb":
+            col = sign[:, j]
+        elif term == "offset":
+            col = np.ones(N)
+        elif term == "load":
+            col = load[:, j] * sign[:, j]
+        else:
+            col = np.exp(-((qd[:, j] / laws[j].stribeck_velocity) ** 2)) * sign[:, j]
+        out[:, j, k] = col
+    return out, labels
+
+
+def friction_of(
+    values: FloatArray, labels: list[tuple[int, str]], laws: Sequence[FrictionLaw], v_s: float
+) -> JointFriction:
+    """The :class:`JointFriction` of fitted friction ``values`` (k,) with ``labels``."""
+    n = len(laws)
+    got = {t: np.zeros(n) for t in ("viscous", "coulomb", "offset", "load", "stribeck")}
+    for v, (j, term) in zip(values, labels, strict=True):
+        got[term][j] = v
+    strib = any("stribeck" in law.kind for law in laws)
+    tup = lambda a: tuple(float(x) for x in a)  # noqa: E731
+    return JointFriction(
+        viscous=tup(np.maximum(got["viscous"], 0.0)),
+        coulomb=tup(np.maximum(got["coulomb"], 0.0)),
+        offset=tup(got["offset"]),
+        smooth_velocity=v_s,
+        load=tup(np.maximum(got["load"], 0.0)) if got["load"].any() else (),
+        stribeck=tup(np.maximum(got["stribeck"], 0.0)) if strib else (),
+        stribeck_velocity=tup(law.stribeck_velocity for law in laws) if strib else (),
+    )
+
+
 @dataclass(frozen=True)
 class Identified:
     """What :func:`identify` found.
@@ -134,43 +225,67 @@ class Identified:
     Attributes
     ----------
     standard : (n, 10) — each body's standard parameters (module docstring's order)
-    armature : (n,) [kg·m²];  viscous, coulomb, offset : (n,) — friction [N·m·s/rad, N·m, N·m]
+    armature : (n,) [kg·m²]
+    friction : the joints' friction as the product's law (:class:`JointFriction`)
+    laws : (n,) — each joint's :class:`FrictionLaw`
+    gain_scale : (n,) — the drive gains found, relative to the input's (1 without a payload
+        log to fix them)
     rms_nm : (n,) — RMS of the torque prediction error on the samples it was fit to [N·m]
     condition : float — condition number of the regressor's excited part (columns scaled)
     unexcited : tuple of str — ``"joint k: m*c_x"``-style names of the standard parameters
         that no excited direction reaches (held by the prior)
-    smooth_velocity : float — ``v_s`` [rad/s] of the Coulomb term it was fit with
     prior : float — the prior's weight the fit converged with (``prior``, else ×10, ×100)
     """
 
     standard: FloatArray
     armature: FloatArray
-    viscous: FloatArray
-    coulomb: FloatArray
-    offset: FloatArray
+    friction: JointFriction
+    laws: tuple[FrictionLaw, ...]
+    gain_scale: FloatArray
     rms_nm: FloatArray
     condition: float
     unexcited: tuple[str, ...]
     prior: float
-    smooth_velocity: float
+
+    @property
+    def viscous(self) -> FloatArray:
+        """``F_v`` (n,) [N·m·s/rad]."""
+        return np.asarray(self.friction.viscous)
+
+    @property
+    def coulomb(self) -> FloatArray:
+        """``F_c`` (n,) [N·m]."""
+        return np.asarray(self.friction.coulomb)
+
+    @property
+    def offset(self) -> FloatArray:
+        """``τ_0`` (n,) [N·m]."""
+        return np.asarray(self.friction.offset)
+
+    def body_model(self, model: PinocchioModel) -> pin.Model:
+        """A copy of ``model``'s Pinocchio model with the identified bodies and rotor
+        inertias."""
+        out = model.model.copy()
+        for j, pi in enumerate(self.standard, start=1):
+            out.inertias[j] = pin.Inertia.FromDynamicParameters(np.asarray(pi, dtype=float))
+        out.armature = np.asarray(self.armature, dtype=float)
+        return out
 
     def predict(
         self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray
     ) -> FloatArray:
-        """Joint torques ``(N, n)`` [N·m] this model predicts for samples (N, n)."""
+        """Joint torques ``(N, n)`` [N·m] this model predicts for samples (N, n) (``model``
+        gives the kinematics; its friction's load is the identified bodies' ``g(q)``)."""
         Y = regressor(model, q, qd, qdd)
         tau = np.einsum("kij,j->ki", Y, self.standard.ravel()) + qdd * self.armature
-        sign = np.tanh(qd / self.smooth_velocity)
-        return tau + self.viscous * qd + self.coulomb * sign + self.offset
+        load = gravity(self.body_model(model), q) if self.friction.load_dependent else None
+        return tau + self.friction.torque(qd, load)
 
 
-def _columns(Y: FloatArray, qd: FloatArray, qdd: FloatArray, v_s: float) -> FloatArray:
-    """All columns of the linear model ``(N n, 14 n)``: rigid body, armature, friction."""
-    N, n, _ = Y.shape
-    eye = np.eye(n)
-    extra = [qdd[:, :, None] * eye, qd[:, :, None] * eye,
-             np.tanh(qd / v_s)[:, :, None] * eye, np.broadcast_to(eye, (N, n, n))]  # fmt: skip
-    return np.concatenate([Y, *extra], axis=2).reshape(N * n, -1)
+def gravity(model: pin.Model, q: FloatArray) -> FloatArray:
+    """``g(q)`` ``(N, n)`` [N·m] of a Pinocchio model at samples ``q`` (N, n) [rad]."""
+    data = model.createData()
+    return np.array([pin.computeGeneralizedGravity(model, data, x) for x in q])
 
 
 def identify(
@@ -182,78 +297,138 @@ def identify(
     smooth_velocity: float = 0.01,
     prior: float = 3e-3,
     weighted: bool = True,
+    laws: Sequence[FrictionLaw] | None = None,
+    max_condition: float = MAX_CONDITION,
 ) -> Identified:
     """Physically consistent estimates (module docstring) from free-motion samples ``q``,
     ``qd``, ``qdd``, ``tau`` (N, n) [rad, rad/s, rad/s², N·m], started from ``model``'s own
     parameters. ``weighted``: each joint's rows scaled by the inverse of its residual's
     standard deviation after an ordinary least-squares pass (Gautier's weighted least
     squares: a joint with more noise counts less). ``prior`` > 0: weight of the pull towards
-    the starting parameters, relative to the data's scale."""
+    the starting parameters, relative to the data's scale. ``laws``: each joint's friction
+    (default: ``asymmetric``). A
+    regressor whose excited part has a condition number over ``max_condition``, or that
+    leaves a friction or rotor parameter unexcited, raises ``ValueError`` saying what to
+    record."""
     n = model.n
+    laws = tuple(laws) if laws is not None else (FrictionLaw(),) * n
+    if len(laws) != n:
+        raise ValueError(f"laws must have {n} entries (one per joint), got {len(laws)}")
     q, qd, qdd, tau = (np.asarray(a, dtype=float) for a in (q, qd, qdd, tau))
     for name, arr in (("q", q), ("qd", qd), ("qdd", qdd), ("tau", tau)):
         if arr.ndim != 2 or arr.shape[1] != n or len(arr) != len(q):
             raise ValueError(f"{name} must have shape ({len(q)}, {n}), got {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} must be finite")
-    if len(q) * n < 14 * n:
-        raise ValueError(f"{len(q)} samples cannot fix {14 * n} parameters: record more")
-    Phi = _columns(regressor(model, q, qd, qdd), qd, qdd, smooth_velocity)
+    Y = regressor(model, q, qd, qdd)
+    needs_load = any("load" in law.kind for law in laws)
+    load = np.abs(gravity(model.model, q)) if needs_load else np.zeros_like(q)
+    fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
+               max_condition)  # fmt: skip
+    if needs_load:  # the load of the identified bodies, as the observer will compute it
+        first = fit[0]
+        load = np.abs(gravity(first.body_model(model), q))
+        fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
+                   max_condition, start=fit[1])  # fmt: skip
+    return fit[0]
+
+
+def _fit(
+    model: PinocchioModel,
+    Y: FloatArray,
+    q: FloatArray,
+    qd: FloatArray,
+    qdd: FloatArray,
+    tau: FloatArray,
+    load: FloatArray,
+    laws: tuple[FrictionLaw, ...],
+    v_s: float,
+    prior: float,
+    weighted: bool,
+    max_condition: float,
+    start: FloatArray | None = None,
+) -> tuple[Identified, FloatArray]:
+    """One physically consistent fit (:func:`identify`), and its solution vector."""
+    n, N = model.n, len(q)
+    eye = np.eye(n)
+    fcols, labels = friction_columns(qd, load, laws, v_s)
+    blocks = [Y, qdd[:, :, None] * eye, fcols]
     y = tau.ravel()
+    Phi = np.concatenate(blocks, axis=2).reshape(N * n, -1)
+    n_par = Phi.shape[1]
+    n_fr = len(labels)
+    if N * n < n_par:
+        raise ValueError(f"{N} samples cannot fix {n_par} parameters: record more")
     beta0, *_ = np.linalg.lstsq(Phi, y, rcond=None)
     w = np.ones(n)
     if weighted:
         sigma = np.sqrt(np.mean((Phi @ beta0 - y).reshape(-1, n) ** 2, axis=0))
         w = 1.0 / np.maximum(sigma, 1e-9 * max(float(sigma.max()), 1e-12))
-    Phi_w, y_w = Phi * np.tile(w, len(q))[:, None], y * np.tile(w, len(q))
+    Phi_w, y_w = Phi * np.tile(w, N)[:, None], y * np.tile(w, N)
     scale = np.linalg.norm(Phi_w, axis=0)
     scale[scale == 0] = 1.0
-    Q, R = np.linalg.qr(Phi_w / scale, mode="reduced")  # one QR: the fit's rows shrink to 14 n
+    Q, R = np.linalg.qr(Phi_w / scale, mode="reduced")  # one QR: the fit's rows shrink
     b = Q.T @ y_w
-    sv = np.linalg.svd(R, compute_uv=False)
+    _, sv, Vt = np.linalg.svd(R)
     excited = sv > EXCITED * sv[0]
     condition = float(sv[0] / sv[excited][-1])
-    _, _, Vt = np.linalg.svd(R)
     reach = np.abs(Vt[excited]).max(axis=0)  # how much an excited direction moves each column
     names = [f"joint {j + 1}: {p}" for j in range(n) for p in PARAMETER_NAMES]
-    unexcited = tuple(nm for nm, r in zip(names, reach[: 10 * n], strict=True) if r < 1e-3)
+    names += [f"joint {j + 1}: armature" for j in range(n)]
+    names += [f"joint {j + 1}: friction {t}" for j, t in labels]
+    unexcited = tuple(nm for nm, r in zip(names, reach, strict=True) if r < 1e-3)
+    blind = [nm for nm in unexcited if ": m" not in nm and ": I_" not in nm]
+    if blind:
+        raise ValueError(
+            f"the logs do not excite {blind[0]} (and {len(blind) - 1} more beyond the bodies):"
+            " record motions where every joint moves both ways, at several speeds"
+        )
+    if condition > max_condition:
+        raise ValueError(
+            f"the regressor's condition number is {condition:.3g}, over the limit"
+            f" {max_condition:.3g}: the logs excite the dynamics too little to tell the"
+            " parameters apart; record exciting trajectories (every joint, several speeds and"
+            " accelerations, e.g. Fourier series)"
+        )
 
-    start = np.concatenate([model.model.inertias[j].toDynamicParameters()
-                            for j in range(1, n + 1)])  # fmt: skip
-    theta0 = np.concatenate([log_cholesky_from_standard(start[10 * j : 10 * j + 10]
+    start_pi = np.concatenate([model.model.inertias[j].toDynamicParameters()
+                               for j in range(1, n + 1)])  # fmt: skip
+    theta0 = np.concatenate([log_cholesky_from_standard(start_pi[10 * j : 10 * j + 10]
                              + np.r_[0.0, 0.0, 0.0, 0.0, 1e-6, 0.0, 1e-6, 0.0, 0.0, 1e-6])
                              for j in range(n)])  # fmt: skip
-    arm0 = np.asarray(model.model.armature, dtype=float)
-    x0 = np.concatenate([theta0, arm0, np.zeros(3 * n)])
+    p = 10 * n
+    x0 = np.concatenate([theta0, beta0[p:]])
+    nonneg = np.zeros(n_par - p, dtype=bool)
+    nonneg[:n] = True  # rotor inertias
+    nonneg[n : n + n_fr] = [t in _NONNEGATIVE for _, t in labels]
+    x0[p:][nonneg] = np.maximum(x0[p:][nonneg], 1e-2)  # trf crawls from a bound
+    if start is not None:
+        x0 = start.copy()
+    lo = np.r_[np.full(p, -np.inf), np.where(nonneg, 0.0, -np.inf)]
     weight = 0.0  # set per attempt below
 
     def beta(x: FloatArray) -> tuple[FloatArray, FloatArray]:
-        pi, dpi = standard_and_jacobian(x[: 10 * n].reshape(n, 10))
-        return np.concatenate([pi.ravel(), x[10 * n :]]), dpi
+        pi, dpi = standard_and_jacobian(x[:p].reshape(n, 10))
+        return np.concatenate([pi.ravel(), x[p:]]), dpi
 
     def residual(x: FloatArray) -> FloatArray:
-        return np.concatenate([R @ (beta(x)[0] * scale) - b, weight * (x[: 10 * n] - theta0)])
+        return np.concatenate([R @ (beta(x)[0] * scale) - b, weight * (x[:p] - theta0)])
 
     Rs = R * scale
 
     def jacobian(x: FloatArray) -> FloatArray:
-        dbeta = np.zeros((14 * n, 14 * n))
+        dbeta = np.zeros((n_par, n_par))
         for j, block in enumerate(beta(x)[1]):
             dbeta[10 * j : 10 * j + 10, 10 * j : 10 * j + 10] = block
-        dbeta[10 * n :, 10 * n :] = np.eye(4 * n)
-        prior_rows = np.hstack([weight * np.eye(10 * n), np.zeros((10 * n, 4 * n))])
+        dbeta[p:, p:] = np.eye(n_par - p)
+        prior_rows = np.hstack([weight * np.eye(p), np.zeros((p, n_par - p))])
         return np.vstack([Rs @ dbeta, prior_rows])
 
-    lo = np.r_[np.full(10 * n, -np.inf), np.zeros(3 * n), np.full(n, -np.inf)]
-    # rotor inertias and friction start at the ordinary fit, inside their bounds (trf's
-    # scaling slows a variable that starts on its bound to a crawl)
-    x0[10 * n :] = beta0[10 * n :]
-    x0[10 * n : 13 * n] = np.maximum(x0[10 * n : 13 * n], 1e-2)
     for used in (prior, 10 * prior, 100 * prior):  # a stronger pull where the fit crawls
-        weight = np.sqrt(used) * float(np.linalg.norm(b)) / np.sqrt(10 * n)
-        fit = least_squares(residual, x0, jac=jacobian, bounds=(lo, np.full_like(lo, np.inf)),
+        weight = np.sqrt(used) * float(np.linalg.norm(b)) / np.sqrt(p)
+        sol = least_squares(residual, x0, jac=jacobian, bounds=(lo, np.full_like(lo, np.inf)),
                             method="trf", x_scale="jac", max_nfev=MAX_EVALUATIONS)  # fmt: skip
-        if fit.success:
+        if sol.success:
             break
     else:
         raise ValueError(
@@ -261,12 +436,91 @@ def identify(
             f" {100 * prior:g}: the logs leave the model too free (record more exciting"
             " trajectories)"
         )
-    est = beta(fit.x)[0]
-    rms = np.sqrt(np.mean((Phi @ est - y).reshape(-1, n) ** 2, axis=0))
-    p = 10 * n
-    return Identified(
-        standard=est[:p].reshape(n, 10), armature=est[p : p + n], viscous=est[p + n : p + 2 * n],
-        coulomb=est[p + 2 * n : p + 3 * n], offset=est[p + 3 * n :], rms_nm=rms,
-        condition=condition, unexcited=unexcited, prior=used,
-        smooth_velocity=smooth_velocity,
+    est = beta(sol.x)[0]
+    fr = est[p + n :]
+    rms = np.sqrt(np.mean((Phi @ est - y).reshape(N, n) ** 2, axis=0))
+    ident = Identified(
+        standard=est[:p].reshape(n, 10), armature=est[p : p + n],
+        friction=friction_of(fr, labels, laws, v_s), laws=laws, gain_scale=np.ones(n),
+        rms_nm=rms, condition=condition, unexcited=unexcited, prior=used,
     )  # fmt: skip
+    return ident, sol.x
+
+
+def point_mass(mass: float, com: FloatArray) -> FloatArray:
+    """Standard parameters (10,) of a point ``mass`` [kg] at ``com`` (3,) [m] (module
+    docstring's order; inertia about the frame's origin)."""
+    c = np.asarray(com, dtype=float)
+    inertia = mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    return np.r_[mass, mass * c, inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2],
+                 inertia[1, 2], inertia[2, 2]]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class DriveGains:
+    """What :func:`drive_gains` found: ``scale`` (n,) — the true gains over the assumed ones
+    [-]; ``com`` (3,) — the payload's centre of mass in the last link's frame [m] (given or
+    fitted); ``rms_nm`` (n,) — the payload log's torque error after the fit [N·m];
+    ``spread`` (n,) — (max − min) / mean of ``scale`` over the log's :data:`GAIN_BLOCKS`
+    blocks of time fitted alone [-]: how well the log fixes each gain."""
+
+    scale: FloatArray
+    com: FloatArray
+    rms_nm: FloatArray
+    spread: FloatArray
+
+
+def drive_gains(
+    predicted: FloatArray,
+    tau: FloatArray,
+    Y_last: FloatArray,
+    mass: float,
+    com: FloatArray | None = None,
+) -> DriveGains:
+    """Drive gains from a log with a payload of known ``mass`` [kg] at the last link.
+
+    ``predicted`` (N, n) [N·m] is what the arm's model, identified without the payload in the
+    units of the assumed gains, predicts for this log's motion; ``tau`` (N, n) the log's
+    torque in those units; ``Y_last`` (N, n, 10) the last link's regressor columns. With the
+    true gains ``κ_i`` times the assumed ones, the model predicts ``τ_true / κ`` and the log
+    reads ``(τ_true + Y_last π_p) / κ``, so per joint ``τ_i − τ̂_i = Y_last,i π_p(c) / κ_i``:
+    a payload a point mass at ``com`` (fitted, from the link's origin, where not given). The
+    known mass fixes the scale the free-motion logs leave open. Each of :data:`GAIN_BLOCKS`
+    blocks of the samples is fitted alone too, for ``spread``."""
+    resid_all = np.asarray(tau, dtype=float) - np.asarray(predicted, dtype=float)
+    scale, c, rms = _gain_fit(resid_all, Y_last, mass, com)
+    edges = np.linspace(0, len(resid_all), GAIN_BLOCKS + 1).round().astype(int)
+    blocks = np.array([_gain_fit(resid_all[a:b], Y_last[a:b], mass, com)[0]
+                       for a, b in itertools.pairwise(edges)])  # fmt: skip
+    spread = (blocks.max(axis=0) - blocks.min(axis=0)) / np.abs(blocks.mean(axis=0))
+    return DriveGains(scale=scale, com=c, rms_nm=rms, spread=spread)
+
+
+GAIN_BLOCKS = 4  # blocks of a payload log fitted alone: the gains' spread
+
+
+def _gain_fit(
+    resid: FloatArray, Y_last: FloatArray, mass: float, com: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(scale, com, rms)`` of :func:`drive_gains` over these samples."""
+    n = resid.shape[1]
+
+    def model_of(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        c = x[n:] if com is None else np.asarray(com, dtype=float)
+        return x[:n], Y_last @ point_mass(mass, c)
+
+    def residual(x: FloatArray) -> FloatArray:
+        inv, torque = model_of(x)
+        return (resid - torque * inv).ravel()
+
+    x0 = np.r_[np.ones(n), np.zeros(0 if com is not None else 3)]
+    sol = least_squares(residual, x0, method="trf", x_scale="jac")
+    inv, torque = model_of(sol.x)
+    if np.any(inv <= 0):
+        raise ValueError(
+            f"the payload log gives drive gains of the wrong sign ({np.round(1 / inv, 4)} ×"
+            " the input's): the payload's torque is not in its currents as the mass says"
+        )
+    c = sol.x[n:] if com is None else np.asarray(com, dtype=float)
+    rms = np.sqrt(np.mean((resid - torque * inv) ** 2, axis=0))
+    return 1.0 / inv, c, rms

@@ -24,12 +24,22 @@ from scipy.signal import butter, filtfilt
 
 from sensorless.config import ConfigError
 from sensorless.core.model import FloatArray
-from sensorless.core.model_id import Identified, identify
+from sensorless.core.model_id import (
+    DriveGains,
+    FrictionLaw,
+    Identified,
+    drive_gains,
+    friction_columns,
+    gravity,
+    identify,
+    regressor,
+)
 from sensorless.core.pinocchio_model import PinocchioModel
 from sensorless.offline.jointlog import LogError
 from sensorless.offline.logfile import LogFormat
 from sensorless.offline.robot import RobotFile
 from sensorless.offline.signals import check_log
+from sensorless.offline.validation import group
 
 CUTOFF_HZ = 4.0  # Hz, the low-pass of q, q̇, τ: above the trajectories' harmonics, below noise
 EDGE = 0.5  # s dropped at both ends of a filtered log
@@ -97,53 +107,263 @@ class Prediction:
     input_model: FloatArray
 
 
+@dataclass(frozen=True)
+class Piece:
+    """Samples fit together: a log, or a block of time of the only one. ``Y`` (N, n, 10 n)
+    the rigid-body regressor, ``load`` (N, n) ``|g(q)|`` of the starting model [N·m],
+    ``payload`` the log's payload mass [kg] and centre of mass (3,) [m] in the last link's
+    frame (``None``: not known), or ``None`` for a log without one."""
+
+    label: str
+    file: str
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    tau: FloatArray
+    Y: FloatArray
+    load: FloatArray
+    payload: tuple[float, FloatArray | None] | None = None
+
+    def scaled(self, gain: FloatArray) -> Piece:
+        """The piece with its torque in other drive gains (``gain`` (n,) times these)."""
+        return dataclasses.replace(self, tau=self.tau * gain)
+
+
+STRIBECK_VELOCITIES = (0.02, 0.05, 0.1, 0.2)  # rad/s: the Stribeck widths tried
+GAIN_SPREAD = 0.05  # the drive gains are taken from a payload log if its blocks agree within 5 %
+SIMPLER_WITHIN = 0.01  # a richer friction law must lower the held-out RMS by 1 % to be kept
+BLOCKS = 4  # folds of a single log: blocks of time
+
+
+def candidate_laws() -> list[FrictionLaw]:
+    """Every friction candidate tried, simplest first."""
+    out = [FrictionLaw("coulomb"), FrictionLaw("asymmetric"), FrictionLaw("load")]
+    for kind in ("stribeck", "load_stribeck"):
+        out += [FrictionLaw(kind, v) for v in STRIBECK_VELOCITIES]
+    return out
+
+
+def _usable(law: FrictionLaw, loaded: bool) -> FrictionLaw:
+    """A law a joint can be fit with: without load (a vertical axis) no load term."""
+    if loaded or "load" not in law.kind:
+        return law
+    return FrictionLaw("asymmetric" if law.kind == "load" else "stribeck", law.stribeck_velocity)
+
+
+def _design(piece: Piece, laws: list[FrictionLaw], v_s: float) -> FloatArray:
+    """The ordinary least-squares design ``(N n, p)`` of a payload-free piece."""
+    N, n = piece.q.shape
+    fcols, _ = friction_columns(piece.qd, piece.load, laws, v_s)
+    arm = piece.qdd[:, :, None] * np.eye(n)
+    return np.concatenate([piece.Y, arm, fcols], axis=2).reshape(N * n, -1)
+
+
+def select_friction(
+    pieces: list[Piece], groups: dict[str, list[int]], v_s: float
+) -> tuple[list[FrictionLaw], dict[str, list[float]]]:
+    """Per joint, the friction law of least held-out RMS torque error over the folds
+    ``groups`` (ordinary least squares on the other folds, the law tried on every joint at
+    once; a richer law only where it gains :data:`SIMPLER_WITHIN`), and every candidate's
+    held-out RMS per joint [N·m]."""
+    n = pieces[0].q.shape[1]
+    loaded = np.max([np.abs(p.load).max(axis=0) for p in pieces], axis=0) > 1e-3
+    table: dict[str, list[float]] = {}
+    for law in candidate_laws():
+        laws = [_usable(law, bool(loaded[j])) for j in range(n)]
+        designs = [_design(p, laws, v_s) for p in pieces]
+        sse, count = np.zeros(n), 0
+        for held in groups.values():
+            train = [k for k in range(len(pieces)) if k not in held]
+            A = np.vstack([designs[k] for k in train])
+            y = np.concatenate([pieces[k].tau.ravel() for k in train])
+            x, *_ = np.linalg.lstsq(A, y, rcond=None)
+            for k in held:
+                err = (designs[k] @ x - pieces[k].tau.ravel()).reshape(-1, n)
+                sse += np.sum(err**2, axis=0)
+                count += len(err)
+        table[law.name] = [round(float(v), 4) for v in np.sqrt(sse / count)]
+    chosen = []
+    names = list(table)
+    laws_by_name = {law.name: law for law in candidate_laws()}
+    for j in range(n):
+        best = names[0]
+        for name in names[1:]:
+            if table[name][j] < (1.0 - SIMPLER_WITHIN) * table[best][j]:
+                best = name
+        chosen.append(_usable(laws_by_name[best], bool(loaded[j])))
+    return chosen, table
+
+
+def _pieces(
+    cfg: RobotFile,
+    model: PinocchioModel,
+    logs: list[str],
+    cutoff: float,
+    meta: dict[str, dict[str, Any]] | None,
+) -> list[Piece]:
+    """The logs' samples, every ``stride``-th (at most :data:`MAX_SAMPLES` in all), with
+    their regressors; a single log is cut into :data:`BLOCKS` blocks of time."""
+    read = [samples(cfg, model, p, cutoff) for p in logs]
+    total = sum(len(s.q) for s in read)
+    stride = max(1, -(-total // MAX_SAMPLES))
+    out = []
+    for s in read:
+        q, qd, qdd, tau = (getattr(s, k)[::stride] for k in ("q", "qd", "qdd", "tau"))
+        Y = regressor(model, q, qd, qdd)
+        load = np.abs(gravity(model.model, q))
+        row = (meta or {}).get(s.path.name)
+        payload = None
+        if row is not None and row.get("payload_kg"):
+            com = row["payload_com"]
+            payload = (row["payload_kg"], None if com is None else np.asarray(com, dtype=float))
+        parts = [(s.path.name, slice(None))]
+        if len(read) == 1:
+            edges = np.linspace(0, len(q), BLOCKS + 1).round().astype(int)
+            parts = [(f"{s.path.name} [block {k + 1}]", slice(edges[k], edges[k + 1]))
+                     for k in range(BLOCKS)]  # fmt: skip
+        for label, cut in parts:
+            out.append(Piece(label, s.path.name, q[cut], qd[cut], qdd[cut], tau[cut], Y[cut],
+                             load[cut], payload))  # fmt: skip
+    return out
+
+
+def _fit_pieces(
+    model: PinocchioModel, pieces: list[Piece], laws: list[FrictionLaw], v_s: float
+) -> Identified:
+    """The physically consistent fit over payload-free ``pieces``."""
+    stack = {k: np.vstack([getattr(p, k) for p in pieces]) for k in ("q", "qd", "qdd", "tau")}
+    try:
+        return identify(model, stack["q"], stack["qd"], stack["qdd"], stack["tau"], v_s,
+                        laws=laws)  # fmt: skip
+    except ValueError as exc:
+        raise LogError(f"identify: {exc}") from None
+
+
+def _gains(model: PinocchioModel, est: Identified, loaded: list[Piece]) -> DriveGains:
+    """The drive gains of the payload logs ``loaded`` (one payload; :func:`drive_gains`)."""
+    masses = {(p.payload[0], None if p.payload[1] is None else tuple(p.payload[1]))
+              for p in loaded if p.payload is not None}  # fmt: skip
+    if len(masses) != 1:
+        raise ConfigError(
+            f"the payload logs declare {len(masses)} different payloads in --meta: identify"
+            " the drive gains from one payload at a time"
+        )
+    mass, com = next(iter(masses))
+    n = model.n
+    pred = np.vstack([est.predict(model, p.q, p.qd, p.qdd) for p in loaded])
+    tau = np.vstack([p.tau for p in loaded])
+    last = np.vstack([p.Y[:, :, 10 * (n - 1) :] for p in loaded])  # the payload's link
+    try:
+        return drive_gains(pred, tau, last, mass, None if com is None else np.asarray(com))
+    except ValueError as exc:
+        raise LogError(f"identify: {exc}") from None
+
+
 def identify_logs(
     cfg: RobotFile,
     logs: list[str],
     holdout: list[str],
     cutoff: float = CUTOFF_HZ,
+    folds_by: str = "file",
+    meta: dict[str, dict[str, Any]] | None = None,
 ) -> tuple[Identified, dict[str, Any], list[Prediction]]:
     """Identify from ``logs``, score on ``holdout``: the estimate, the summary and the
-    held-out predictions."""
+    held-out predictions. Each joint's friction law is chosen on folds of ``logs`` (by
+    ``folds_by``, with ``meta``'s days and motions; one log: blocks of time), and the chosen
+    model is scored on those folds too; logs with a payload of known mass (``meta``'s
+    ``payload_kg``) fix the drive gains."""
     if cfg.spec.payloads:
         raise ConfigError(
             "payloads: identify the arm from logs without a payload (its [[payloads]] would be"
-            " counted twice: in the logs' torques and in the file written)"
+            " counted twice: in the logs' torques and in the file written); declare a payload"
+            " log's payload in --meta (payload_kg) instead"
         )
     model = cfg.build_model(identified=False)  # the URDF's bodies: the start of the fit
-    fit = [samples(cfg, model, p, cutoff) for p in logs]
-    total = sum(len(s.q) for s in fit)
-    stride = max(1, -(-total // MAX_SAMPLES))
-    stack = {
-        k: np.vstack([getattr(s, k)[::stride] for s in fit]) for k in ("q", "qd", "qdd", "tau")
-    }
     v_s = cfg.spec.friction.smooth_velocity if cfg.spec.friction else 0.01
-    try:
-        est = identify(model, stack["q"], stack["qd"], stack["qdd"], stack["tau"], v_s)
-    except ValueError as exc:
-        raise LogError(f"identify: {exc}") from None
+    pieces = _pieces(cfg, model, logs, cutoff, meta)
+    free = [p for p in pieces if p.payload is None]
+    if not free:
+        raise ConfigError("identify needs at least one log without a payload")
+    groups = group([(p.label, p.file) for p in free], folds_by, meta, "the payload-free logs")
+    laws, table = select_friction(free, groups, v_s)
+    est = _fit_pieces(model, free, laws, v_s)
+    loaded = [p for p in pieces if p.payload is not None]
+    gain = np.ones(model.n)
+    payload_summary = None
+    if loaded:  # the known mass fixes the gains; then the arm again, in the true gains
+        if not cfg.spec.drive_gains:
+            raise ConfigError(
+                "a payload log fixes the drive gains, and the robot file has none"
+                " ([robot] drive_gains): its torques are not from currents"
+            )
+        found = _gains(model, est, loaded)
+        fixed = found.spread <= GAIN_SPREAD
+        # all or none: one joint's gain changed alone misfits the bodies every joint shares
+        gain = found.scale if fixed.all() else np.ones(model.n)
+        free = [p.scaled(gain) for p in free]
+        est = dataclasses.replace(_fit_pieces(model, free, laws, v_s), gain_scale=gain)
+        payload_summary = {
+            "logs": sorted({p.file for p in loaded}),
+            "mass_kg": loaded[0].payload[0] if loaded[0].payload else None,
+            "com_m": [round(float(v), 4) for v in found.com],
+            "rms_nm": [round(float(v), 4) for v in found.rms_nm],
+            "gain_scale_fitted": [round(float(v), 4) for v in found.scale],
+            "gain_spread": [round(float(v), 4) for v in found.spread],
+            "gains_kept_from_input": [j + 1 for j in np.flatnonzero(~fixed).tolist()],
+        }
     reference = cfg.build_model()
     summary: dict[str, Any] = {
         "logs": [Path(p).name for p in logs],
-        "samples": len(stack["q"]),
+        "samples": sum(len(p.q) for p in pieces),
         "cutoff_hz": cutoff,
         "condition": round(est.condition, 1),
         "prior": est.prior,
         "unexcited": list(est.unexcited),
         "rms_nm_fit": [round(float(v), 4) for v in est.rms_nm],
+        "friction": {
+            "laws": [law.name for law in laws],
+            "folds_by": folds_by,
+            "held_out_rms_nm": table,
+        },
+        "drive_gain_scale": [round(float(v), 4) for v in est.gain_scale],
+        "payload": payload_summary,
+        "folds": [],
         "holdout": [],
     }
+    for name, held in groups.items():
+        train = [p for k, p in enumerate(free) if k not in held]
+        part = _fit_pieces(model, train, laws, v_s)
+        test = [free[k] for k in held]
+        tau = np.vstack([p.tau for p in test])  # in the gains found
+        q, qd, qdd = (np.vstack([getattr(p, k) for p in test]) for k in ("q", "qd", "qdd"))
+        mine = part.predict(model, q, qd, qdd)
+        theirs = input_torque(reference, Samples(Path(name), np.zeros(len(q)), q, qd, qdd, tau))
+        theirs = theirs * gain  # against its own gains' torque, as the fit against the found
+        summary["folds"].append({"fold": name, "held_out": [p.label for p in test],
+                                 **scores(mine - tau, theirs - tau)})  # fmt: skip
     predictions = []
     for p in holdout:
         s = samples(cfg, model, p, cutoff)
-        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd), input_torque(reference, s))
+        s = dataclasses.replace(s, tau=s.tau * gain)  # the torque in the gains found
+        theirs = input_torque(reference, s) * gain
+        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd), theirs)
         predictions.append(pred)
-        summary["holdout"].append({
-            "file": s.path.name,
-            "rms_nm": rms(pred.identified - s.tau),
-            "rms_nm_input_model": rms(pred.input_model - s.tau),
-        })  # fmt: skip
+        summary["holdout"].append(
+            {"file": s.path.name, **scores(pred.identified - s.tau, pred.input_model - s.tau)}
+        )
     return est, summary, predictions
+
+
+def scores(mine: FloatArray, theirs: FloatArray) -> dict[str, list[float]]:
+    """RMS and max ``|error|`` per joint [N·m] of the identified model's prediction error
+    ``mine`` and the input model's ``theirs`` (each (N, n))."""
+    return {"rms_nm": rms(mine), "rms_nm_input_model": rms(theirs),
+            "max_nm": peak(mine), "max_nm_input_model": peak(theirs)}  # fmt: skip
+
+
+def peak(err: FloatArray) -> list[float]:
+    """Per-joint max ``|err|`` of (N, n) [N·m], to 1e-4."""
+    return [round(float(v), 4) for v in np.max(np.abs(err), axis=0)]
 
 
 def _toml(value: Any) -> str:
@@ -166,12 +386,24 @@ def robot_text(
         lines.append("locked_joints = { " + ", ".join(
             f"{k} = {float(v)!r}" for k, v in spec.locked_joints.items()) + " }")  # fmt: skip
     if spec.drive_gains:
-        lines.append(f"drive_gains = {_vec(spec.drive_gains)}   # N·m/A, the input file's")
+        if np.allclose(est.gain_scale, 1.0):
+            lines.append(f"drive_gains = {_vec(spec.drive_gains)}   # N·m/A, the input file's")
+        else:
+            gains = np.asarray(spec.drive_gains, dtype=float) * est.gain_scale
+            lines.append(f"drive_gains = {_vec(gains)}   # N·m/A, identified (a known payload)")
+    fr = est.friction
     lines += [f"armature = {_vec(est.armature)}   # kg·m², identified", "",
-              "[friction]   # identified", f"viscous = {_vec(est.viscous)}   # N·m·s/rad",
-              f"coulomb = {_vec(est.coulomb)}   # N·m", f"offset = {_vec(est.offset)}   # N·m",
-              f"smooth_velocity = {spec.friction.smooth_velocity if spec.friction else 0.01}",
-              ""]  # fmt: skip
+              "[friction]   # identified; laws by held-out error: "
+              + ", ".join(law.name for law in est.laws),
+              f"viscous = {_vec(fr.viscous)}   # N·m·s/rad",
+              f"coulomb = {_vec(fr.coulomb)}   # N·m", f"offset = {_vec(fr.offset)}   # N·m",
+              f"smooth_velocity = {fr.smooth_velocity}   # rad/s"]  # fmt: skip
+    if fr.load:
+        lines.append(f"load = {_vec(fr.load)}   # per N·m of |g(q)|")
+    if fr.stribeck:
+        lines += [f"stribeck = {_vec(fr.stribeck)}   # N·m",
+                  f"stribeck_velocity = {_vec(fr.stribeck_velocity)}   # rad/s"]  # fmt: skip
+    lines.append("")
     if cfg.observer.K:
         lines += ["[observer]", f"K = {_vec(cfg.observer.K)}", ""]
     log = {f.name: getattr(cfg.log, f.name) for f in dataclasses.fields(LogFormat)

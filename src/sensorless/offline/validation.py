@@ -56,24 +56,71 @@ FOLD_KINDS = ("file", "day", "motion")
 BLOCKS = 4  # folds of a single calibration log: blocks of time
 
 
-def read_meta(path: str | Path) -> dict[str, dict[str, str]]:
-    """``file name → {"day": …, "motion": …}`` from a CSV with the header
-    ``file,day,motion``; errors name the row."""
+PAYLOAD_COLUMNS = ("payload_kg", "payload_com_x", "payload_com_y", "payload_com_z")
+
+
+def read_meta(path: str | Path) -> dict[str, dict[str, Any]]:
+    """``file name → {"day", "motion", "payload_kg", "payload_com"}`` from a CSV whose header
+    is ``file,day,motion`` and, optionally, ``payload_kg`` [kg] and ``payload_com_x``,
+    ``_y``, ``_z`` [m] (a payload at the last link, its centre of mass in that link's frame;
+    empty cells: no payload, or a centre of mass not known); errors name the row. A payload
+    log must give its mass: a row with a centre of mass, or a motion named ``payload``, and
+    no ``payload_kg`` is refused."""
     path = Path(path)
     rows = list(csv.reader(io.StringIO(read_text(path, ConfigError))))
-    if not rows or [c.strip() for c in rows[0]] != ["file", "day", "motion"]:
-        raise ConfigError(f"{path.name}: the first row must be the header file,day,motion")
-    out: dict[str, dict[str, str]] = {}
+    header = [c.strip() for c in rows[0]] if rows else []
+    extra = header[3:]
+    if header[:3] != ["file", "day", "motion"] or any(c not in PAYLOAD_COLUMNS for c in extra):
+        raise ConfigError(
+            f"{path.name}: the first row must be the header file,day,motion, optionally"
+            f" followed by {','.join(PAYLOAD_COLUMNS)}; got {','.join(header)}"
+        )
+    out: dict[str, dict[str, Any]] = {}
     for i, row in enumerate(rows[1:], start=2):
         if not "".join(row).strip():
             continue
-        if len(row) != 3 or not all(c.strip() for c in row):
-            raise ConfigError(f"{path.name}: row {i}: expected file,day,motion, got {row}")
-        name, day, motion = (c.strip() for c in row)
+        cells = [c.strip() for c in row] + [""] * (len(header) - len(row))
+        if len(row) > len(header) or not all(cells[:3]):
+            raise ConfigError(f"{path.name}: row {i}: expected {','.join(header)}, got {row}")
+        name, day, motion = cells[:3]
         if name in out:
             raise ConfigError(f"{path.name}: row {i}: {name} is listed twice")
-        out[name] = {"day": day, "motion": motion}
+        got = dict(zip(extra, cells[3:], strict=True))
+        entry: dict[str, Any] = {"day": day, "motion": motion, "payload_kg": None,
+                                 "payload_com": None}  # fmt: skip
+        mass, com = got.get("payload_kg", ""), [got.get(c, "") for c in PAYLOAD_COLUMNS[1:]]
+        if not mass and (any(com) or "payload" in motion.lower()):
+            raise ConfigError(
+                f"{path.name}: row {i}: {name} is a payload log (motion {motion!r}"
+                f"{', a centre of mass' if any(com) else ''}) without its mass: give payload_kg"
+                " (the known mass fixes the drive gains; a payload of unknown mass cannot be"
+                " told from the arm)"
+            )
+        if mass:
+            entry["payload_kg"] = _number(path, i, "payload_kg", mass, positive=True)
+            if any(com):
+                if not all(com):
+                    raise ConfigError(
+                        f"{path.name}: row {i}: give all of payload_com_x, _y, _z or none"
+                    )
+                entry["payload_com"] = tuple(
+                    _number(path, i, c, v) for c, v in zip(PAYLOAD_COLUMNS[1:], com, strict=True)
+                )
+        out[name] = entry
     return out
+
+
+def _number(path: Path, row: int, column: str, text: str, positive: bool = False) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not np.isfinite(v) or (positive and not v > 0):
+        unit = "kg, > 0" if positive else "m"
+        raise ConfigError(
+            f"{path.name}: row {row}: {column} = {text!r}: expected a number ({unit})"
+        )
+    return v
 
 
 def time_blocks(run: Signals, blocks: int = BLOCKS) -> list[Signals]:
@@ -89,16 +136,27 @@ def time_blocks(run: Signals, blocks: int = BLOCKS) -> list[Signals]:
 
 
 def folds(
-    runs: list[Signals], kind: str, meta: dict[str, dict[str, str]] | None
+    runs: list[Signals], kind: str, meta: dict[str, dict[str, Any]] | None
 ) -> dict[str, list[int]]:
     """Fold name → indices of ``runs`` in it (``kind`` of :data:`FOLD_KINDS`)."""
+    return group([(r.name, r.log.path.name) for r in runs], kind, meta, "the calibration logs")
+
+
+def group(
+    parts: list[tuple[str, str]],
+    kind: str,
+    meta: dict[str, dict[str, Any]] | None,
+    what: str = "the logs",
+) -> dict[str, list[int]]:
+    """Fold name → indices of ``parts`` — ``(label, file name)`` each — by ``kind`` of
+    :data:`FOLD_KINDS` (by file: each label its own fold; by day or motion: the file's row
+    of ``meta``); at least two folds, else ``ConfigError``."""
     if kind not in FOLD_KINDS:
         raise ConfigError(f"--folds must be one of {FOLD_KINDS}, got {kind!r}")
     out: dict[str, list[int]] = {}
-    for k, run in enumerate(runs):
-        name = run.log.path.name
+    for k, (label, name) in enumerate(parts):
         if kind == "file":
-            key = run.name
+            key = label
         else:
             if meta is None or name not in meta:
                 raise ConfigError(f"--folds {kind} needs --meta with a row for {name}")
@@ -106,8 +164,7 @@ def folds(
         out.setdefault(key, []).append(k)
     if len(out) < 2:
         raise ConfigError(
-            f"--folds {kind}: the calibration logs make {len(out)} fold(s); need >= 2 to hold"
-            " one out"
+            f"--folds {kind}: {what} make {len(out)} fold(s); need >= 2 to hold one out"
         )
     return out
 
