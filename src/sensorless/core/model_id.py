@@ -29,6 +29,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -172,14 +173,47 @@ class FrictionLaw:
         return f"{self.kind}@{self.stribeck_velocity:g}" if "stribeck" in self.kind else self.kind
 
 
+@dataclass(frozen=True)
+class FrictionSignals:
+    """The friction law's nonlinear signals of a log, low-passed as its torque is (parallel
+    filtering: the smooth sign ``tanh(q̇/v_s)`` steps at every reversal, and a filtered
+    torque against an unfiltered step would read as friction near zero speed): ``sign``
+    (N, n) and, per Stribeck width ``v`` [rad/s], ``bumps[v]`` = ``exp(−(q̇/v)²) tanh(q̇/v_s)``
+    (N, n), each computed from the raw ``q̇`` and then filtered."""
+
+    sign: FloatArray
+    bumps: dict[float, FloatArray]
+
+    def take(self, index: Any) -> FrictionSignals:
+        """The signals of samples ``index`` (a slice or an index array)."""
+        return FrictionSignals(self.sign[index], {v: b[index] for v, b in self.bumps.items()})
+
+    @staticmethod
+    def stack(parts: Sequence[FrictionSignals]) -> FrictionSignals:
+        """Samples of several logs, one after the other."""
+        bumps = {v: np.vstack([p.bumps[v] for p in parts]) for v in parts[0].bumps}
+        return FrictionSignals(np.vstack([p.sign for p in parts]), bumps)
+
+
+def _signals(qd: FloatArray, v_s: float, signals: FrictionSignals | None):
+    if signals is not None:
+        return signals.sign, lambda v: signals.bumps[v]
+    sign = np.tanh(qd / v_s)
+    return sign, lambda v: np.exp(-((qd / v) ** 2)) * sign
+
+
 def friction_columns(
-    qd: FloatArray, load: FloatArray, laws: Sequence[FrictionLaw], v_s: float
+    qd: FloatArray,
+    load: FloatArray,
+    laws: Sequence[FrictionLaw],
+    v_s: float,
+    signals: FrictionSignals | None = None,
 ) -> tuple[FloatArray, list[tuple[int, str]]]:
     """The friction columns ``(N, n, k)`` of samples ``qd`` [rad/s] and gravity loads
     ``load`` = ``|g(q)|`` [N·m] (each (N, n)) under per-joint ``laws``, and what each column
-    is: ``(joint, term)``."""
+    is: ``(joint, term)``; with ``signals``, their filtered nonlinear signals."""
     N, n = qd.shape
-    sign = np.tanh(qd / v_s)
+    sign, bump = _signals(qd, v_s, signals)
     labels = [(j, t) for j, law in enumerate(laws) for t in law.terms]
     out = np.zeros((N, n, len(labels)))
     for k, (j, term) in enumerate(labels):
@@ -192,7 +226,7 @@ def friction_columns(
         elif term == "load":
             col = load[:, j] * sign[:, j]
         else:
-            col = np.exp(-((qd[:, j] / laws[j].stribeck_velocity) ** 2)) * sign[:, j]
+            col = bump(laws[j].stribeck_velocity)[:, j]
         out[:, j, k] = col
     return out, labels
 
@@ -272,14 +306,44 @@ class Identified:
         return out
 
     def predict(
-        self, model: PinocchioModel, q: FloatArray, qd: FloatArray, qdd: FloatArray
+        self,
+        model: PinocchioModel,
+        q: FloatArray,
+        qd: FloatArray,
+        qdd: FloatArray,
+        signals: FrictionSignals | None = None,
     ) -> FloatArray:
         """Joint torques ``(N, n)`` [N·m] this model predicts for samples (N, n) (``model``
-        gives the kinematics; its friction's load is the identified bodies' ``g(q)``)."""
+        gives the kinematics; its friction's load is the identified bodies' ``g(q)``; with
+        ``signals``, the friction's filtered signals, as it was fit)."""
         Y = regressor(model, q, qd, qdd)
         tau = np.einsum("kij,j->ki", Y, self.standard.ravel()) + qdd * self.armature
         load = gravity(self.body_model(model), q) if self.friction.load_dependent else None
-        return tau + self.friction.torque(qd, load)
+        return tau + friction_torque(self.friction, qd, load, signals)
+
+
+def friction_torque(
+    fr: JointFriction,
+    qd: FloatArray,
+    load: FloatArray | None,
+    signals: FrictionSignals | None = None,
+) -> FloatArray:
+    """``fr``'s torque ``(N, n)`` [N·m] at ``qd`` with gravity ``load`` = ``g(q)`` (N, n);
+    with ``signals``, its sign and Stribeck terms are the filtered ones (what a filtered
+    torque is compared with)."""
+    if signals is None:
+        return fr.torque(qd, load)
+    n = qd.shape[1]
+    sign, bump = _signals(qd, fr.smooth_velocity, signals)
+    s = np.asarray(fr.scale, dtype=float) if fr.scale else np.ones(n)
+    level = np.asarray(fr.coulomb, dtype=float) * sign
+    if fr.load_dependent:
+        assert load is not None
+        level = level + np.asarray(fr.load, dtype=float) * np.abs(load) * sign
+    for j, (f_s, v) in enumerate(zip(fr.stribeck, fr.stribeck_velocity, strict=True)):
+        level[:, j] += f_s * bump(v)[:, j]
+    offset = np.asarray(fr.offset or (0.0,) * n, dtype=float)
+    return s * (np.asarray(fr.viscous, dtype=float) * qd + level + offset)
 
 
 def gravity(model: pin.Model, q: FloatArray) -> FloatArray:
@@ -299,6 +363,7 @@ def identify(
     weighted: bool = True,
     laws: Sequence[FrictionLaw] | None = None,
     max_condition: float = MAX_CONDITION,
+    signals: FrictionSignals | None = None,
 ) -> Identified:
     """Physically consistent estimates (module docstring) from free-motion samples ``q``,
     ``qd``, ``qdd``, ``tau`` (N, n) [rad, rad/s, rad/s², N·m], started from ``model``'s own
@@ -306,7 +371,8 @@ def identify(
     standard deviation after an ordinary least-squares pass (Gautier's weighted least
     squares: a joint with more noise counts less). ``prior`` > 0: weight of the pull towards
     the starting parameters, relative to the data's scale. ``laws``: each joint's friction
-    (default: ``asymmetric``). A
+    (default: ``asymmetric``); ``signals``: the friction's filtered signals (parallel
+    filtering, :class:`FrictionSignals`; default: computed from ``qd``). A
     regressor whose excited part has a condition number over ``max_condition``, or that
     leaves a friction or rotor parameter unexcited, raises ``ValueError`` saying what to
     record."""
@@ -324,12 +390,12 @@ def identify(
     needs_load = any("load" in law.kind for law in laws)
     load = np.abs(gravity(model.model, q)) if needs_load else np.zeros_like(q)
     fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
-               max_condition)  # fmt: skip
+               max_condition, signals)  # fmt: skip
     if needs_load:  # the load of the identified bodies, as the observer will compute it
         first = fit[0]
         load = np.abs(gravity(first.body_model(model), q))
         fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
-                   max_condition, start=fit[1])  # fmt: skip
+                   max_condition, signals, start=fit[1])  # fmt: skip
     return fit[0]
 
 
@@ -346,12 +412,13 @@ def _fit(
     prior: float,
     weighted: bool,
     max_condition: float,
+    signals: FrictionSignals | None,
     start: FloatArray | None = None,
 ) -> tuple[Identified, FloatArray]:
     """One physically consistent fit (:func:`identify`), and its solution vector."""
     n, N = model.n, len(q)
     eye = np.eye(n)
-    fcols, labels = friction_columns(qd, load, laws, v_s)
+    fcols, labels = friction_columns(qd, load, laws, v_s, signals)
     blocks = [Y, qdd[:, :, None] * eye, fcols]
     y = tau.ravel()
     Phi = np.concatenate(blocks, axis=2).reshape(N * n, -1)
@@ -493,6 +560,9 @@ def drive_gains(
     blocks = np.array([_gain_fit(resid_all[a:b], Y_last[a:b], mass, com)[0]
                        for a, b in itertools.pairwise(edges)])  # fmt: skip
     spread = (blocks.max(axis=0) - blocks.min(axis=0)) / np.abs(blocks.mean(axis=0))
+    torque = Y_last @ point_mass(mass, c)
+    unseen = np.sqrt(np.mean(torque**2, axis=0)) < 1e-3 * max(float(np.abs(torque).max()), 1e-12)
+    spread[unseen] = np.inf  # a joint the payload exerts no torque on: its gain is not fixed
     return DriveGains(scale=scale, com=c, rms_nm=rms, spread=spread)
 
 

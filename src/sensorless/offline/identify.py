@@ -27,9 +27,10 @@ from sensorless.core.model import FloatArray
 from sensorless.core.model_id import (
     DriveGains,
     FrictionLaw,
+    FrictionSignals,
     Identified,
     drive_gains,
-    friction_columns,
+    friction_torque,
     gravity,
     identify,
     regressor,
@@ -57,10 +58,19 @@ class Samples:
     qd: FloatArray
     qdd: FloatArray
     tau: FloatArray
+    signals: FrictionSignals
 
 
-def samples(cfg: RobotFile, model: PinocchioModel, path: str | Path, cutoff: float) -> Samples:
-    """A log's samples for identification (module docstring)."""
+def samples(
+    cfg: RobotFile,
+    model: PinocchioModel,
+    path: str | Path,
+    cutoff: float,
+    velocities: Sequence[float] = (),
+) -> Samples:
+    """A log's samples for identification (module docstring), with the friction's signals
+    from the raw ``q̇`` filtered the same way (the Stribeck ones for ``velocities`` [rad/s]
+    and those of :data:`STRIBECK_VELOCITIES`)."""
     checked = check_log(cfg, model, path)
     log, ok = checked.log, checked.ok
     step = float(np.median(np.diff(log.t)))
@@ -79,7 +89,12 @@ def samples(cfg: RobotFile, model: PinocchioModel, path: str | Path, cutoff: flo
     keep = np.zeros(len(log.t), dtype=bool)
     keep[pad : len(log.t) - pad] = True
     keep &= ok
-    return Samples(log.path, log.t[keep], q[keep], qd[keep], qdd[keep], tau[keep])
+    v_s = cfg.spec.friction.smooth_velocity if cfg.spec.friction else 0.01
+    sign = np.tanh(log.qd / v_s)
+    bumps = {v: filtfilt(b, a, np.exp(-((log.qd / v) ** 2)) * sign, axis=0)[keep]
+             for v in {*STRIBECK_VELOCITIES, *velocities}}  # fmt: skip
+    signals = FrictionSignals(filtfilt(b, a, sign, axis=0)[keep], bumps)
+    return Samples(log.path, log.t[keep], q[keep], qd[keep], qdd[keep], tau[keep], signals)
 
 
 def input_torque(model: PinocchioModel, s: Samples) -> FloatArray:
@@ -89,7 +104,7 @@ def input_torque(model: PinocchioModel, s: Samples) -> FloatArray:
                                                                        strict=True)])  # fmt: skip
     if model.friction is not None:
         g = np.array([model.g(q) for q in s.q]) if model.friction.load_dependent else None
-        tau += model.friction.torque(s.qd, g)
+        tau += friction_torque(model.friction, s.qd, g, s.signals)
     return tau
 
 
@@ -122,6 +137,7 @@ class Piece:
     tau: FloatArray
     Y: FloatArray
     load: FloatArray
+    signals: FrictionSignals
     payload: tuple[float, FloatArray | None] | None = None
 
     def scaled(self, gain: FloatArray) -> Piece:
@@ -131,6 +147,7 @@ class Piece:
 
 STRIBECK_VELOCITIES = (0.02, 0.05, 0.1, 0.2)  # rad/s: the Stribeck widths tried
 GAIN_SPREAD = 0.05  # the drive gains are taken from a payload log if its blocks agree within 5 %
+MIN_GAIN_NM = 1e-3  # … and by 1 mN·m (below a drive's torque resolution: no evidence)
 SIMPLER_WITHIN = 0.01  # a richer friction law must lower the held-out RMS by 1 % to be kept
 BLOCKS = 4  # folds of a single log: blocks of time
 
@@ -150,48 +167,88 @@ def _usable(law: FrictionLaw, loaded: bool) -> FrictionLaw:
     return FrictionLaw("asymmetric" if law.kind == "load" else "stribeck", law.stribeck_velocity)
 
 
-def _design(piece: Piece, laws: list[FrictionLaw], v_s: float) -> FloatArray:
-    """The ordinary least-squares design ``(N n, p)`` of a payload-free piece."""
-    N, n = piece.q.shape
-    fcols, _ = friction_columns(piece.qd, piece.load, laws, v_s)
-    arm = piece.qdd[:, :, None] * np.eye(n)
-    return np.concatenate([piece.Y, arm, fcols], axis=2).reshape(N * n, -1)
+_TERMS = ("viscous", "coulomb", "offset", "load")  # then one Stribeck column per width
+
+
+def _gram(pieces: list[Piece], v_s: float) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """Per piece and joint, the normal equations of every candidate column at once:
+    ``G`` (pieces, n, P, P), ``h`` (pieces, n, P), ``yy`` (pieces, n) and the number of
+    rigid-body and rotor columns (the friction columns follow, :data:`_TERMS` and the
+    Stribeck widths, per joint)."""
+    n = pieces[0].q.shape[1]
+    eye = np.eye(n)
+    G, h, yy = [], [], []
+    for p in pieces:
+        base = np.concatenate([p.Y, p.qdd[:, :, None] * eye], axis=2)
+        sign = p.signals.sign
+        terms = [p.qd, sign, np.ones_like(sign), p.load * sign]  # _TERMS, each (N, n)
+        per_joint = [t[:, :, None] * eye[None] for t in terms]  # (N, n, n) each
+        fr = np.stack(per_joint, axis=3).reshape(len(p.q), n, 4 * n)  # joint-major, 4 each
+        bumps = [p.signals.bumps[v][:, :, None] * eye[None] for v in STRIBECK_VELOCITIES]
+        A = np.concatenate([base, fr, *bumps], axis=2)  # (N, n, P)
+        G.append(np.einsum("kip,kiq->ipq", A, A))
+        h.append(np.einsum("kip,ki->ip", A, p.tau))
+        yy.append(np.sum(p.tau**2, axis=0))
+    return np.array(G), np.array(h), np.array(yy), base.shape[2]
+
+
+def _columns_of(laws: list[FrictionLaw], n: int, rigid: int) -> np.ndarray:
+    """The indices, in :func:`_gram`'s layout, of the columns of per-joint ``laws``."""
+    idx = list(range(rigid))
+    for j, law in enumerate(laws):
+        for t in law.terms:
+            if t in _TERMS:
+                idx.append(rigid + 4 * j + _TERMS.index(t))
+            else:
+                w = STRIBECK_VELOCITIES.index(law.stribeck_velocity)
+                idx.append(rigid + 4 * n + w * n + j)
+    return np.array(sorted(idx))
 
 
 def select_friction(
     pieces: list[Piece], groups: dict[str, list[int]], v_s: float
 ) -> tuple[list[FrictionLaw], dict[str, list[float]]]:
     """Per joint, the friction law of least held-out RMS torque error over the folds
-    ``groups`` (ordinary least squares on the other folds, the law tried on every joint at
-    once; a richer law only where it gains :data:`SIMPLER_WITHIN`), and every candidate's
-    held-out RMS per joint [N·m]."""
+    ``groups``: ordinary least squares on the other folds, the joint's law varied while the
+    others keep theirs (richest first, then the choice; twice over), a richer law kept only
+    where it gains :data:`SIMPLER_WITHIN` and :data:`MIN_GAIN_NM`. Returns the laws and every candidate's held-out
+    RMS per joint [N·m] (with the others at their chosen laws)."""
     n = pieces[0].q.shape[1]
     loaded = np.max([np.abs(p.load).max(axis=0) for p in pieces], axis=0) > 1e-3
+    G, h, yy, rigid = _gram(pieces, v_s)
+    count = np.array([len(p.q) for p in pieces])
+    folds = list(groups.values())
+    train = [[k for k in range(len(pieces)) if k not in held] for held in folds]
+
+    def held_out(laws: list[FrictionLaw]) -> FloatArray:
+        idx = _columns_of(laws, n, rigid)
+        sse = np.zeros(n)
+        for held, tr in zip(folds, train, strict=True):
+            Gt = G[tr].sum(axis=(0, 1))[np.ix_(idx, idx)]
+            ht = h[tr].sum(axis=(0, 1))[idx]
+            scale = np.sqrt(np.maximum(np.diag(Gt), 1e-300))
+            x = np.linalg.lstsq(Gt / np.outer(scale, scale), ht / scale, rcond=1e-12)[0] / scale
+            Gh, hh = G[held].sum(axis=0)[:, idx][:, :, idx], h[held].sum(axis=0)[:, idx]
+            sse += yy[held].sum(axis=0) - 2 * hh @ x + np.einsum("p,ipq,q->i", x, Gh, x)
+        return np.sqrt(np.maximum(sse, 0.0) / count.sum())
+
+    candidates = candidate_laws()
+    laws = [_usable(FrictionLaw("load_stribeck", 0.05), bool(loaded[j])) for j in range(n)]
     table: dict[str, list[float]] = {}
-    for law in candidate_laws():
-        laws = [_usable(law, bool(loaded[j])) for j in range(n)]
-        designs = [_design(p, laws, v_s) for p in pieces]
-        sse, count = np.zeros(n), 0
-        for held in groups.values():
-            train = [k for k in range(len(pieces)) if k not in held]
-            A = np.vstack([designs[k] for k in train])
-            y = np.concatenate([pieces[k].tau.ravel() for k in train])
-            x, *_ = np.linalg.lstsq(A, y, rcond=None)
-            for k in held:
-                err = (designs[k] @ x - pieces[k].tau.ravel()).reshape(-1, n)
-                sse += np.sum(err**2, axis=0)
-                count += len(err)
-        table[law.name] = [round(float(v), 4) for v in np.sqrt(sse / count)]
-    chosen = []
-    names = list(table)
-    laws_by_name = {law.name: law for law in candidate_laws()}
-    for j in range(n):
-        best = names[0]
-        for name in names[1:]:
-            if table[name][j] < (1.0 - SIMPLER_WITHIN) * table[best][j]:
-                best = name
-        chosen.append(_usable(laws_by_name[best], bool(loaded[j])))
-    return chosen, table
+    for _ in range(2):
+        table = {c.name: [0.0] * n for c in candidates}
+        for j in range(n):
+            best = None
+            for c in candidates:
+                trial = [*laws[:j], _usable(c, bool(loaded[j])), *laws[j + 1 :]]
+                err = float(held_out(trial)[j])
+                table[c.name][j] = round(err, 4)
+                gain = max(SIMPLER_WITHIN * best[1], MIN_GAIN_NM) if best else 0.0
+                if best is None or err < best[1] - gain:
+                    best = (trial[j], err)
+            assert best is not None
+            laws[j] = best[0]
+    return laws, table
 
 
 def _pieces(
@@ -203,12 +260,14 @@ def _pieces(
 ) -> list[Piece]:
     """The logs' samples, every ``stride``-th (at most :data:`MAX_SAMPLES` in all), with
     their regressors; a single log is cut into :data:`BLOCKS` blocks of time."""
-    read = [samples(cfg, model, p, cutoff) for p in logs]
+    widths = _widths(cfg.build_model())  # the input model's, for its own predictions
+    read = [samples(cfg, model, p, cutoff, widths) for p in logs]
     total = sum(len(s.q) for s in read)
     stride = max(1, -(-total // MAX_SAMPLES))
     out = []
     for s in read:
         q, qd, qdd, tau = (getattr(s, k)[::stride] for k in ("q", "qd", "qdd", "tau"))
+        sig = s.signals.take(slice(None, None, stride))
         Y = regressor(model, q, qd, qdd)
         load = np.abs(gravity(model.model, q))
         row = (meta or {}).get(s.path.name)
@@ -223,7 +282,7 @@ def _pieces(
                      for k in range(BLOCKS)]  # fmt: skip
         for label, cut in parts:
             out.append(Piece(label, s.path.name, q[cut], qd[cut], qdd[cut], tau[cut], Y[cut],
-                             load[cut], payload))  # fmt: skip
+                             load[cut], sig.take(cut), payload))  # fmt: skip
     return out
 
 
@@ -232,9 +291,10 @@ def _fit_pieces(
 ) -> Identified:
     """The physically consistent fit over payload-free ``pieces``."""
     stack = {k: np.vstack([getattr(p, k) for p in pieces]) for k in ("q", "qd", "qdd", "tau")}
+    signals = FrictionSignals.stack([p.signals for p in pieces])
     try:
         return identify(model, stack["q"], stack["qd"], stack["qdd"], stack["tau"], v_s,
-                        laws=laws)  # fmt: skip
+                        laws=laws, signals=signals)  # fmt: skip
     except ValueError as exc:
         raise LogError(f"identify: {exc}") from None
 
@@ -250,7 +310,7 @@ def _gains(model: PinocchioModel, est: Identified, loaded: list[Piece]) -> Drive
         )
     mass, com = next(iter(masses))
     n = model.n
-    pred = np.vstack([est.predict(model, p.q, p.qd, p.qdd) for p in loaded])
+    pred = np.vstack([est.predict(model, p.q, p.qd, p.qdd, p.signals) for p in loaded])
     tau = np.vstack([p.tau for p in loaded])
     last = np.vstack([p.Y[:, :, 10 * (n - 1) :] for p in loaded])  # the payload's link
     try:
@@ -336,22 +396,30 @@ def identify_logs(
         test = [free[k] for k in held]
         tau = np.vstack([p.tau for p in test])  # in the gains found
         q, qd, qdd = (np.vstack([getattr(p, k) for p in test]) for k in ("q", "qd", "qdd"))
-        mine = part.predict(model, q, qd, qdd)
-        theirs = input_torque(reference, Samples(Path(name), np.zeros(len(q)), q, qd, qdd, tau))
+        sig = FrictionSignals.stack([p.signals for p in test])
+        mine = part.predict(model, q, qd, qdd, sig)
+        theirs = input_torque(
+            reference, Samples(Path(name), np.zeros(len(q)), q, qd, qdd, tau, sig)
+        )
         theirs = theirs * gain  # against its own gains' torque, as the fit against the found
         summary["folds"].append({"fold": name, "held_out": [p.label for p in test],
                                  **scores(mine - tau, theirs - tau)})  # fmt: skip
     predictions = []
     for p in holdout:
-        s = samples(cfg, model, p, cutoff)
+        s = samples(cfg, model, p, cutoff, _widths(reference))
         s = dataclasses.replace(s, tau=s.tau * gain)  # the torque in the gains found
         theirs = input_torque(reference, s) * gain
-        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd), theirs)
+        pred = Prediction(s, est.predict(model, s.q, s.qd, s.qdd, s.signals), theirs)
         predictions.append(pred)
         summary["holdout"].append(
             {"file": s.path.name, **scores(pred.identified - s.tau, pred.input_model - s.tau)}
         )
     return est, summary, predictions
+
+
+def _widths(model: PinocchioModel) -> tuple[float, ...]:
+    """The Stribeck widths of a model's friction [rad/s]."""
+    return model.friction.stribeck_velocity if model.friction is not None else ()
 
 
 def scores(mine: FloatArray, theirs: FloatArray) -> dict[str, list[float]]:

@@ -2,10 +2,12 @@
 
 What the offline tools must survive is a robot whose friction the model does not know: here
 the plant (MuJoCo, any URDF) carries a friction that grows with the gravity load the joint
-transmits, ``τ_f = F_v q̇ + (F_c + F_l |g(q)|) sign(q̇)`` (``true_friction``, realized by
-:class:`~sensorless.sim.mujoco_plant.MujocoPlant`), and the log records the torque the
-drives apply, as a real arm reports it. Contacts are injected as external joint torques
-over stated intervals (``pulses``), so the log comes with its labels.
+transmits and rises at velocity reversals, ``τ_f = F_v q̇ + (F_c + F_l |g(q)| + F_s
+exp(−(q̇/v_st)²)) sign(q̇) + τ_0`` (``true_friction``, realized by
+:class:`~sensorless.sim.mujoco_plant.MujocoPlant`), rotor inertias and a payload the URDF
+does not have, and the log records the torque the drives apply, as a real arm reports it.
+Contacts are injected as external joint torques over stated intervals (``pulses``), so the
+log comes with its labels.
 
 The motion is a sum of sines per joint about a pose, tracked by computed torque on the
 rigid-body model; ``center`` and the amplitudes choose the region of the state space (and
@@ -22,6 +24,7 @@ import numpy as np
 
 from sensorless.core.model import FloatArray
 from sensorless.core.pinocchio_model import JointFriction, PinocchioModel
+from sensorless.core.robot import Payload
 from sensorless.sim.mujoco_plant import MujocoPlant
 from sensorless.sim.obstacles import SphereObstacle
 from sensorless.sim.plant import closed_loop
@@ -90,17 +93,22 @@ def simulate_log(
     pulses: Sequence[Pulse] = (),
     period: float = 1e-3,
     gains: tuple[float, float] = (400.0, 40.0),
+    armature: Sequence[float] = (),
+    payloads: Sequence[Payload] = (),
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Simulate and return ``t`` (N,) [s], ``q``, ``q̇`` (N, n) [rad, rad/s] as measured
     (exact), and ``τ`` (N, n) [N·m] the torque the drives applied from each sample to the
     next (the log's torque). The plant has ``true_friction`` (:class:`MujocoPlant` realizes
-    it) and feels the pulses' ``τ_ext`` besides ``τ``."""
+    it), rotor inertias ``armature`` (n,) [kg·m²] and ``payloads``, which the tracking
+    controller's model (the URDF's) does not know, and feels the pulses' ``τ_ext`` besides
+    ``τ``."""
     model = PinocchioModel(urdf, locked_joints)
     n = model.n
     q0, _, _ = motion.sample(0.0, duration)
     far = SphereObstacle((50.0, 50.0, 50.0), 0.01, 1000.0, 0.0, 0.1)  # nothing to touch
     plant = MujocoPlant(urdf, [far], q0, np.zeros(n), timestep=period,
-                        locked_joints=locked_joints, friction=[true_friction])  # fmt: skip
+                        locked_joints=locked_joints, friction=[true_friction],
+                        armature=armature, payloads=payloads)  # fmt: skip
     kp, kd = gains
     N = round(duration / period) + 1
     t = np.arange(N, dtype=np.float64) * period
