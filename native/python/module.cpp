@@ -185,7 +185,7 @@ NB_MODULE(_native, m) {
           "__init__",
           [](sensorless::StateLevels* self, const Vec& ma, const Vec& mb, const Vec& mc,
              const Vec& band, const Vec& md, double v_band, std::size_t hold_samples,
-             bool load_term, double collision_factor, Dynamics* model) {
+             bool load_term, double collision_factor, Dynamics* model, std::vector<double> me) {
             const std::size_t n = ma.shape(0);
             auto v = [n](const char* name, const Vec& a) {
               const double* p = vec(name, a, n);
@@ -193,11 +193,12 @@ NB_MODULE(_native, m) {
             };
             new (self) sensorless::StateLevels(
                 {v("ma", ma), v("mb", mb), v("mc", mc), v("band", band), v("md", md), v_band,
-                 hold_samples, load_term, collision_factor},
+                 hold_samples, load_term, collision_factor, std::move(me)},
                 model);
           },
           "ma"_a, "mb"_a, "mc"_a, "band"_a, "md"_a, "v_band"_a, "hold_samples"_a, "load_term"_a,
-          "collision_factor"_a, "model"_a.none(), nb::keep_alive<1, 11>())
+          "collision_factor"_a, "model"_a.none(), "me"_a = std::vector<double>{},
+          nb::keep_alive<1, 11>())
       .def("reset", &sensorless::StateLevels::reset)
       .def("set_model", &sensorless::StateLevels::set_model, "model"_a.none(),
            nb::keep_alive<1, 2>())

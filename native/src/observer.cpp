@@ -150,7 +150,10 @@ StateLevels::StateLevels(const StateThresholdCoefficients& c, Dynamics* model)
   if (model_ != nullptr && model_->n() != n_)
     throw InputError("model has " + std::to_string(model_->n()) + " joints, the thresholds " +
                      std::to_string(n_));
-  width_ = c_.load_term ? 2 * n_ + 2 : n_ + 2;
+  if (!(c_.me.empty() || c_.me.size() == n_))
+    throw InputError("thresholds: me must have " + std::to_string(n_) + " entries or none");
+  own_ = c_.load_term ? 2 * n_ + 2 : n_ + 2;  // where the |q̇_i| features start
+  width_ = c_.me.empty() ? own_ : own_ + n_;
   block_.assign(c_.hold_samples * width_, 0.0);
   suffix_.assign(c_.hold_samples * width_, -INFINITY);
   prefix_.assign(width_, -INFINITY);
@@ -207,6 +210,8 @@ const double* StateLevels::level(double t, const double* qd, const double* q) {
     model_->terms(q, zero_.data(), p_.data(), a_.data(), g_.data());
     for (std::size_t i = 0; i < n_; ++i) f[n_ + 2 + i] = std::abs(g_[i]);
   }
+  if (!c_.me.empty())
+    for (std::size_t i = 0; i < n_; ++i) f[own_ + i] = std::abs(qd[i]);  // |q̇_i|
   std::copy(qd, qd + n_, qd_prev_.begin());
   t_prev_ = t;
   started_ = true;
@@ -236,6 +241,7 @@ const double* StateLevels::level(double t, const double* qd, const double* q) {
     lv += c_.mc[k] * h[1];
     lv += c_.band[k] * h[2 + k];
     if (c_.load_term) lv = lv + c_.md[k] * h[n_ + 2 + k];
+    if (!c_.me.empty()) lv = lv + c_.me[k] * h[own_ + k];
     level_[k] = lv;
   }
   return level_.data();

@@ -26,15 +26,22 @@ def test_envelope_recovers_a_known_bound_and_covers_every_sample() -> None:
     r = (bound * rng.uniform(0, 1, N) ** 0.2 + 1.5 * w)[:, None]
     top = np.argsort(-bound)[:5]
     r[top, 0] = bound[top] + 1.5 * w[top]
-    feats = np.stack([x1, x2, w, x3], axis=-1)[:, None, :]
-    a, b, c, d = fit_envelope(r, feats, np.array([1.5]), beta=1.0)
+    x4 = rng.uniform(0, 1, N)  # the own speed: not in this bound
+    feats = np.stack([x1, x2, w, x3, x4], axis=-1)[:, None, :]
+    a, b, c, d, _ = fit_envelope(r, feats, np.array([1.5]), beta=1.0)
     env = a + b * x1 + c * x2 + d * x3 + 1.5 * w
     assert np.all(env >= r[:, 0] - 1e-9)
     assert (a[0], b[0], c[0], d[0]) == pytest.approx((0.5, 2.0, 3.0, 1.0), abs=0.15)
-    a0, b0, c0, d0 = fit_envelope(r, feats, np.array([1.5]), beta=1.0, load_term=False)
+    a0, b0, c0, d0, _ = fit_envelope(r, feats, np.array([1.5]), beta=1.0, load_term=False)
     assert d0[0] == 0.0 and np.all(a0 + b0 * x1 + c0 * x2 + 1.5 * w >= r[:, 0] - 1e-9)
     # without the load feature the same data need a larger mean threshold
     assert np.mean(a0 + b0 * x1 + c0 * x2) > np.mean(a + b * x1 + c * x2 + d * x3)
+    # a bound that grows with the joint's own speed too: e is found with the others
+    r4 = r + (1.2 * x4)[:, None]
+    r4[top, 0] = bound[top] + 1.5 * w[top] + 1.2 * x4[top]
+    a4, b4, c4, d4, e4 = fit_envelope(r4, feats, np.array([1.5]), beta=1.0, own_speed=True)
+    assert np.all(a4 + b4 * x1 + c4 * x2 + d4 * x3 + e4 * x4 + 1.5 * w >= r4[:, 0] - 1e-9)
+    assert e4[0] == pytest.approx(1.2, abs=0.2)
 
 
 @pytest.mark.parametrize("load", [False, True])
@@ -79,7 +86,7 @@ def test_a_constant_joint_has_no_state_terms_and_no_band() -> None:
     one = (1.0, 2.0)
     th = StateThresholds(a=one, b=(0.5, 0.0), c=(0.1, 0.0), coulomb=(3.0, 4.0),
                          models=("state", "constant"), margins=(2.0, 1.5))  # fmt: skip
-    ma, mb, _, band, _ = th.coefficients()
+    ma, mb, _, band, _, _ = th.coefficients()
     np.testing.assert_array_equal(ma, [2.0, 3.0])
     np.testing.assert_array_equal(mb, [1.0, 0.0])
     np.testing.assert_array_equal(band, [th.beta * 3.0, 0.0])  # the constant has no band

@@ -148,6 +148,7 @@ class MomentumObserver {
 /// the lower (contact) level of joint i is
 ///
 ///   θ_i = m a_i + m b_i H‖q̇‖ + m c_i H‖q̈‖ + β F_c,i H(exp(−(q̇_i / v_band)²)) + m d_i H|g_i(q)|
+///         + m e_i H|q̇_i|
 ///
 /// with q̈ the backward difference of q̇ over the actual step (0 at the first sample) and H
 /// the maximum over the last `hold_samples` samples; the upper (collision) level is
@@ -158,6 +159,7 @@ struct StateThresholdCoefficients {
   std::size_t hold_samples = 30;              ///< >= 1
   bool load_term = false;                     ///< the m d H|g| term (then give a model)
   double collision_factor = 2.0;              ///< >= 1
+  std::vector<double> me;                     ///< (n) [N·m·s/rad] the own-speed term, or empty
 };
 
 class StateLevels {
@@ -183,7 +185,7 @@ class StateLevels {
  private:
   StateThresholdCoefficients c_;
   Dynamics* model_;
-  std::size_t n_, width_, pos_ = 0;
+  std::size_t n_, width_, own_ = 0, pos_ = 0;
   std::vector<double> block_, suffix_, prefix_, feature_, held_, level_, qd_prev_;
   std::vector<double> p_, a_, g_, zero_;  // the model's terms, for g(q)
   double t_prev_ = 0.0;

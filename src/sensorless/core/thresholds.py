@@ -5,7 +5,7 @@ acceleration, and at rest a joint holds a torque anywhere within about its Coulo
 friction, depending on how it came to rest (stiction), so a robot at rest shows offsets of
 several N·m that are not contacts. The threshold of joint ``i`` is therefore::
 
-    θ_i = m · (a_i + b_i H‖q̇‖ + c_i H‖q̈‖ + d_i H|g_i(q)|) + β F_c,i H(w_i),
+    θ_i = m · (a_i + b_i H‖q̇‖ + c_i H‖q̈‖ + d_i H|g_i(q)| + e_i H|q̇_i|) + β F_c,i H(w_i),
     w_i = exp(−(q̇_i / v_band)²)
 
 ``H`` is a peak hold over the last ``hold_samples`` samples (the residual lags the state by
@@ -19,6 +19,11 @@ at other loads, grow with the torque the joint transmits — a joint leaving a r
 speed. ``|g_i(q)|`` is that load as far as it is known without acceleration and without the
 contact itself (the measured torque would raise the level with the contact it must see).
 ``d`` empty means zero (no load term).
+
+The own-speed term ``e_i H|q̇_i|``: a joint's friction error grows with its own speed, which
+the norm ``‖q̇‖`` of all joints hides when one joint moves alone (a single-joint sweep reads
+``‖q̇‖ = |q̇_i|``, far below any all-joint motion of the same ``|q̇_i|``). ``e`` empty means
+zero.
 
 Two levels, as industrial arms use: ``|r_i| > θ_i`` flags *contact* (cleared when the
 residual falls back), ``|r_i| > collision_factor · θ_i`` flags *collision* (latched until
@@ -52,6 +57,7 @@ class StateThresholds:
     ----------
     a : [N·m];  b : [N·m·s/rad];  c : [N·m·s²/rad];  coulomb : ``F_c`` [N·m]
     d : load term [-] per N·m of ``|g_i(q)|`` (empty: none)
+    e : own-speed term [N·m·s/rad] per rad/s of ``|q̇_i|`` (empty: none)
     beta : weight of the stiction band [-];  v_band : its velocity width [rad/s]
     hold_samples : peak-hold length [samples];  margin : ``m`` [-]
     collision_factor : upper level / lower level [-], > 1
@@ -74,16 +80,17 @@ class StateThresholds:
     collision_factor: float = 2.0
     models: tuple[str, ...] = ()
     margins: tuple[float, ...] = ()
+    e: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.a)
         if n < 1:
             raise ValueError("StateThresholds.a must have one entry per joint, got none")
         self._check_joint_models(n)
-        for name in ("b", "c", "coulomb", *(("d",) if self.d else ())):
+        for name in ("b", "c", "coulomb", *(k for k in ("d", "e") if getattr(self, k))):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"StateThresholds.{name} must have {n} entries like a")
-        for name in ("a", "b", "c", "coulomb", "d"):
+        for name in ("a", "b", "c", "coulomb", "d", "e"):
             if any(not (v >= 0 and math.isfinite(v)) for v in getattr(self, name)):
                 raise ValueError(f"StateThresholds.{name} must be finite and >= 0")
         for name in ("beta", "v_band", "margin", "collision_factor"):
@@ -127,6 +134,8 @@ class StateThresholds:
                     f"StateThresholds.models[{i}] = {kind!r}: expected one of {list(MODELS)}"
                 )
             terms = {"b": self.b[i], "c": self.c[i]} if kind == "constant" else {}
+            if kind == "constant" and self.e:
+                terms["e"] = self.e[i]
             if kind != "state" and self.d:
                 terms["d"] = self.d[i]
             nonzero = [k for k, v in terms.items() if v != 0]
@@ -159,22 +168,31 @@ class StateThresholds:
         """Whether the level has a load term (then it needs ``|g(q)|``)."""
         return any(v > 0 for v in self.d)
 
+    @property
+    def own_speed(self) -> bool:
+        """Whether the level has the own-speed term ``e_i H|q̇_i|``."""
+        return any(v > 0 for v in self.e)
+
     def features(
         self, qd: FloatArray, qdd: FloatArray, load: FloatArray | None = None
     ) -> FloatArray:
-        """Raw (unheld) features ``(…, n, 4)``: ``‖q̇‖``, ``‖q̈‖`` (all joints: the model
-        error on one joint comes from the motion of all of them), ``w_i`` and the load
-        ``|g_i(q)|`` (``load`` (…, n) [N·m]; zero if not given)."""
+        """Raw (unheld) features ``(…, n, 5)``: ``‖q̇‖``, ``‖q̈‖`` (all joints: the model
+        error on one joint comes from the motion of all of them), ``w_i``, the load
+        ``|g_i(q)|`` (``load`` (…, n) [N·m]; zero if not given) and the joint's own
+        ``|q̇_i|``."""
         shape = qd.shape
         v = np.broadcast_to(np.linalg.norm(qd, axis=-1, keepdims=True), shape)
         acc = np.broadcast_to(np.linalg.norm(qdd, axis=-1, keepdims=True), shape)
         g = np.zeros(shape) if load is None else np.abs(load)
-        return np.stack([v, acc, np.exp(-((qd / self.v_band) ** 2)), g], axis=-1)
+        w = np.exp(-((qd / self.v_band) ** 2))
+        return np.stack([v, acc, w, g, np.abs(qd)], axis=-1)
 
-    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(m a, m b, m c, β F_c, m d)``, each ``(n,)``: the level is
-        ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w) + m d H|g|``, evaluated in this order by
-        both the batch and the per-sample code, so that they agree bit for bit."""
+    def coefficients(
+        self,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(m a, m b, m c, β F_c, m d, m e)``, each ``(n,)``: the level is
+        ``m a + m b H‖q̇‖ + m c H‖q̈‖ + β F_c H(w) + m d H|g| + m e H|q̇_i|``, evaluated in this
+        order by both the batch and the per-sample code, so that they agree bit for bit."""
         m = self.joint_margins()
         n = len(self.a)
         band = self.beta * np.asarray(self.coulomb, dtype=float)
@@ -186,14 +204,17 @@ class StateThresholds:
             m * np.asarray(self.c, dtype=float),
             band,
             m * (np.asarray(self.d, dtype=float) if self.d else np.zeros(n)),
+            m * (np.asarray(self.e, dtype=float) if self.e else np.zeros(n)),
         )
 
     def from_held(self, held: FloatArray) -> FloatArray:
-        """Lower level ``(…, n)`` [N·m] from held features ``(…, n, 4)``."""
-        ma, mb, mc, band, md = self.coefficients()
+        """Lower level ``(…, n)`` [N·m] from held features ``(…, n, 5)``."""
+        ma, mb, mc, band, md, me = self.coefficients()
         level = ma + mb * held[..., 0] + mc * held[..., 1] + band * held[..., 2]
         if self.load_term:
             level = level + md * held[..., 3]
+        if self.own_speed:
+            level = level + me * held[..., 4]
         return level
 
     def levels(self, qd: FloatArray, qdd: FloatArray, load: FloatArray | None = None) -> FloatArray:
@@ -217,25 +238,36 @@ def running_max(x: FloatArray, window: int) -> FloatArray:
 
 
 def fit_envelope(
-    r: FloatArray, feats: FloatArray, coulomb: FloatArray, beta: float, load_term: bool = True
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """The tightest envelope ``a + b H‖q̇‖ + c H‖q̈‖ + d H|g| + β F_c H(w) ≥ |r|`` on
+    r: FloatArray,
+    feats: FloatArray,
+    coulomb: FloatArray,
+    beta: float,
+    load_term: bool = True,
+    own_speed: bool = False,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The tightest envelope ``a + b H‖q̇‖ + c H‖q̈‖ + d H|g| + e H|q̇_i| + β F_c H(w) ≥ |r|`` on
     contact-free data, per joint the linear program "minimize the mean threshold over the
-    samples subject to no sample above it, ``a, b, c, d ≥ 0``" (HiGHS through
+    samples subject to no sample above it, ``a, b, c, d, e ≥ 0``" (HiGHS through
     ``scipy.optimize.linprog``; only the samples on the upper convex hull can bind, so each
     joint's program keeps the samples that are the largest ``y`` in their feature cell).
 
-    ``r`` (N, n) [N·m] residuals of contact-free logs, ``feats`` (N, n, 4) their *held*
-    features; ``load_term=False`` fixes ``d = 0``. Returns ``a, b, c, d``, each ``(n,)``."""
+    ``r`` (N, n) [N·m] residuals of contact-free logs, ``feats`` (N, n, 5) their *held*
+    features; ``load_term=False`` fixes ``d = 0``, ``own_speed=False`` ``e = 0``. Returns
+    ``a, b, c, d, e``, each ``(n,)``."""
     from scipy.optimize import linprog
 
     n = r.shape[1]
-    out = np.zeros((4, n))
+    out = np.zeros((5, n))
     for i in range(n):
         y = np.abs(r[:, i]) - beta * coulomb[i] * feats[:, i, 2]
-        X = np.column_stack([np.ones(len(y)), feats[:, i, 0], feats[:, i, 1], feats[:, i, 3]])
-        if not load_term or feats[:, i, 3].max() < 1e-6:  # no load (or rounding): no d
-            X = X[:, :3]
+        X = np.column_stack([np.ones(len(y)), feats[:, i, 0], feats[:, i, 1], feats[:, i, 3],
+                             feats[:, i, 4]])  # fmt: skip
+        use = [0, 1, 2]
+        if load_term and feats[:, i, 3].max() >= 1e-6:  # no load (or rounding): no d
+            use.append(3)
+        if own_speed:
+            use.append(4)
+        X = X[:, use]
         keep = _candidates(X[:, 1:], y)
         cost = X.mean(axis=0)
         res = linprog(
@@ -249,8 +281,8 @@ def fit_envelope(
             raise RuntimeError(f"threshold envelope of joint {i + 1}: {res.message}")
         coef = np.maximum(res.x, 0.0)
         coef[0] = max(0.0, float(np.max(y - X[:, 1:] @ coef[1:])))  # no sample above, exactly
-        out[: X.shape[1], i] = coef
-    return out[0], out[1], out[2], out[3]
+        out[use, i] = coef
+    return out[0], out[1], out[2], out[3], out[4]
 
 
 def _candidates(x: FloatArray, y: FloatArray, cells: int = 64) -> np.ndarray:
@@ -289,8 +321,9 @@ class StateLevels:
         if model is not None and model.n != th.n:
             raise ValueError(f"model has {model.n} joints, the thresholds {th.n}")
         self.model = model if th.load_term else None
-        self._ma, self._mb, self._mc, self._band, self._md = th.coefficients()
-        width = 2 * th.n + 2 if self.model is not None else th.n + 2
+        self._ma, self._mb, self._mc, self._band, self._md, self._me = th.coefficients()
+        self._own = 2 * th.n + 2 if self.model is not None else th.n + 2  # |q̇_i| start here
+        width = self._own + th.n if th.own_speed else self._own
         self._hold = SlidingMax(th.hold_samples, (width,))
         self._features = np.empty(width)
         self._prev: tuple[float, FloatArray] | None = None
@@ -322,6 +355,7 @@ class StateLevels:
         return ext.StateLevels(
             c(self._ma), c(self._mb), c(self._mc), c(self._band), c(self._md), float(th.v_band),
             th.hold_samples, model is not None, float(th.collision_factor), dyn,
+            list(self._me) if th.own_speed else [],
         )  # fmt: skip
 
     @property
@@ -403,12 +437,16 @@ class StateLevels:
         if self.model is not None:
             if q is None:
                 raise ValueError("these levels have a load term: give q")
-            np.abs(self.model.g(q), out=f[n + 2 :])
+            np.abs(self.model.g(q), out=f[n + 2 : 2 * n + 2])
+        if th.own_speed:
+            np.abs(qd, out=f[self._own :])
         self._prev = (t, qd.copy())
         held = self._hold.update(f)
         level = self._ma + self._mb * held[0]  # the order of StateThresholds.from_held
         level += self._mc * held[1]
         level += self._band * held[2 : n + 2]
         if self.model is not None:
-            level = level + self._md * held[n + 2 :]
+            level = level + self._md * held[n + 2 : 2 * n + 2]
+        if th.own_speed:
+            level = level + self._me * held[self._own :]
         return level

@@ -24,13 +24,15 @@ class CalibrationSettings:
     ``v_band`` [rad/s] (0.05), ``margin`` (2.0: the smallest
     with no event on the held-out logs of both cross-validation folds), ``collision_factor``
     (2.0), ``load_term`` (True: the level grows with the joint's gravity load ``|g_i(q)|``,
-    :mod:`sensorless.core.thresholds`)."""
+    :mod:`sensorless.core.thresholds`), ``own_speed`` (False: no ``e_i H|q̇_i|`` term; the
+    per-joint choice of :func:`candidates` fits it)."""
 
     beta: float = 1.2
     v_band: float = 0.05
     margin: float = 2.0
     collision_factor: float = 2.0
     load_term: bool = True
+    own_speed: bool = False
 
 
 MIN_CALIBRATION_HOLDS = 10  # calibration logs must span this many peak-hold windows
@@ -97,9 +99,16 @@ def calibrate(
         [running_max(proto.features(s.qd, s.qdd, s.load), hold_samples) for s in runs]
     )
     r = np.concatenate([s.r for s in runs])
-    a, b, c, d = fit_envelope(r, held, coulomb, settings.beta, settings.load_term)
+    a, b, c, d, e = fit_envelope(
+        r, held, coulomb, settings.beta, settings.load_term, settings.own_speed
+    )
     return replace(
-        proto, a=tuple(a), b=tuple(b), c=tuple(c), d=tuple(d) if settings.load_term else ()
+        proto,
+        a=tuple(a),
+        b=tuple(b),
+        c=tuple(c),
+        d=tuple(d) if settings.load_term else (),
+        e=tuple(e) if settings.own_speed else (),
     )
 
 
@@ -108,9 +117,9 @@ def candidates(
 ) -> dict[str, StateThresholds]:
     """Every threshold model a joint may get, fitted on ``runs`` at margin 1, each on all
     joints (:data:`~sensorless.core.thresholds.MODELS`): ``"state"`` (with the load term; left
-    out when ``settings.load_term`` is off), ``"state_no_load"`` and ``"constant"`` (``a`` =
-    the largest ``|r_i|``, nothing else)."""
-    one = replace(settings, margin=1.0)
+    out when ``settings.load_term`` is off), ``"state_no_load"`` (both with the joint's own
+    speed term) and ``"constant"`` (``a`` = the largest ``|r_i|``, nothing else)."""
+    one = replace(settings, margin=1.0, own_speed=True)
     no_load = calibrate(cfg, model, runs, replace(one, load_term=False))
     n = model.n
     out = {"state_no_load": replace(no_load, models=("state_no_load",) * n)}
@@ -123,6 +132,7 @@ def candidates(
         b=zero,
         c=zero,
         d=(),
+        e=(),
         models=("constant",) * n,
     )
     return out
@@ -137,12 +147,14 @@ def compose(
     n = first.n
     rows = {k: [getattr(fits[models[i]], k)[i] for i in range(n)] for k in ("a", "b", "c")}
     d = [fits[m].d[i] if fits[m].d else 0.0 for i, m in enumerate(models)]
+    e = [fits[m].e[i] if fits[m].e else 0.0 for i, m in enumerate(models)]
     return replace(
         first,
         a=tuple(rows["a"]),
         b=tuple(rows["b"]),
         c=tuple(rows["c"]),
         d=tuple(d) if any(d) else (),
+        e=tuple(e) if any(e) else (),
         models=tuple(models),
         margins=tuple(float(m) for m in margins),
         margin=float(max(margins)),

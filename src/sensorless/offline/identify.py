@@ -211,8 +211,8 @@ def select_friction(
     """Per joint, the friction law of least held-out RMS torque error over the folds
     ``groups``: ordinary least squares on the other folds, the joint's law varied while the
     others keep theirs (richest first, then the choice; twice over), a richer law kept only
-    where it gains :data:`SIMPLER_WITHIN` and :data:`MIN_GAIN_NM`. Returns the laws and every candidate's held-out
-    RMS per joint [N·m] (with the others at their chosen laws)."""
+    where it gains :data:`SIMPLER_WITHIN` and :data:`MIN_GAIN_NM`. Returns the laws and every
+    candidate's held-out RMS per joint [N·m] (with the others at their chosen laws)."""
     n = pieces[0].q.shape[1]
     loaded = np.max([np.abs(p.load).max(axis=0) for p in pieces], axis=0) > 1e-3
     G, h, yy, rigid = _gram(pieces, v_s)

@@ -68,7 +68,8 @@ def write_thresholds(
         f"a = {vec(th.a)}   # N·m\n"
         f"b = {vec(th.b)}   # N·m·s/rad\n"
         f"c = {vec(th.c)}   # N·m·s²/rad\n"
-        f"d = {vec(th.d or (0.0,) * th.n)}   # per N·m of |g(q)|: the load term\n"
+        f"d = {vec(th.d)}   # per N·m of |g(q)|: the load term (none: no term)\n"
+        f"e = {vec(th.e)}   # N·m·s/rad per rad/s of the joint's own |q̇_i| (none: no term)\n"
         f"coulomb = {vec(th.coulomb)}   # N·m, from the robot's friction model\n"
         f"beta = {th.beta}\n"
         f"v_band = {th.v_band}   # rad/s\n"
@@ -228,7 +229,7 @@ def check_levels(
             )
     a, b, c = (np.asarray(v, dtype=float) for v in (th.a, th.b, th.c))
     d = np.asarray(th.d or (0.0,) * n, dtype=float)
-    ma, _, _, band, _ = th.coefficients()
+    ma, _, _, band, _, _ = th.coefficients()
     rest = th.collision_factor * (ma + band)
     effort = np.asarray(model.effort_limit, dtype=float)
     over = np.flatnonzero(np.isfinite(effort) & (effort > 0) & ~(rest < effort))
@@ -246,6 +247,7 @@ def check_levels(
             + b * float(cov["qd_norm_max"][0])
             + c * float(cov["qdd_norm_max"][0])
             + d * np.asarray(cov["load_max"], dtype=float).reshape(n)
+            + np.asarray(th.e or (0.0,) * n, dtype=float) * float(cov["qd_norm_max"][0])
         )
         if not (np.isfinite(corner).all() and np.isfinite(r_max).all()):
             raise ValueError
