@@ -1,7 +1,9 @@
-"""Cost of `sensorless identify` on the UR10e's three Fourier logs of examples/ur10e/data,
-against a baseline measured in the same run: reading and filtering those logs, then the
-ordinary least squares over the same regressor (what any identification pays before it
-asks for physical consistency). The issue's aim: under 60 s on the 2-core machine.
+"""Cost of `sensorless identify` on the UR10e's Fourier logs — the seven of
+../shared/data/ur10e where it is, else the three of examples/ur10e/data —, against a
+baseline measured in the same run: reading and filtering those logs, then the ordinary
+least squares over the same regressor (what any identification pays before it asks for
+physical consistency). Identify also chooses each joint's friction law on folds of the logs
+and fits the chosen model once per fold. The aim: under 60 s on the 2-core machine.
 
     .venv/bin/python benchmarks/bench_identify.py
 """
@@ -18,13 +20,13 @@ from sensorless.offline.identify import CUTOFF_HZ, identify_logs, samples
 from sensorless.offline.robot import load_robot
 
 EX = Path(__file__).resolve().parents[1] / "examples" / "ur10e"
-LOGS = ["moving_20_02_05-20sec_12harm.csv", "moving_20_02_06-20sec_10harm.csv",
-        "moving_20_02_12-50sec_12harm.csv"]  # fmt: skip
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "ur10e"
 
 
 def main() -> None:
     cfg = load_robot(EX / "robot.toml")
-    paths = [str(EX / "data" / f) for f in LOGS]
+    data = SHARED if SHARED.is_dir() else EX / "data"
+    paths = sorted(str(p) for p in data.glob("moving_*.csv"))
     t0 = time.perf_counter()
     model = cfg.build_model(identified=False)
     runs = [samples(cfg, model, p, CUTOFF_HZ) for p in paths]
@@ -35,7 +37,7 @@ def main() -> None:
     t0 = time.perf_counter()
     est, summary, _ = identify_logs(cfg, paths, [])
     full = time.perf_counter() - t0
-    print(f"identify, UR10e, {len(LOGS)} logs, {summary['samples']} samples:"
+    print(f"identify, UR10e, {len(paths)} logs, {summary['samples']} samples:"
           f" {full:5.1f} s (aim: under 60 s); prior {est.prior:g}")  # fmt: skip
     print(f"baseline (read, filter, ordinary least squares): {base:5.1f} s")
     print(f"ratio identify / baseline: {full / base:5.2f}")

@@ -278,7 +278,12 @@ def _identify(args: argparse.Namespace) -> int:
         )
         note = f"from {', '.join(summary['logs'])} ({summary['samples']} samples)"
         model = cfg.build_model(identified=False)
-        write_file_atomic(stage / "robot.toml", robot_text(cfg, model, est, Path(args.out), note))
+        text = robot_text(cfg, model, est, Path(args.out), note)
+        write_file_atomic(stage / "robot.toml", text)
+        # the file must be one every command reads: an impossible body, a friction the law
+        # refuses, are refused here, and the staged folder is dropped, never swapped in (the
+        # stage sits beside --out, so the URDF's relative path resolves the same)
+        load_robot(stage / "robot.toml").build_model()
         write_summary(summary, stage / "summary.json")
         if predictions:  # the first held-out log, drawn
             from sensorless.offline.analysis_figures import prediction_figure

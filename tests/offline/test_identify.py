@@ -76,3 +76,25 @@ def test_a_log_too_short_and_a_payload_robot_are_refused(tmp_path) -> None:
     )
     proc = cli("identify", "--robot", str(robot), str(DATA / FIT[0]), "--out", str(tmp_path / "p"))
     assert proc.returncode == 2 and "payloads: identify the arm from logs without" in proc.stderr
+
+
+def test_logs_without_motion_say_what_to_record(tmp_path) -> None:
+    proc = cli("identify", "--robot", str(ROBOT), str(DATA / "static_pose_p1.csv"),
+               str(DATA / "static_pose_p2.csv"), "--out", str(tmp_path / "o"))  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "the logs do not excite joint 1: armature (and 14 more" in proc.stderr
+    assert "record motions where every joint moves both ways" in proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_payload_log_without_its_mass_is_refused(tmp_path) -> None:
+    meta = tmp_path / "meta.csv"
+    meta.write_text(f"file,day,motion,payload_kg\n{FIT[0]},d1,fourier,\n"
+                    "payload_2805g_20_02_19_14harm50sec.csv,d1,payload,\n")  # fmt: skip
+    proc = cli("identify", "--robot", str(ROBOT), str(DATA / FIT[0]),
+               str(DATA / "payload_2805g_20_02_19_14harm50sec.csv"), "--meta", str(meta),
+               "--out", str(tmp_path / "o"))  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "row 3: payload_2805g_20_02_19_14harm50sec.csv is a payload log" in proc.stderr
+    assert "without its mass: give payload_kg" in proc.stderr
+    assert not (tmp_path / "o").exists()

@@ -434,9 +434,17 @@ def _fit(
     Phi_w, y_w = Phi * np.tile(w, N)[:, None], y * np.tile(w, N)
     scale = np.linalg.norm(Phi_w, axis=0)
     scale[scale == 0] = 1.0
-    Q, R = np.linalg.qr(Phi_w / scale, mode="reduced")  # one QR: the fit's rows shrink
-    b = Q.T @ y_w
-    _, sv, Vt = np.linalg.svd(R)
+    # the rows shrink to a square factor R (RᵀR = AᵀA, from the scaled Gram matrix's
+    # eigendecomposition: cheaper than a QR of the rows, and rank-deficient A is fine), with
+    # b such that |R β − b|² = |A β − y|² − const
+    A = Phi_w / scale
+    lam, V = np.linalg.eigh(A.T @ A)
+    order = np.argsort(lam)[::-1]
+    lam, V = np.maximum(lam[order], 0.0), V[:, order]
+    sv, Vt = np.sqrt(lam), V.T
+    R = sv[:, None] * Vt
+    proj = Vt @ (A.T @ y_w)
+    b = np.divide(proj, sv, out=np.zeros_like(proj), where=sv > EXCITED * sv[0] * 1e-3)
     excited = sv > EXCITED * sv[0]
     condition = float(sv[0] / sv[excited][-1])
     reach = np.abs(Vt[excited]).max(axis=0)  # how much an excited direction moves each column
