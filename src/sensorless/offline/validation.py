@@ -127,7 +127,7 @@ def time_blocks(run: Signals, blocks: int = BLOCKS) -> list[Signals]:
     """``run`` cut into ``blocks`` consecutive blocks of equal sample count (the folds of a
     single calibration log); each keeps its residual as computed over the whole log."""
     edges = np.linspace(0, len(run.t), blocks + 1).round().astype(int)
-    out = []
+    out: list[Signals] = []
     for i0, i1 in itertools.pairwise(edges):
         cut = {k: getattr(run, k)[i0:i1] for k in ("t", "qd", "qdd", "tau", "r", "load")}
         ok = None if run.ok is None else run.ok[i0:i1]
