@@ -309,6 +309,10 @@ def _identify(args: argparse.Namespace) -> int:
                   " (payload_com_x, _y, _z), with wide motions of those joints",
                   file=sys.stderr)  # fmt: skip
     for f in summary["folds"]:
+        if "not_scored" in f:
+            print(f"sensorless: warning: identify: fold {f['fold']} is not scored: the other"
+                  f" folds alone cannot be fit ({f['not_scored']})", file=sys.stderr)  # fmt: skip
+            continue
         print(f"  fold {f['fold']}: RMS {f['rms_nm']} N·m (the input model:"
               f" {f['rms_nm_input_model']})")  # fmt: skip
     for h in summary["holdout"]:

@@ -298,7 +298,10 @@ def test_friction_is_checked_natively() -> None:
 
 
 @pytest.mark.parametrize("load", [False, True])
-def test_two_level_detector_levels_equal_the_python_ones(load: bool, monkeypatch) -> None:
+@pytest.mark.parametrize("per_joint", [False, True])
+def test_two_level_detector_levels_equal_the_python_ones(
+    load: bool, per_joint: bool, monkeypatch
+) -> None:
     from sensorless.core.thresholds import StateLevels, StateThresholds
 
     arm = panda()
@@ -306,6 +309,14 @@ def test_two_level_detector_levels_equal_the_python_ones(load: bool, monkeypatch
         a=(0.5,) * 7, b=(0.2,) * 7, c=(0.01,) * 7, coulomb=(0.8,) * 7,
         d=(0.03,) * 7 if load else (), hold_samples=7, margin=1.5,
     )  # fmt: skip
+    if per_joint:  # each joint its model and margin, and the own-speed term
+        th = StateThresholds(
+            a=(0.5,) * 7, b=(0.2,) * 6 + (0.0,), c=(0.01,) * 6 + (0.0,), coulomb=(0.8,) * 7,
+            d=(0.03,) * 5 + (0.0, 0.0) if load else (), hold_samples=7,
+            e=(0.3, 0.1, 0.0, 0.2, 0.4, 0.5, 0.0), margin=2.0,
+            models=("state",) * 5 + ("state_no_load", "constant"),
+            margins=(1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 1.25),
+        )  # fmt: skip
     t, q, qd, _ = logs(7, N=400, seed=5)
     fast = StateLevels(th, arm)
     assert fast._native is not None

@@ -100,3 +100,11 @@ def test_a_constant_joint_has_no_state_terms_and_no_band() -> None:
         StateThresholds(a=one, b=one, c=one, coulomb=one, models=("linear", "state"))
     with pytest.raises(ValueError, match=r"margins has 1 entries and a 2"):
         StateThresholds(a=one, b=one, c=one, coulomb=one, margins=(2.0,))
+
+
+def test_a_short_coefficient_with_joint_models_is_a_clear_error() -> None:
+    from sensorless.core.thresholds import StateThresholds
+
+    with pytest.raises(ValueError, match=r"StateThresholds.b must have 2 entries like a"):
+        StateThresholds(a=(1.0, 1.0), b=(0.0,), c=(0.0, 0.0), coulomb=(1.0, 1.0),
+                        models=("state", "constant"))  # fmt: skip

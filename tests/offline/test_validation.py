@@ -165,3 +165,17 @@ def test_a_reversal_under_a_load_the_calibration_never_reversed_under_is_flagged
     assert cov["reversal_load_max"][2] > np.abs(sweep.load[turns, 2]).max()
     w = coverage_warning(sweep, cov)
     assert w is None or "reverses" not in w["message"]
+
+
+def test_a_thresholds_file_from_before_per_joint_models_still_reads(logs, tmp_path: Path) -> None:
+    from sensorless.offline.thresholds_file import load_thresholds, write_thresholds
+
+    cfg, model, runs, _ = logs
+    th = calibrate(cfg, model, runs, CalibrationSettings())
+    path = tmp_path / "th.toml"
+    write_thresholds(th, cfg, path, "test", runs)
+    old = [ln for ln in path.read_text().splitlines()
+           if not ln.startswith(("models =", "margins =", "e =", "qd_abs_max =",
+                                 "reversal_load_max ="))]  # fmt: skip
+    path.write_text("\n".join(old) + "\n")
+    assert load_thresholds(path, cfg) == th  # what the new keys default to is the old levels

@@ -391,7 +391,8 @@ def identify(
     load = np.abs(gravity(model.model, q)) if needs_load else np.zeros_like(q)
     fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
                max_condition, signals)  # fmt: skip
-    if needs_load:  # the load of the identified bodies, as the observer will compute it
+    if needs_load:  # the load of the identified bodies (one pass: the observer's, to the
+        # change of the bodies between the passes)
         first = fit[0]
         load = np.abs(gravity(first.body_model(model), q))
         fit = _fit(model, Y, q, qd, qdd, tau, load, laws, smooth_velocity, prior, weighted,
@@ -444,7 +445,10 @@ def _fit(
     sv, Vt = np.sqrt(lam), V.T
     R = sv[:, None] * Vt
     proj = Vt @ (A.T @ y_w)
-    b = np.divide(proj, sv, out=np.zeros_like(proj), where=sv > EXCITED * sv[0] * 1e-3)
+    # directions below √eps of the largest are the Gram matrix's rounding: no data there
+    b = np.divide(
+        proj, sv, out=np.zeros_like(proj), where=sv > np.sqrt(np.finfo(float).eps) * sv[0]
+    )
     excited = sv > EXCITED * sv[0]
     condition = float(sv[0] / sv[excited][-1])
     reach = np.abs(Vt[excited]).max(axis=0)  # how much an excited direction moves each column

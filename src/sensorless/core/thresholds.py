@@ -86,10 +86,10 @@ class StateThresholds:
         n = len(self.a)
         if n < 1:
             raise ValueError("StateThresholds.a must have one entry per joint, got none")
-        self._check_joint_models(n)
         for name in ("b", "c", "coulomb", *(k for k in ("d", "e") if getattr(self, k))):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"StateThresholds.{name} must have {n} entries like a")
+        self._check_joint_models(n)
         for name in ("a", "b", "c", "coulomb", "d", "e"):
             if any(not (v >= 0 and math.isfinite(v)) for v in getattr(self, name)):
                 raise ValueError(f"StateThresholds.{name} must be finite and >= 0")

@@ -208,7 +208,8 @@ def reversal_load_max(runs: list[Signals]) -> list[float]:
 # -------------------------------------------------------------- thresholds TOML file
 def coverage(runs: list[Signals]) -> dict[str, list[float]]:
     """The state region the calibration logs cover, in what the thresholds depend on:
-    largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest gravity load
+    largest ``‖q̇‖`` [rad/s] and ``‖q̈‖`` [rad/s²], per joint the largest ``|q̇_i|`` [rad/s]
+    (what the own-speed term reaches), the largest gravity load
     ``|g_i|`` [N·m], the largest load it reversed under (:func:`reversal_load_max`) and the
     largest residual ``|r_i|`` [N·m] (what the levels are checked against,
     :func:`check_levels`). A log beyond it is analyzed with thresholds extrapolated past
@@ -218,6 +219,7 @@ def coverage(runs: list[Signals]) -> dict[str, list[float]]:
     load = np.concatenate([np.abs(s.load) for s in runs])
     return {
         "qd_norm_max": [float(np.linalg.norm(qd, axis=1).max())],
+        "qd_abs_max": [float(v) for v in np.abs(qd).max(axis=0)],
         "qdd_norm_max": [float(np.linalg.norm(qdd, axis=1).max())],
         "load_max": [float(v) for v in load.max(axis=0)],
         "reversal_load_max": reversal_load_max(runs),

@@ -392,8 +392,13 @@ def identify_logs(
     }
     for name, held in groups.items():
         train = [p for k, p in enumerate(free) if k not in held]
-        part = _fit_pieces(model, train, laws, v_s)
         test = [free[k] for k in held]
+        try:
+            part = _fit_pieces(model, train, laws, v_s)
+        except LogError as exc:  # the other folds alone say too little: the fold is named
+            summary["folds"].append({"fold": name, "held_out": [p.label for p in test],
+                                     "not_scored": str(exc)})  # fmt: skip
+            continue
         tau = np.vstack([p.tau for p in test])  # in the gains found
         q, qd, qdd = (np.vstack([getattr(p, k) for p in test]) for k in ("q", "qd", "qdd"))
         sig = FrictionSignals.stack([p.signals for p in test])

@@ -177,7 +177,9 @@ def read_thresholds(path: str | Path, cfg: RobotFile, model: PinocchioModel) -> 
             f"observer_K = {K!r} in {name} differs from the robot's observer.K ="
             f" {list(cfg.observer.K)}: calibrate again"
         )
-    missing = [f.name for f in fields(StateThresholds) if f.name not in data["thresholds"]]
+    optional = {"models", "margins", "e"}  # absent (files before them): what they default to
+    missing = [f.name for f in fields(StateThresholds)
+               if f.name not in data["thresholds"] and f.name not in optional]  # fmt: skip
     if missing:  # a default would silently stand in for what calibrate chose
         raise ConfigError(f"missing key thresholds.{missing[0]} in {name}: calibrate again")
     th = build_table(StateThresholds, data["thresholds"], "thresholds")
@@ -247,14 +249,20 @@ def check_levels(
             + b * float(cov["qd_norm_max"][0])
             + c * float(cov["qdd_norm_max"][0])
             + d * np.asarray(cov["load_max"], dtype=float).reshape(n)
-            + np.asarray(th.e or (0.0,) * n, dtype=float) * float(cov["qd_norm_max"][0])
+            + np.asarray(th.e or (0.0,) * n, dtype=float)
+            * np.asarray(cov.get("qd_abs_max", cov["qd_norm_max"] * n), dtype=float).reshape(n)
         )
         if not (np.isfinite(corner).all() and np.isfinite(r_max).all()):
             raise ValueError
+        if "reversal_load_max" in cov:  # files before it lack it
+            turns = np.asarray(cov["reversal_load_max"], dtype=float).reshape(n)
+            if not (np.isfinite(turns).all() and (turns >= 0).all()):
+                raise ValueError
     except (KeyError, TypeError, ValueError, IndexError):
         raise ConfigError(
             f"[coverage] in {name} must hold finite qd_norm_max, qdd_norm_max, load_max and"
-            " r_max as calibrate writes them: calibrate again"
+            " r_max (and qd_abs_max, reversal_load_max, one per joint) as calibrate writes"
+            " them: calibrate again"
         ) from None
     bad = np.flatnonzero(~(corner <= JUSTIFIED * r_max + 1e-9))
     if bad.size:
