@@ -108,7 +108,9 @@ def test_identify_recovers_a_known_arm_from_noisy_samples() -> None:
     np.testing.assert_allclose(est.offset, offset, atol=0.05 * np.abs(offset).max())
     # joint 1's axis is vertical: gravity and the first body's mass never act on it
     assert "joint 1: m" in est.unexcited
-    assert 1.0 < est.condition < 1e6
+    # samples drawn over the whole state space excite every base direction evenly: the
+    # scaled regressor's excited part is well conditioned (7.4 here; identify refuses > 1e5)
+    assert 1.0 < est.condition < 50.0
     assert np.all(est.rms_nm < 1.2 * noise)
 
 
