@@ -122,24 +122,18 @@ class JointFriction:
                 raise ValueError("a load-dependent friction needs g(q)")
             level = level + self._fl * np.abs(gravity)
         if self._fs is not None:
-            level = level + self._fs * np.exp(-((qd / self._vst) ** 2))
+            vst = np.asarray(self.stribeck_velocity, dtype=float)
+            level = level + self._fs * np.exp(-((qd / vst) ** 2))
         return self._fv * qd + level * np.tanh(qd / self.smooth_velocity) + self._off
 
-    @property
-    def _vst(self) -> FloatArray:
-        return np.asarray(self.stribeck_velocity, dtype=float)
-
-    def stribeck_level(self, qd: FloatArray) -> FloatArray:
-        """``s F_s exp(−(q̇/v_st)²)`` (same shape as ``qd``) [N·m]: zero without the term."""
-        if self._fs is None:
-            return np.zeros_like(np.asarray(qd, dtype=float))
-        return self._fs * np.exp(-((qd / self._vst) ** 2))
-
-    def scaled(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``s F_v``, ``s F_c``, ``s F_l`` and ``s τ_0``, each (n,): the law's coefficients as
-        it applies them (a plant that realizes the law term by term needs them)."""
-        fl = self._fl if self._fl is not None else np.zeros_like(self._fv)
-        return self._fv.copy(), self._fc.copy(), fl.copy(), self._off.copy()
+    def scaled(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``s F_v``, ``s F_c``, ``s F_l``, ``s τ_0`` and ``s F_s``, each (n,): the law's
+        coefficients as it applies them (a plant that realizes the law term by term needs
+        them); zeros for a term the law lacks."""
+        zero = np.zeros_like(self._fv)
+        fl = self._fl if self._fl is not None else zero
+        fs = self._fs if self._fs is not None else zero
+        return self._fv.copy(), self._fc.copy(), fl.copy(), self._off.copy(), fs.copy()
 
     @property
     def coulomb_level(self) -> FloatArray:

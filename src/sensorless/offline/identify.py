@@ -30,6 +30,7 @@ from sensorless.core.model_id import (
     FrictionSignals,
     Identified,
     drive_gains,
+    friction_columns,
     friction_torque,
     gravity,
     identify,
@@ -167,41 +168,44 @@ def _usable(law: FrictionLaw, loaded: bool) -> FrictionLaw:
     return FrictionLaw("asymmetric" if law.kind == "load" else "stribeck", law.stribeck_velocity)
 
 
-_TERMS = ("viscous", "coulomb", "offset", "load")  # then one Stribeck column per width
-
-
-def _gram(pieces: list[Piece], v_s: float) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+def _gram(
+    pieces: list[Piece], v_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray, dict[tuple[int, str, float], int], int]:
     """Per piece and joint, the normal equations of every candidate column at once:
-    ``G`` (pieces, n, P, P), ``h`` (pieces, n, P), ``yy`` (pieces, n) and the number of
-    rigid-body and rotor columns (the friction columns follow, :data:`_TERMS` and the
-    Stribeck widths, per joint)."""
+    ``G`` (pieces, n, P, P), ``h`` (pieces, n, P), ``yy`` (pieces, n); where each friction
+    column is, ``(joint, term, Stribeck width) → index`` (width 0 for the other terms); and
+    the number of rigid-body and rotor columns before them. The friction columns are
+    :func:`friction_columns`' own, of the richest law at each Stribeck width."""
     n = pieces[0].q.shape[1]
-    eye = np.eye(n)
     G, h, yy = [], [], []
+    where: dict[tuple[int, str, float], int] = {}
     for p in pieces:
-        base = np.concatenate([p.Y, p.qdd[:, :, None] * eye], axis=2)
-        sign = p.signals.sign
-        terms = [p.qd, sign, np.ones_like(sign), p.load * sign]  # _TERMS, each (N, n)
-        per_joint = [t[:, :, None] * eye[None] for t in terms]  # (N, n, n) each
-        fr = np.stack(per_joint, axis=3).reshape(len(p.q), n, 4 * n)  # joint-major, 4 each
-        bumps = [p.signals.bumps[v][:, :, None] * eye[None] for v in STRIBECK_VELOCITIES]
-        A = np.concatenate([base, fr, *bumps], axis=2)  # (N, n, P)
+        cols = [p.Y, p.qdd[:, :, None] * np.eye(n)]
+        rigid = p.Y.shape[2] + n
+        picked: dict[tuple[int, str, float], FloatArray] = {}
+        for v in STRIBECK_VELOCITIES:
+            laws = [FrictionLaw("load_stribeck", v)] * n
+            fcols, labels = friction_columns(p.qd, p.load, laws, v_s, p.signals)
+            for k, (j, term) in enumerate(labels):
+                picked.setdefault((j, term, v if term == "stribeck" else 0.0), fcols[:, :, k])
+        keys = sorted(picked)
+        where = {key: rigid + k for k, key in enumerate(keys)}
+        A = np.concatenate([*cols, np.stack([picked[key] for key in keys], axis=2)], axis=2)
         G.append(np.einsum("kip,kiq->ipq", A, A))
         h.append(np.einsum("kip,ki->ip", A, p.tau))
         yy.append(np.sum(p.tau**2, axis=0))
-    return np.array(G), np.array(h), np.array(yy), base.shape[2]
+    return np.array(G), np.array(h), np.array(yy), where, rigid
 
 
-def _columns_of(laws: list[FrictionLaw], n: int, rigid: int) -> np.ndarray:
-    """The indices, in :func:`_gram`'s layout, of the columns of per-joint ``laws``."""
+def _columns_of(
+    laws: list[FrictionLaw], where: dict[tuple[int, str, float], int], rigid: int
+) -> np.ndarray:
+    """The indices, in :func:`_gram`'s layout ``where``, of the columns of per-joint
+    ``laws`` (the rigid-body and rotor columns first)."""
     idx = list(range(rigid))
     for j, law in enumerate(laws):
         for t in law.terms:
-            if t in _TERMS:
-                idx.append(rigid + 4 * j + _TERMS.index(t))
-            else:
-                w = STRIBECK_VELOCITIES.index(law.stribeck_velocity)
-                idx.append(rigid + 4 * n + w * n + j)
+            idx.append(where[(j, t, law.stribeck_velocity if t == "stribeck" else 0.0)])
     return np.array(sorted(idx))
 
 
@@ -215,22 +219,24 @@ def select_friction(
     candidate's held-out RMS per joint [N·m] (with the others at their chosen laws)."""
     n = pieces[0].q.shape[1]
     loaded = np.max([np.abs(p.load).max(axis=0) for p in pieces], axis=0) > 1e-3
-    G, h, yy, rigid = _gram(pieces, v_s)
-    count = np.array([len(p.q) for p in pieces])
-    folds = list(groups.values())
-    train = [[k for k in range(len(pieces)) if k not in held] for held in folds]
+    G, h, yy, where, rigid = _gram(pieces, v_s)
+    count = sum(len(p.q) for p in pieces)
+    folds = []  # per fold, what every candidate shares: the train and held-out sums
+    for held in groups.values():
+        train = [k for k in range(len(pieces)) if k not in held]
+        folds.append((G[train].sum(axis=(0, 1)), h[train].sum(axis=(0, 1)),
+                      G[held].sum(axis=0), h[held].sum(axis=0), yy[held].sum(axis=0)))  # fmt: skip
 
     def held_out(laws: list[FrictionLaw]) -> FloatArray:
-        idx = _columns_of(laws, n, rigid)
+        idx = _columns_of(laws, where, rigid)
         sse = np.zeros(n)
-        for held, tr in zip(folds, train, strict=True):
-            Gt = G[tr].sum(axis=(0, 1))[np.ix_(idx, idx)]
-            ht = h[tr].sum(axis=(0, 1))[idx]
+        for Gt, ht, Gh, hh, yh in folds:
+            Gt, ht = Gt[np.ix_(idx, idx)], ht[idx]
             scale = np.sqrt(np.maximum(np.diag(Gt), 1e-300))
             x = np.linalg.lstsq(Gt / np.outer(scale, scale), ht / scale, rcond=1e-12)[0] / scale
-            Gh, hh = G[held].sum(axis=0)[:, idx][:, :, idx], h[held].sum(axis=0)[:, idx]
-            sse += yy[held].sum(axis=0) - 2 * hh @ x + np.einsum("p,ipq,q->i", x, Gh, x)
-        return np.sqrt(np.maximum(sse, 0.0) / count.sum())
+            Gi, hi = Gh[:, idx][:, :, idx], hh[:, idx]
+            sse += yh - 2 * hi @ x + np.einsum("p,ipq,q->i", x, Gi, x)
+        return np.sqrt(np.maximum(sse, 0.0) / count)
 
     candidates = candidate_laws()
     laws = [_usable(FrictionLaw("load_stribeck", 0.05), bool(loaded[j])) for j in range(n)]
@@ -238,7 +244,7 @@ def select_friction(
     for _ in range(2):
         table = {c.name: [0.0] * n for c in candidates}
         for j in range(n):
-            best = None
+            best: tuple[FrictionLaw, float] | None = None
             for c in candidates:
                 trial = [*laws[:j], _usable(c, bool(loaded[j])), *laws[j + 1 :]]
                 err = float(held_out(trial)[j])

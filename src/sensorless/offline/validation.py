@@ -44,7 +44,6 @@ from sensorless.offline.calibration import (
     candidates,
     compose,
     constant_thresholds,
-    false_alarm_time,
 )
 from sensorless.offline.jointlog import LogError
 from sensorless.offline.labels import Label, combine, score
@@ -200,22 +199,27 @@ def _constant_levels(const: FloatArray) -> Any:
 def _joint_scores(
     fits: dict[str, StateThresholds], test: list[Signals], grid: tuple[float, ...]
 ) -> dict[str, dict[str, FloatArray]]:
-    """Per candidate: held-out false-alarm time [s] and time-integrated level [N·m·s] per
-    joint and margin, each ``(len(grid), n)``, over the logs ``test``. The level at margin
-    ``m`` is ``band + m · envelope``, both read off the levels at margins 1 and 2."""
+    """Per candidate and margin, over the logs ``test``: held-out false-alarm time [s] per
+    joint (``false_alarm_s``, ``(len(grid), n)``) and of any joint (``any_false_alarm_s``,
+    ``(len(grid),)``: the all-joint model's, as :func:`false_alarm_time` counts it), and the
+    time-integrated level [N·m·s] per joint (``level_nm_s``). The level at margin ``m`` is
+    ``band + m · envelope``, both read off the levels at margins 1 and 2."""
     out = {}
     for name, th in fits.items():
         fa = np.zeros((len(grid), th.n))
+        any_fa = np.zeros(len(grid))
         area = np.zeros((len(grid), th.n))
         for run in test:
             one, two = run.levels(th.with_margin(1.0)), run.levels(th.with_margin(2.0))
             env, band = two - one, 2.0 * one - two
-            dt = np.append(np.diff(run.t), 0.0)[:, None]
+            dt = np.append(np.diff(run.t), 0.0)
             for k, m in enumerate(grid):
                 level = band + m * env
-                fa[k] += np.sum(dt * (np.abs(run.r) > level), axis=0)
-                area[k] += np.sum(dt * level, axis=0)
-        out[name] = {"false_alarm_s": fa, "level_nm_s": area}
+                over = np.abs(run.r) > level
+                fa[k] += dt @ over
+                any_fa[k] += float(np.sum(dt[over.any(axis=1)]))
+                area[k] += dt @ level
+        out[name] = {"false_alarm_s": fa, "any_false_alarm_s": any_fa, "level_nm_s": area}
     return out
 
 
@@ -287,20 +291,16 @@ def cross_validate(
                 f"one calibration log makes {BLOCKS} folds, blocks of time, each fitted on the"
                 f" other {BLOCKS - 1}: {e}; record a longer log, or give --margin"
             ) from None
-        base = fits[state_name]
-        rows = []
-        for m in grid:
-            state = base.with_margin(m)
-            const: FloatArray = constant_thresholds(train, m)
-            row = {
-                "margin": m,
-                "false_alarm_s_state": sum(false_alarm_time(s, s.levels(state)) for s in test),
-                "false_alarm_s_constant": sum(false_alarm_time(s, const) for s in test),
-            }
-            fa["state"][m] += row["false_alarm_s_state"]
-            fa["constant"][m] += row["false_alarm_s_constant"]
-            rows.append(row)
-        for cand, sc in _joint_scores(fits, test, grid).items():
+        scores = _joint_scores(fits, test, grid)
+        state_fa, const_fa = (scores[k]["any_false_alarm_s"] for k in (state_name, "constant"))
+        rows = [
+            {"margin": m, "false_alarm_s_state": float(a), "false_alarm_s_constant": float(c)}
+            for m, a, c in zip(grid, state_fa, const_fa, strict=True)
+        ]
+        for row in rows:
+            fa["state"][row["margin"]] += row["false_alarm_s_state"]
+            fa["constant"][row["margin"]] += row["false_alarm_s_constant"]
+        for cand, sc in scores.items():
             acc = totals.setdefault(cand, {k: np.zeros_like(v) for k, v in sc.items()})
             for k, v in sc.items():
                 acc[k] += v

@@ -180,10 +180,9 @@ class MujocoPlant:
         for k, f in enumerate(friction):
             if len(f.viscous) != n:
                 raise ValueError(f"friction[{k}] must have {n} entries, got {len(f.viscous)}")
-            fv, fc, fl, off = f.scaled()
+            fv, fc, fl, off, fs = f.scaled()
             self._viscous += fv
             self._offset += off
-            fs = f.stribeck_level(np.zeros(n))  # s F_s (zero without the term)
             vst = np.asarray(f.stribeck_velocity or (1.0,) * n, dtype=float)
             if np.any(fc) or np.any(fl) or np.any(fs):
                 self._smooth.append((fc, fl, f.smooth_velocity, fs, vst))
